@@ -1,0 +1,40 @@
+# planar_hand: Jacta paper, Appendix C, Table tab:task_parameters (row "Planar hand").
+# qpos order: left_proximal, left_distal, right_proximal, right_distal, box_x, box_z, box_theta.
+# Finger angles: positive = flex towards the box. Box: world x, world z of centre (m), angle (rad).
+model: scene.xml
+robot_joints: [left_proximal, left_distal, right_proximal, right_distal]
+object_joints: [box_x, box_z, box_theta]
+start:
+  qpos: [0.0, 0.0, 0.0, 0.0, 0.0, 0.04, 0.0]
+  qvel: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+goal:
+  qpos: [0.0, 0.0, 0.0, 0.0, 0.0, 0.14, 0.6]   # lift 0.1 m, rotate 0.6 rad; finger pose irrelevant
+  qvel: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+state_bounds:
+  qpos_lower: [-1.0, -0.3, -1.0, -0.3, -0.08, 0.04, -1.0]
+  qpos_upper: [1.2, 2.2, 1.2, 2.2, 0.08, 0.18, 1.0]
+  qvel_lower: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+  qvel_upper: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+distance_weights:
+  robot_position: [0.0, 0.0, 0.0, 0.0]
+  robot_velocity: [0.0, 0.0, 0.0, 0.0]
+  object_position: [1.0, 1.0, 1.5708]
+  object_velocity: [0.1, 0.1, 0.1]
+proximity:
+  sensors:
+    - {robot_site: left_tip, object_site: box_left}
+    - {robot_site: right_tip, object_site: box_right}
+  weight: 0.01
+reachability_weight: 0.01
+action:
+  time_step: 0.4
+  control_substeps: 1
+  magnitude: [0.4, 0.4, 0.4, 0.4]
+horizon: 80
+planner:
+  action_distribution: [1.0, 1.0, 2.0, 2.0]
+learning:
+  epochs: 150
+sanity:
+  max_abs_qpos: 100.0
+  max_abs_qvel: 1000.0

@@ -1,0 +1,537 @@
+"""BatchedSim: many MuJoCo Warp worlds of one task, stepped with first-order-hold position commands.
+
+State in and out is a TensorDict ``[nworld]`` with
+
+    qpos      [nworld, nq]   joint positions
+    qvel      [nworld, nv]   joint velocities
+    act       [nworld, na]   actuator activations
+    setpoint  [nworld, nu]   last commanded absolute position of each actuator
+
+``rollout(state, action, k)`` applies a relative position action ``[nworld, nu]`` for ``k[w]`` base
+action steps (``task.action_time_step`` each) in world ``w``. The position reference is the
+first-order hold of the paper's Appendix A: it moves linearly from the last setpoint to
+``qpos_robot + action`` (clamped to the actuator's ctrlrange) over the whole ``k[w]`` steps and is
+updated every ``task.control_substeps`` physics steps. The substep loop of one base step is
+captured once as a warp graph (CUDA graph on the GPU) and replayed; worlds whose action is shorter
+keep holding their final setpoint while the longer ones finish, and their end state is recorded at
+their own ``k``.
+
+A world whose state turns non-finite, leaves the sanity bounds or overflows a contact/constraint
+buffer is flagged ``valid=False`` and reset to its start state at once, so it cannot disturb the
+other worlds (each world's physics is independent; the contact pool is shared, and its overflow
+flags every world, since any of them may have lost contacts).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+import mujoco
+import mujoco_warp as mjw
+import torch
+import warp as wp
+from tensordict import TensorDict
+
+from jacta_warp.task import Task
+
+_CAPACITY_OVERFLOW = int(mjw.OverflowType.ALL) & ~int(
+    mjw.OverflowType.ITERATIONS | mjw.OverflowType.LS_ITERATIONS
+)
+"""Overflow bits that mean lost contacts or constraints (solver iteration limits are not errors)."""
+
+
+@wp.kernel
+def _foh_reference(
+    # In:
+    control_count_in: wp.array[int],
+    control_total_in: wp.array[int],
+    setpoint_from_in: wp.array2d[float],
+    setpoint_to_in: wp.array2d[float],
+    actuator_in: wp.array[int],
+    # Out:
+    ctrl_out: wp.array2d[float],
+):
+    """ctrl = setpoint_from + min(t / (k n_c), 1) (setpoint_to - setpoint_from), t = control updates so far + 1."""
+    world, i = wp.tid()
+    alpha = wp.min(float(control_count_in[0] + 1) / float(control_total_in[world]), 1.0)
+    start = setpoint_from_in[world, i]
+    ctrl_out[world, actuator_in[i]] = start + alpha * (setpoint_to_in[world, i] - start)
+
+
+@wp.kernel
+def _check_worlds(
+    # In:
+    max_abs_qpos: float,
+    max_abs_qvel: float,
+    overflow_mask: int,
+    qpos_start_in: wp.array2d[float],
+    qvel_start_in: wp.array2d[float],
+    act_start_in: wp.array2d[float],
+    # In and out:
+    qpos_io: wp.array2d[float],
+    qvel_io: wp.array2d[float],
+    act_io: wp.array2d[float],
+    qacc_warmstart_io: wp.array2d[float],
+    overflow_io: wp.array[int],
+    valid_io: wp.array[int],
+):
+    """Flag worlds that are non-finite, out of bounds or overflowed; put them back to their start state."""
+    world = wp.tid()
+    ok = (overflow_io[world] & overflow_mask) == 0
+    for i in range(qpos_io.shape[1]):
+        x = qpos_io[world, i]
+        if not wp.isfinite(x) or wp.abs(x) > max_abs_qpos:
+            ok = False
+    for i in range(qvel_io.shape[1]):
+        x = qvel_io[world, i]
+        if not wp.isfinite(x) or wp.abs(x) > max_abs_qvel:
+            ok = False
+    for i in range(act_io.shape[1]):
+        if not wp.isfinite(act_io[world, i]):
+            ok = False
+    if not ok:
+        valid_io[world] = 0
+        overflow_io[world] = 0
+        for i in range(qpos_io.shape[1]):
+            qpos_io[world, i] = qpos_start_in[world, i]
+        for i in range(qvel_io.shape[1]):
+            qvel_io[world, i] = qvel_start_in[world, i]
+            qacc_warmstart_io[world, i] = 0.0
+        for i in range(act_io.shape[1]):
+            act_io[world, i] = act_start_in[world, i]
+
+
+@wp.kernel
+def _increment(counter_io: wp.array[int]):
+    counter_io[0] = counter_io[0] + 1
+
+
+@wp.kernel
+def _record_base_step(
+    # In:
+    control_steps: int,
+    control_count_in: wp.array[int],
+    action_steps_in: wp.array[int],
+    qpos_in: wp.array2d[float],
+    qvel_in: wp.array2d[float],
+    act_in: wp.array2d[float],
+    site_xpos_in: wp.array2d[wp.vec3],
+    sensor_sites_in: wp.array2d[int],
+    setpoint_from_in: wp.array2d[float],
+    setpoint_to_in: wp.array2d[float],
+    valid_in: wp.array[int],
+    # Out:
+    end_qpos_out: wp.array2d[float],
+    end_qvel_out: wp.array2d[float],
+    end_act_out: wp.array2d[float],
+    end_sensor_out: wp.array2d[float],
+    steps_qpos_out: wp.array3d[float],
+    steps_qvel_out: wp.array3d[float],
+    steps_act_out: wp.array3d[float],
+    steps_setpoint_out: wp.array3d[float],
+    steps_sensor_out: wp.array3d[float],
+    steps_valid_out: wp.array2d[int],
+):
+    """After base step j: store the state of every world still inside its action, and end states at j + 1 == k."""
+    world = wp.tid()
+    j = control_count_in[0] / control_steps - 1
+    k = action_steps_in[world]
+    if j >= k:
+        return
+    alpha = float(j + 1) / float(k)
+    for i in range(qpos_in.shape[1]):
+        steps_qpos_out[world, j, i] = qpos_in[world, i]
+    for i in range(qvel_in.shape[1]):
+        steps_qvel_out[world, j, i] = qvel_in[world, i]
+    for i in range(act_in.shape[1]):
+        steps_act_out[world, j, i] = act_in[world, i]
+    for i in range(setpoint_to_in.shape[1]):
+        start = setpoint_from_in[world, i]
+        steps_setpoint_out[world, j, i] = start + alpha * (setpoint_to_in[world, i] - start)
+    for s in range(sensor_sites_in.shape[0]):
+        gap = site_xpos_in[world, sensor_sites_in[s, 0]] - site_xpos_in[world, sensor_sites_in[s, 1]]
+        steps_sensor_out[world, j, s] = wp.length(gap)
+    steps_valid_out[world, j] = valid_in[world]
+    if j + 1 == k:
+        for i in range(qpos_in.shape[1]):
+            end_qpos_out[world, i] = qpos_in[world, i]
+        for i in range(qvel_in.shape[1]):
+            end_qvel_out[world, i] = qvel_in[world, i]
+        for i in range(act_in.shape[1]):
+            end_act_out[world, i] = act_in[world, i]
+        for s in range(sensor_sites_in.shape[0]):
+            end_sensor_out[world, s] = steps_sensor_out[world, j, s]
+
+
+def resolve_device(device: str | torch.device | None) -> torch.device:
+    """``None`` or ``"auto"`` -> cuda if available, else cpu."""
+    if device is None or device == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    device = torch.device(device)
+    if device.type == "cuda" and device.index is None:
+        device = torch.device("cuda", torch.cuda.current_device())
+    return device
+
+
+class BatchedSim:
+    """``nworld`` MuJoCo Warp worlds of one task on one device.
+
+    Args:
+        task: the task whose model is simulated.
+        nworld: number of worlds.
+        device: ``"cpu"``, ``"cuda"``, ``"cuda:N"``, or ``None``/``"auto"``.
+        max_action_steps: largest ``k`` a rollout accepts (the planner's k_max).
+        nconmax, njmax: per-world contact and constraint capacity; default from the task's
+            ``capacity`` key, else MuJoCo Warp's heuristic.
+        use_graph: replay a captured graph per base step (default on; off runs the same launches).
+    """
+
+    def __init__(
+        self,
+        task: Task,
+        nworld: int,
+        device: str | torch.device | None = None,
+        *,
+        max_action_steps: int = 3,
+        nconmax: int | None = None,
+        njmax: int | None = None,
+        use_graph: bool = True,
+    ):
+        if nworld < 1:
+            raise ValueError(f"nworld must be >= 1, got {nworld}")
+        if max_action_steps < 1:
+            raise ValueError(f"max_action_steps must be >= 1, got {max_action_steps}")
+        self.task = task
+        self.nworld = nworld
+        self.device = resolve_device(device)
+        self.max_action_steps = max_action_steps
+        self.use_graph = use_graph
+        capacity = task.spec.capacity
+        if nconmax is None and capacity is not None:
+            nconmax = capacity.nconmax
+        if njmax is None and capacity is not None:
+            njmax = capacity.njmax
+        self._wp_device = wp.get_device(str(self.device))
+        mjm = task.mj_model
+        with wp.ScopedDevice(self._wp_device):
+            self.model = mjw.put_model(mjm)
+            self.model.opt.warn_overflow = 0  # overflow is reported per world through `valid`
+            mjd = mujoco.MjData(mjm)
+            mujoco.mj_forward(mjm, mjd)
+            self.data = mjw.make_data(mjm, nworld=nworld, nconmax=nconmax, njmax=njmax)
+            self.nconmax = self.data.naconmax // nworld
+            self.njmax = self.data.njmax
+            self._stream = wp.get_stream(self._wp_device) if self.device.type == "cuda" else None
+            if self._stream is not None:
+                self._stream = wp.Stream(self._wp_device)
+        d = self.data
+        nu, nq, nv, na = task.nu, task.nq, task.nv, mjm.na
+        ns, kcap = task.n_sensors, max_action_steps
+
+        def buffer(*shape: int, dtype: type = float) -> wp.array:
+            return wp.zeros(shape, dtype=dtype, device=self._wp_device)
+
+        self._control_count = buffer(1, dtype=int)
+        self._control_total = buffer(nworld, dtype=int)
+        self._action_steps = buffer(nworld, dtype=int)
+        self._setpoint_from = buffer(nworld, nu)
+        self._setpoint_to = buffer(nworld, nu)
+        self._qpos_start = buffer(nworld, nq)
+        self._qvel_start = buffer(nworld, nv)
+        self._act_start = buffer(nworld, na)
+        self._valid = buffer(nworld, dtype=int)
+        self._end_qpos = buffer(nworld, nq)
+        self._end_qvel = buffer(nworld, nv)
+        self._end_act = buffer(nworld, na)
+        self._end_sensor = buffer(nworld, ns)
+        self._steps_qpos = buffer(nworld, kcap, nq)
+        self._steps_qvel = buffer(nworld, kcap, nv)
+        self._steps_act = buffer(nworld, kcap, na)
+        self._steps_setpoint = buffer(nworld, kcap, nu)
+        self._steps_sensor = buffer(nworld, kcap, ns)
+        self._steps_valid = buffer(nworld, kcap, dtype=int)
+        self._actuators = wp.array(task.actuators.int().numpy(), dtype=int, device=self._wp_device)
+        self._sensor_sites = wp.array(
+            task.sensor_sites.int().numpy().reshape(ns, 2), dtype=int, device=self._wp_device
+        )
+        self._graph = None
+
+        t = wp.to_torch
+        self.qpos: torch.Tensor = t(d.qpos)
+        """[nworld, nq] live view of the simulator's joint positions."""
+        self.qvel: torch.Tensor = t(d.qvel)
+        """[nworld, nv] live view of the joint velocities."""
+        self.act: torch.Tensor = t(d.act)
+        """[nworld, na] live view of the actuator activations."""
+        self.setpoint = torch.zeros(nworld, nu, device=self.device)
+        """[nworld, nu] last commanded absolute position of each actuator."""
+        self._ctrl = t(d.ctrl)
+        self._qacc_warmstart = t(d.qacc_warmstart)
+        self._time = t(d.time)
+        self._overflow = t(d.overflow)
+        self._site_xpos = t(d.site_xpos)
+        self._robot_qpos = task.robot_qpos.to(self.device)
+        self._start_qpos = task.start_qpos.to(self.device)
+        self._ctrl_lower = task.ctrl_lower.to(self.device)
+        self._ctrl_upper = task.ctrl_upper.to(self.device)
+        self.reset()
+
+    # ------------------------------------------------------------------------- state access
+    def default_state(self, n: int | None = None) -> TensorDict:
+        """The task's start state repeated ``n`` (default nworld) times, setpoint = robot qpos."""
+        n = self.nworld if n is None else n
+        qpos = self.task.start_qpos.to(self.device).expand(n, -1).clone()
+        return TensorDict(
+            {
+                "qpos": qpos,
+                "qvel": self.task.start_qvel.to(self.device).expand(n, -1).clone(),
+                "act": torch.zeros(n, self.task.mj_model.na, device=self.device),
+                "setpoint": qpos[:, self._robot_qpos].clone(),
+            },
+            batch_size=[n],
+            device=self.device,
+        )
+
+    def reset(self) -> None:
+        """Put every world at the task's start state."""
+        self.set_state(self.default_state())
+
+    def get_state(self, index: torch.Tensor | slice | None = None) -> TensorDict:
+        """Copy of the state of the worlds selected by ``index`` (indices, bool mask or slice; all if None)."""
+        index = slice(None) if index is None else index
+        n = self.qpos[index].shape[0]
+        return TensorDict(
+            {
+                "qpos": self.qpos[index].clone(),
+                "qvel": self.qvel[index].clone(),
+                "act": self.act[index].clone(),
+                "setpoint": self.setpoint[index].clone(),
+            },
+            batch_size=[n],
+            device=self.device,
+        )
+
+    def set_state(self, state: TensorDict, index: torch.Tensor | slice | None = None) -> None:
+        """Write ``state`` into the worlds selected by ``index`` (all if None), in place."""
+        index = slice(None) if index is None else index
+        n = self.qpos[index].shape[0]
+        self._check_state(state, n)
+        self.qpos[index] = state["qpos"]
+        self.qvel[index] = state["qvel"]
+        self.act[index] = state["act"]
+        self.setpoint[index] = state["setpoint"]
+
+    def _check_state(self, state: TensorDict, n: int) -> None:
+        expected = {
+            "qpos": self.task.nq,
+            "qvel": self.task.nv,
+            "act": self.task.mj_model.na,
+            "setpoint": self.task.nu,
+        }
+        for key, width in expected.items():
+            if key not in state.keys():
+                raise KeyError(f"state is missing {key!r} (needs {sorted(expected)})")
+            shape = tuple(state[key].shape)
+            if shape != (n, width):
+                raise ValueError(f"state[{key!r}] has shape {list(shape)}, expected [{n}, {width}]")
+
+    # ------------------------------------------------------------------------- rollout
+    def rollout(
+        self,
+        state: TensorDict,
+        action: torch.Tensor,
+        k: torch.Tensor | int = 1,
+        *,
+        k_max: int | None = None,
+        record_steps: bool = False,
+    ) -> TensorDict:
+        """Apply relative position actions for ``k`` base steps in every world.
+
+        Args:
+            state: start states, TensorDict [nworld] (qpos, qvel, act, setpoint).
+            action: [nworld, nu] relative position command, joint units.
+            k: [nworld] int base action steps per world (1..max_action_steps), or one int for all.
+            k_max: the largest value in ``k``, if the caller knows it (saves a device sync).
+            record_steps: also return the state after each base step under ``"steps"``.
+
+        Returns:
+            TensorDict [nworld] with the end states (qpos, qvel, act, setpoint), ``sensor``
+            [nworld, n_sensors] proximity distances (m) at the end state, ``valid`` [nworld] bool,
+            and with ``record_steps`` a TensorDict ``steps`` [nworld, k_max] of the same keys
+            (entries past a world's own k are undefined).
+        """
+        n, nu = self.nworld, self.task.nu
+        self._check_state(state, n)
+        if tuple(action.shape) != (n, nu):
+            raise ValueError(f"action has shape {list(action.shape)}, expected [{n}, {nu}]")
+        if isinstance(k, int):
+            k_max = k
+            k = torch.full((n,), k, dtype=torch.int32, device=self.device)
+        elif tuple(k.shape) != (n,) or k.dtype.is_floating_point:
+            raise ValueError(f"k must be an int tensor of shape [{n}], got {k.dtype} {list(k.shape)}")
+        if k_max is None:
+            k_min, k_max = (int(v) for v in torch.aminmax(k))
+        else:
+            k_min = 1
+        if k_min < 1 or k_max > self.max_action_steps:
+            raise ValueError(f"k must lie in [1, {self.max_action_steps}], got [{k_min}, {k_max}]")
+
+        with self._on_sim_stream():
+            self._load(state, action.to(self.device, torch.float32), k)
+            for _ in range(k_max):
+                self._base_step()
+            t = wp.to_torch
+            out = TensorDict(
+                {
+                    "qpos": t(self._end_qpos).clone(),
+                    "qvel": t(self._end_qvel).clone(),
+                    "act": t(self._end_act).clone(),
+                    "setpoint": t(self._setpoint_to).clone(),
+                    "sensor": t(self._end_sensor).clone(),
+                    "valid": t(self._valid).bool(),
+                },
+                batch_size=[n],
+                device=self.device,
+            )
+            if record_steps:
+                out["steps"] = TensorDict(
+                    {
+                        "qpos": t(self._steps_qpos)[:, :k_max].clone(),
+                        "qvel": t(self._steps_qvel)[:, :k_max].clone(),
+                        "act": t(self._steps_act)[:, :k_max].clone(),
+                        "setpoint": t(self._steps_setpoint)[:, :k_max].clone(),
+                        "sensor": t(self._steps_sensor)[:, :k_max].clone(),
+                        "valid": t(self._steps_valid)[:, :k_max].bool(),
+                    },
+                    batch_size=[n, k_max],
+                    device=self.device,
+                )
+            self.setpoint.copy_(out["setpoint"])
+        return out
+
+    def sensor_distances(self) -> torch.Tensor:
+        """[nworld, n_sensors] proximity distances (m) of the worlds' current qpos."""
+        with self._on_sim_stream(), wp.ScopedDevice(self._wp_device):
+            mjw.kinematics(self.model, self.data)
+            sites = self.task.sensor_sites.to(self.device)
+            gap = self._site_xpos[:, sites[:, 0]] - self._site_xpos[:, sites[:, 1]]
+            return torch.linalg.vector_norm(gap, dim=-1)
+
+    def _load(self, state: TensorDict, action: torch.Tensor, k: torch.Tensor) -> None:
+        t = wp.to_torch
+        qpos, qvel, act = state["qpos"], state["qvel"], state["act"]
+        finite = torch.isfinite(qpos).all(1) & torch.isfinite(qvel).all(1) & torch.isfinite(act).all(1)
+        # Non-finite start states are invalid; they simulate the task's start state instead.
+        qpos = torch.where(finite[:, None], qpos, self._start_qpos)
+        qvel = torch.where(finite[:, None], qvel, 0.0)
+        act = torch.where(finite[:, None], act, 0.0)
+        self.qpos.copy_(qpos)
+        self.qvel.copy_(qvel)
+        self.act.copy_(act)
+        t(self._qpos_start).copy_(qpos)
+        t(self._qvel_start).copy_(qvel)
+        t(self._act_start).copy_(act)
+        setpoint = state["setpoint"]
+        # A world with a non-finite command is invalid from the start and holds its old setpoint.
+        commanded = finite & torch.isfinite(action).all(dim=1) & torch.isfinite(setpoint).all(dim=1)
+        t(self._setpoint_from).copy_(torch.where(commanded[:, None], setpoint, qpos[:, self._robot_qpos]))
+        target = torch.clamp(qpos[:, self._robot_qpos] + action, self._ctrl_lower, self._ctrl_upper)
+        t(self._setpoint_to).copy_(torch.where(commanded[:, None], target, t(self._setpoint_from)))
+        t(self._action_steps).copy_(k)
+        t(self._control_total).copy_(k * self.task.control_steps)
+        t(self._control_count).zero_()
+        t(self._valid).copy_(commanded)
+        self._overflow.zero_()
+        self._time.zero_()
+        self._qacc_warmstart.zero_()
+
+    def _base_step(self) -> None:
+        with wp.ScopedDevice(self._wp_device):
+            if not self.use_graph:
+                self._base_step_launches()
+                return
+            if self._graph is None:
+                # The first base step runs eagerly (compiling every kernel), then is captured for replay.
+                self._base_step_launches()
+                with wp.ScopedCapture(stream=self._stream) as capture:
+                    self._base_step_launches()
+                self._graph = capture.graph
+                return
+            wp.capture_launch(self._graph, stream=self._stream)
+
+    def _base_step_launches(self) -> None:
+        task, m, d, n = self.task, self.model, self.data, self.nworld
+        sanity = task.spec.sanity
+        for _ in range(task.control_steps):
+            wp.launch(
+                _foh_reference,
+                dim=(n, task.nu),
+                inputs=[
+                    self._control_count,
+                    self._control_total,
+                    self._setpoint_from,
+                    self._setpoint_to,
+                    self._actuators,
+                ],
+                outputs=[d.ctrl],
+            )
+            for _ in range(task.control_substeps):
+                mjw.step(m, d)
+            wp.launch(
+                _check_worlds,
+                dim=n,
+                inputs=[
+                    sanity.max_abs_qpos,
+                    sanity.max_abs_qvel,
+                    _CAPACITY_OVERFLOW,
+                    self._qpos_start,
+                    self._qvel_start,
+                    self._act_start,
+                ],
+                outputs=[d.qpos, d.qvel, d.act, d.qacc_warmstart, d.overflow, self._valid],
+            )
+            wp.launch(_increment, dim=1, inputs=[self._control_count])
+        mjw.kinematics(m, d)
+        wp.launch(
+            _record_base_step,
+            dim=n,
+            inputs=[
+                task.control_steps,
+                self._control_count,
+                self._action_steps,
+                d.qpos,
+                d.qvel,
+                d.act,
+                d.site_xpos,
+                self._sensor_sites,
+                self._setpoint_from,
+                self._setpoint_to,
+                self._valid,
+            ],
+            outputs=[
+                self._end_qpos,
+                self._end_qvel,
+                self._end_act,
+                self._end_sensor,
+                self._steps_qpos,
+                self._steps_qvel,
+                self._steps_act,
+                self._steps_setpoint,
+                self._steps_sensor,
+                self._steps_valid,
+            ],
+        )
+
+    @contextmanager
+    def _on_sim_stream(self) -> Iterator[None]:
+        """Run torch and warp work on the simulator's own stream, ordered after the caller's."""
+        if self._stream is None:
+            yield
+            return
+        caller = torch.cuda.current_stream(self.device)
+        mine = wp.stream_to_torch(self._stream)
+        mine.wait_stream(caller)
+        with torch.cuda.stream(mine), wp.ScopedStream(self._stream):
+            yield
+        caller.wait_stream(mine)

@@ -1,0 +1,358 @@
+"""Tasks: an MJCF model plus the planner's and learner's view of it (``envs/<name>/task.yaml``).
+
+The file format is described in ``docs/task_format.md``. ``load_task`` validates everything against
+the compiled MuJoCo model, so a wrong joint name, site name or vector length fails at load time with
+the file and key in the message.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import torch
+
+from jacta_warp.config import ConfigError, parse, read_yaml_mapping
+from jacta_warp.state import JointLayout
+
+ENVS_DIR_VARIABLE = "JACTA_ENVS"
+_REPO_ENVS = Path(__file__).resolve().parent.parent / "envs"
+
+
+# ----------------------------------------------------------------------------- task.yaml schema
+@dataclass(frozen=True, kw_only=True)
+class StateSpec:
+    qpos: list[float]
+    """Joint positions, length nq (quaternions w, x, y, z)."""
+    qvel: list[float]
+    """Joint velocities, length nv."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class StateBoundsSpec:
+    qpos_lower: list[float]
+    qpos_upper: list[float]
+    qvel_lower: list[float]
+    qvel_upper: list[float]
+
+
+@dataclass(frozen=True, kw_only=True)
+class DistanceWeightsSpec:
+    """Diagonal of Q_d in tangent space, per group of dofs."""
+
+    robot_position: list[float]
+    robot_velocity: list[float]
+    object_position: list[float]
+    object_velocity: list[float]
+
+
+@dataclass(frozen=True, kw_only=True)
+class ProximitySensorSpec:
+    robot_site: str
+    object_site: str
+
+
+@dataclass(frozen=True, kw_only=True)
+class ProximitySpec:
+    sensors: list[ProximitySensorSpec]
+    weight: float
+    """Q_p = weight * I."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class ActionSpec:
+    time_step: float = 0.4
+    """Base action step Δt_a, s."""
+    control_substeps: int = 1
+    """Physics steps per update of the first-order-hold position reference."""
+    magnitude: list[float]
+    """Maximum relative command α_max per actuator, joint units (m or rad)."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class PlannerSpec:
+    action_distribution: list[float] = field(default_factory=lambda: [1.0, 1.0, 1.0, 1.0])
+    """p_a over (random, continuation, proximity, goal-directed)."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class LearningSpec:
+    epochs: int = 150
+
+
+@dataclass(frozen=True, kw_only=True)
+class SanitySpec:
+    max_abs_qpos: float = 100.0
+    max_abs_qvel: float = 1000.0
+
+
+@dataclass(frozen=True, kw_only=True)
+class CapacitySpec:
+    """Per-world contact and constraint capacity of the batched simulator."""
+
+    nconmax: int
+    njmax: int
+
+
+@dataclass(frozen=True, kw_only=True)
+class TaskSpec:
+    robot_joints: list[str]
+    object_joints: list[str]
+    start: StateSpec
+    goal: StateSpec
+    state_bounds: StateBoundsSpec
+    distance_weights: DistanceWeightsSpec
+    proximity: ProximitySpec
+    reachability_weight: float
+    action: ActionSpec
+    horizon: int
+    model: str = "scene.xml"
+    planner: PlannerSpec = field(default_factory=PlannerSpec)
+    learning: LearningSpec = field(default_factory=LearningSpec)
+    sanity: SanitySpec = field(default_factory=SanitySpec)
+    capacity: CapacitySpec | None = None
+
+
+# ----------------------------------------------------------------------------- the validated task
+@dataclass(frozen=True, eq=False)
+class Task:
+    """A validated task. Index tensors are int64 on the CPU; vectors are float32 on the CPU."""
+
+    name: str
+    folder: Path
+    spec: TaskSpec
+    mj_model: mujoco.MjModel
+    layout: JointLayout
+    robot_qpos: torch.Tensor
+    """[nu] qpos address of each actuated robot joint, in action order."""
+    robot_dofs: torch.Tensor
+    """[n_robot_dof] dof addresses of the robot joints."""
+    object_qpos: torch.Tensor
+    """[n_object_q] qpos addresses of the object joints."""
+    object_dofs: torch.Tensor
+    """[n_object_dof] dof addresses of the object joints."""
+    actuators: torch.Tensor
+    """[nu] actuator id driving each robot joint, in action order."""
+    ctrl_lower: torch.Tensor
+    """[nu] lower bound of the absolute position command."""
+    ctrl_upper: torch.Tensor
+    """[nu] upper bound of the absolute position command."""
+    action_magnitude: torch.Tensor
+    """[nu] α_max, relative command units."""
+    distance_weights: torch.Tensor
+    """[2 nv] diagonal of Q_d over the tangent state (dq, dqvel)."""
+    sensor_sites: torch.Tensor
+    """[n_sensors, 2] (robot site id, object site id)."""
+    start_qpos: torch.Tensor
+    start_qvel: torch.Tensor
+    goal_qpos: torch.Tensor
+    goal_qvel: torch.Tensor
+    qpos_lower: torch.Tensor
+    qpos_upper: torch.Tensor
+    qvel_lower: torch.Tensor
+    qvel_upper: torch.Tensor
+
+    @property
+    def nq(self) -> int:
+        return self.mj_model.nq
+
+    @property
+    def nv(self) -> int:
+        return self.mj_model.nv
+
+    @property
+    def nu(self) -> int:
+        return int(self.actuators.numel())
+
+    @property
+    def n_sensors(self) -> int:
+        return int(self.sensor_sites.shape[0])
+
+    @property
+    def timestep(self) -> float:
+        """Physics step, s."""
+        return float(self.mj_model.opt.timestep)
+
+    @property
+    def action_time_step(self) -> float:
+        return self.spec.action.time_step
+
+    @property
+    def control_substeps(self) -> int:
+        return self.spec.action.control_substeps
+
+    @property
+    def control_steps(self) -> int:
+        """Updates of the position reference per base action step."""
+        return round(self.action_time_step / (self.timestep * self.control_substeps))
+
+    @property
+    def physics_steps_per_action(self) -> int:
+        return self.control_steps * self.control_substeps
+
+    @property
+    def horizon(self) -> int:
+        return self.spec.horizon
+
+
+def envs_dir() -> Path:
+    """Folder holding one sub-folder per task: ``$JACTA_ENVS`` or the repository's ``envs/``."""
+    return Path(os.environ.get(ENVS_DIR_VARIABLE, _REPO_ENVS))
+
+
+def available_tasks() -> list[str]:
+    root = envs_dir()
+    if not root.is_dir():
+        return []
+    return sorted(p.name for p in root.iterdir() if (p / "task.yaml").is_file())
+
+
+def load_task(name: str) -> Task:
+    """Load and validate ``envs/<name>/task.yaml`` and its MJCF model."""
+    folder = envs_dir() / name
+    yaml_path = folder / "task.yaml"
+    if not yaml_path.is_file():
+        known = ", ".join(available_tasks()) or "none"
+        raise ValueError(f"unknown task {name!r}: no {yaml_path} (available tasks: {known})")
+    source = str(yaml_path)
+    spec = parse(TaskSpec, read_yaml_mapping(yaml_path), source)
+    model_path = folder / spec.model
+    if not model_path.is_file():
+        raise ConfigError(source, "model", f"MJCF file {model_path} does not exist")
+    try:
+        mj_model = mujoco.MjModel.from_xml_path(str(model_path))
+    except ValueError as err:
+        raise ConfigError(str(model_path), "", f"malformed MJCF: {err}") from err
+    return _build_task(name, folder, spec, mj_model, source)
+
+
+def _build_task(name: str, folder: Path, spec: TaskSpec, m: mujoco.MjModel, source: str) -> Task:
+    layout = JointLayout.from_model(m)
+    joint_ids = {}
+    for group in ("robot_joints", "object_joints"):
+        for i, jname in enumerate(getattr(spec, group)):
+            jid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, jname)
+            if jid < 0:
+                raise ConfigError(source, f"{group}[{i}]", f"no joint named {jname!r} in the model")
+            if jid in joint_ids:
+                raise ConfigError(source, f"{group}[{i}]", f"joint {jname!r} is listed twice")
+            joint_ids[jid] = group
+    unlisted = [m.joint(j).name for j in range(m.njnt) if j not in joint_ids]
+    if unlisted:
+        raise ConfigError(source, "object_joints", f"joints {unlisted} are neither robot nor object joints")
+
+    robot_ids = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n) for n in spec.robot_joints]
+    object_ids = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n) for n in spec.object_joints]
+    actuators = []
+    for i, jid in enumerate(robot_ids):
+        key = f"robot_joints[{i}]"
+        if int(m.jnt_type[jid]) not in (int(mujoco.mjtJoint.mjJNT_SLIDE), int(mujoco.mjtJoint.mjJNT_HINGE)):
+            raise ConfigError(source, key, "robot joints must be slide or hinge joints")
+        found = [
+            a
+            for a in range(m.nu)
+            if int(m.actuator_trntype[a]) == int(mujoco.mjtTrn.mjTRN_JOINT) and m.actuator_trnid[a, 0] == jid
+        ]
+        if len(found) != 1:
+            raise ConfigError(source, key, f"joint {spec.robot_joints[i]!r} needs exactly one actuator")
+        a = found[0]
+        if not m.actuator_ctrllimited[a]:
+            raise ConfigError(source, key, f"actuator {m.actuator(a).name!r} must set ctrlrange")
+        actuators.append(a)
+    if m.nu != len(actuators):
+        raise ConfigError(source, "robot_joints", f"model has {m.nu} actuators, task lists {len(actuators)}")
+
+    robot_dofs = np.concatenate([layout.dofs_of(j) for j in robot_ids])
+    object_qpos = np.concatenate([layout.qpos_of(j) for j in object_ids])
+    object_dofs = np.concatenate([layout.dofs_of(j) for j in object_ids])
+
+    def vector(values: list[float], length: int, key: str) -> torch.Tensor:
+        if len(values) != length:
+            raise ConfigError(source, key, f"expected {length} values, got {len(values)}")
+        if not all(math.isfinite(v) for v in values):
+            raise ConfigError(source, key, "values must be finite")
+        return torch.tensor(values, dtype=torch.float32)
+
+    nu, nq, nv = len(actuators), m.nq, m.nv
+    weights = torch.zeros(2 * nv)
+    dw = spec.distance_weights
+    nr, no = robot_dofs.size, object_dofs.size
+    weights[torch.from_numpy(robot_dofs)] = vector(dw.robot_position, nr, "distance_weights.robot_position")
+    weights[nv + torch.from_numpy(robot_dofs)] = vector(dw.robot_velocity, nr, "distance_weights.robot_velocity")
+    weights[torch.from_numpy(object_dofs)] = vector(dw.object_position, no, "distance_weights.object_position")
+    weights[nv + torch.from_numpy(object_dofs)] = vector(
+        dw.object_velocity, no, "distance_weights.object_velocity"
+    )
+    if (weights < 0).any():
+        raise ConfigError(source, "distance_weights", "weights must be non-negative")
+
+    sites = []
+    for i, sensor in enumerate(spec.proximity.sensors):
+        pair = []
+        for role in ("robot_site", "object_site"):
+            sname = getattr(sensor, role)
+            sid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, sname)
+            if sid < 0:
+                raise ConfigError(source, f"proximity.sensors[{i}].{role}", f"no site named {sname!r} in the model")
+            pair.append(sid)
+        sites.append(pair)
+
+    act = spec.action
+    if act.time_step <= 0 or act.control_substeps < 1:
+        raise ConfigError(source, "action", "time_step must be > 0 and control_substeps >= 1")
+    ratio = act.time_step / (m.opt.timestep * act.control_substeps)
+    if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
+        raise ConfigError(
+            source,
+            "action.time_step",
+            f"{act.time_step} s is not a whole multiple of timestep {m.opt.timestep} x control_substeps "
+            f"{act.control_substeps}",
+        )
+    magnitude = vector(act.magnitude, nu, "action.magnitude")
+    if (magnitude <= 0).any():
+        raise ConfigError(source, "action.magnitude", "magnitudes must be positive")
+    if len(spec.planner.action_distribution) != 4 or min(spec.planner.action_distribution) < 0:
+        raise ConfigError(source, "planner.action_distribution", "expected 4 non-negative weights")
+    if sum(spec.planner.action_distribution) <= 0:
+        raise ConfigError(source, "planner.action_distribution", "weights must not all be zero")
+    if spec.horizon < 1:
+        raise ConfigError(source, "horizon", "must be >= 1")
+
+    bounds = spec.state_bounds
+    qpos_lower = vector(bounds.qpos_lower, nq, "state_bounds.qpos_lower")
+    qpos_upper = vector(bounds.qpos_upper, nq, "state_bounds.qpos_upper")
+    qvel_lower = vector(bounds.qvel_lower, nv, "state_bounds.qvel_lower")
+    qvel_upper = vector(bounds.qvel_upper, nv, "state_bounds.qvel_upper")
+    if (qpos_lower > qpos_upper).any() or (qvel_lower > qvel_upper).any():
+        raise ConfigError(source, "state_bounds", "a lower bound exceeds its upper bound")
+
+    ctrl_range = torch.tensor(m.actuator_ctrlrange[actuators], dtype=torch.float32).reshape(nu, 2)
+    return Task(
+        name=name,
+        folder=folder,
+        spec=spec,
+        mj_model=m,
+        layout=layout,
+        robot_qpos=torch.tensor([layout.qpos_of(j)[0] for j in robot_ids], dtype=torch.long),
+        robot_dofs=torch.from_numpy(robot_dofs).long(),
+        object_qpos=torch.from_numpy(object_qpos).long(),
+        object_dofs=torch.from_numpy(object_dofs).long(),
+        actuators=torch.tensor(actuators, dtype=torch.long),
+        ctrl_lower=ctrl_range[:, 0].contiguous(),
+        ctrl_upper=ctrl_range[:, 1].contiguous(),
+        action_magnitude=magnitude,
+        distance_weights=weights,
+        sensor_sites=torch.tensor(sites, dtype=torch.long).reshape(-1, 2),
+        start_qpos=vector(spec.start.qpos, nq, "start.qpos"),
+        start_qvel=vector(spec.start.qvel, nv, "start.qvel"),
+        goal_qpos=vector(spec.goal.qpos, nq, "goal.qpos"),
+        goal_qvel=vector(spec.goal.qvel, nv, "goal.qvel"),
+        qpos_lower=qpos_lower,
+        qpos_upper=qpos_upper,
+        qvel_lower=qvel_lower,
+        qvel_upper=qvel_upper,
+    )

@@ -1,0 +1,31 @@
+"""Shared fixtures: tasks and simulators are built once per session (kernel compilation is the slow part)."""
+
+from __future__ import annotations
+
+import functools
+
+import pytest
+import torch
+import warp as wp
+
+from jacta_warp.sim import BatchedSim
+from jacta_warp.task import Task, load_task
+
+wp.config.quiet = True
+
+PLANAR_TASKS = ["box_push", "box_push_2d", "planar_hand", "floating_hand"]
+
+
+@functools.cache
+def cached_task(name: str) -> Task:
+    return load_task(name)
+
+
+@functools.cache
+def cached_sim(name: str, nworld: int) -> BatchedSim:
+    return BatchedSim(cached_task(name), nworld, "cpu")
+
+
+@pytest.fixture(autouse=True)
+def _seed() -> None:
+    torch.manual_seed(0)

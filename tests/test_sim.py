@@ -1,0 +1,171 @@
+"""BatchedSim against plain MuJoCo (float64), per-world independence, mixed k, invalid worlds."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+from conftest import PLANAR_TASKS, cached_sim, cached_task
+
+from jacta_warp.reference import MujocoActionStep
+from jacta_warp.sim import BatchedSim
+
+NWORLD = 6
+
+# Tolerances of float32 MuJoCo Warp against float64 MuJoCo after 40-240 physics steps, for motions
+# without contact-making impacts (resting and sustained pushing contact included). Measured errors
+# are 1e-8..4e-7 (qpos) and 1e-7..3e-6 (qvel); the bounds leave two orders of margin for other CPUs.
+QPOS_TOL = 1e-5
+QVEL_TOL = 1e-4
+
+
+def scenario(name: str, n: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Start states, actions and k with contact but no impacts: pushing, or fingers opening."""
+    task = cached_task(name)
+    sim = cached_sim(name, n)
+    state = sim.default_state(n)
+    mag = task.action_magnitude
+    if name == "box_push":
+        state["qpos"][:, 0] = 0.28  # 2 cm behind the box: it is pushed during the action
+        state["setpoint"][:, 0] = 0.28
+        action = mag * (0.5 + 0.5 * torch.rand(n, 1))
+    elif name == "box_push_2d":
+        state["qpos"][:, :2] = torch.tensor([0.28, 0.0])  # behind the box, pushing along +x
+        state["setpoint"][:] = torch.tensor([0.28, 0.0])
+        action = mag * torch.stack((0.5 + 0.5 * torch.rand(n), 0.2 * (torch.rand(n) - 0.5)), dim=1)
+    else:  # hands: fingers open away from the resting box
+        action = -mag * torch.rand(n, task.nu) * 0.7
+        if name == "floating_hand":
+            action[:, :2] = mag[:2] * (torch.rand(n, 2) - 0.5)
+    k = torch.arange(n, dtype=torch.int32) % 3 + 1
+    return state, action, k
+
+
+def mujoco_end_state(name: str, state, action, k) -> tuple[np.ndarray, np.ndarray]:
+    """Plain-MuJoCo float64 end states, one group of equal k at a time."""
+    ref = MujocoActionStep(cached_task(name))
+    qpos = np.zeros(tuple(state["qpos"].shape))
+    qvel = np.zeros(tuple(state["qvel"].shape))
+    as64 = {key: state[key].double().numpy() for key in ("qpos", "qvel", "act", "setpoint")}
+    for kk in torch.unique(k).tolist():
+        idx = (k == kk).numpy()
+        q, v, _ = ref(*(as64[key][idx] for key in ("qpos", "qvel", "act", "setpoint")), action.double().numpy()[idx], kk)
+        qpos[idx], qvel[idx] = q, v
+    ref.close()
+    return qpos, qvel
+
+
+@pytest.mark.parametrize("name", PLANAR_TASKS)
+def test_rollout_matches_mujoco_float64(name: str) -> None:
+    state, action, k = scenario(name, NWORLD)
+    out = cached_sim(name, NWORLD).rollout(state, action, k)
+    qpos, qvel = mujoco_end_state(name, state, action, k)
+    assert out["valid"].all()
+    np.testing.assert_allclose(out["qpos"].numpy(), qpos, atol=QPOS_TOL, rtol=0)
+    np.testing.assert_allclose(out["qvel"].numpy(), qvel, atol=QVEL_TOL, rtol=0)
+    assert (np.abs(qpos - state["qpos"].numpy()).max()) > 0.01, "scenario must actually move"
+
+
+def test_box_is_pushed_not_pulled() -> None:
+    state, action, k = scenario("box_push", NWORLD)
+    out = cached_sim("box_push", NWORLD).rollout(state, action, k)
+    assert (out["qpos"][:, 1] > 0.5 + 1e-3).all()
+    state["qpos"][:, 0] = 0.28
+    back = cached_sim("box_push", NWORLD).rollout(state, -action, k)
+    torch.testing.assert_close(back["qpos"][:, 1], torch.full((NWORLD,), 0.5), atol=1e-6, rtol=0)
+
+
+def test_setpoint_and_recorded_steps_follow_first_order_hold() -> None:
+    state, action, k = scenario("box_push", NWORLD)
+    out = cached_sim("box_push", NWORLD).rollout(state, action, k, record_steps=True)
+    target = state["qpos"][:, :1] + action
+    torch.testing.assert_close(out["setpoint"], target)
+    steps = out["steps"]
+    for w in range(NWORLD):
+        kw = int(k[w])
+        alphas = torch.arange(1, kw + 1) / kw
+        expected = state["setpoint"][w] + alphas[:, None] * (target[w] - state["setpoint"][w])
+        torch.testing.assert_close(steps["setpoint"][w, :kw], expected)
+        torch.testing.assert_close(steps["qpos"][w, kw - 1], out["qpos"][w])
+    # the recorded intermediate states agree with MuJoCo stopped at the same physics step
+    task = cached_task("box_push")
+    ref = MujocoActionStep(task)
+    w = int(torch.nonzero(k == 3)[0])
+    s64 = {key: state[key][w : w + 1].double().numpy() for key in ("qpos", "qvel", "act", "setpoint")}
+    q_all, _, _ = ref(s64["qpos"], s64["qvel"], s64["act"], s64["setpoint"], action[w : w + 1].double().numpy(), 3, all_steps=True)
+    every = task.physics_steps_per_action
+    np.testing.assert_allclose(steps["qpos"][w].numpy(), q_all[0, every - 1 :: every], atol=QPOS_TOL)
+    ref.close()
+
+
+def test_world_does_not_depend_on_other_worlds() -> None:
+    sim = cached_sim("planar_hand", NWORLD)
+    state, action, k = scenario("planar_hand", NWORLD)
+    first = sim.rollout(state, action, k)
+    other_state, other_action = state.clone(), action.clone()
+    other_action[1:] = (torch.rand(NWORLD - 1, 4) * 2 - 1) * cached_task("planar_hand").action_magnitude
+    other_state["qpos"][1:, :4] += 0.3 * torch.rand(NWORLD - 1, 4)
+    k_other = k.clone()
+    k_other[1:] = 3
+    second = sim.rollout(other_state, other_action, k_other)
+    torch.testing.assert_close(second["qpos"][0], first["qpos"][0], atol=1e-6, rtol=0)
+    torch.testing.assert_close(second["qvel"][0], first["qvel"][0], atol=1e-5, rtol=0)
+
+
+def test_mixed_k_equals_uniform_k() -> None:
+    sim = cached_sim("box_push_2d", NWORLD)
+    state, action, k = scenario("box_push_2d", NWORLD)
+    mixed = sim.rollout(state, action, k)
+    for kk in (1, 2, 3):
+        uniform = sim.rollout(state, action, kk)
+        idx = k == kk
+        torch.testing.assert_close(mixed["qpos"][idx], uniform["qpos"][idx], atol=1e-6, rtol=0)
+
+
+@pytest.mark.parametrize("poison", ["nan_qvel", "huge_qvel", "nan_action"])
+def test_invalid_world_is_flagged_and_does_not_poison_others(poison: str) -> None:
+    sim = cached_sim("planar_hand", NWORLD)
+    state, action, k = scenario("planar_hand", NWORLD)
+    clean = sim.rollout(state, action, k)
+    bad = 2
+    if poison == "nan_qvel":
+        state["qvel"][bad, 5] = float("nan")
+    elif poison == "huge_qvel":
+        state["qvel"][bad, 6] = 1e4
+    else:
+        action[bad, 0] = float("nan")
+    out = sim.rollout(state, action, k)
+    assert not out["valid"][bad]
+    others = torch.arange(NWORLD) != bad
+    assert out["valid"][others].all()
+    torch.testing.assert_close(out["qpos"][others], clean["qpos"][others], atol=1e-6, rtol=0)
+    assert torch.isfinite(sim.qpos).all() and torch.isfinite(sim.qvel).all(), "invalid worlds are reset"
+
+
+def test_contact_capacity_overflow_is_flagged() -> None:
+    task = cached_task("box_push")
+    sim = BatchedSim(task, 2, "cpu", nconmax=1, njmax=2)
+    state, action, k = scenario("box_push", 2)
+    out = sim.rollout(state, action, 3)
+    assert not out["valid"].any()
+
+
+def test_bad_shapes_are_clear_errors() -> None:
+    sim = cached_sim("box_push", NWORLD)
+    state, action, _ = scenario("box_push", NWORLD)
+    with pytest.raises(ValueError, match="action has shape"):
+        sim.rollout(state, action[:3], 1)
+    with pytest.raises(ValueError, match="k must lie in"):
+        sim.rollout(state, action, 4)
+    with pytest.raises(ValueError, match=r"state\['qpos'\] has shape"):
+        sim.rollout(state[:2], action, 1)
+
+
+def test_get_and_set_subsets_of_worlds() -> None:
+    sim = BatchedSim(cached_task("box_push"), 4, "cpu")
+    part = sim.get_state(torch.tensor([1, 3]))
+    part["qpos"][:, 1] = torch.tensor([0.9, 1.1])
+    sim.set_state(part, torch.tensor([1, 3]))
+    torch.testing.assert_close(sim.qpos[:, 1], torch.tensor([0.5, 0.9, 0.5, 1.1]))
+    mask = torch.tensor([True, False, False, True])
+    torch.testing.assert_close(sim.get_state(mask)["qpos"][:, 1], torch.tensor([0.5, 1.1]))
