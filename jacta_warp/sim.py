@@ -35,9 +35,7 @@ from tensordict import TensorDict
 
 from jacta_warp.task import Task
 
-_CAPACITY_OVERFLOW = int(mjw.OverflowType.ALL) & ~int(
-    mjw.OverflowType.ITERATIONS | mjw.OverflowType.LS_ITERATIONS
-)
+_CAPACITY_OVERFLOW = int(mjw.OverflowType.ALL) & ~int(mjw.OverflowType.ITERATIONS | mjw.OverflowType.LS_ITERATIONS)
 """Overflow bits that mean lost contacts or constraints (solver iteration limits are not errors)."""
 
 
@@ -174,6 +172,21 @@ def resolve_device(device: str | torch.device | None) -> torch.device:
     return device
 
 
+def start_state(task: Task, n: int, device: str | torch.device = "cpu") -> TensorDict:
+    """The task's start state repeated ``n`` times, TensorDict [n]; setpoint = robot joint positions."""
+    qpos = task.start_qpos.to(device).expand(n, -1).clone()
+    return TensorDict(
+        {
+            "qpos": qpos,
+            "qvel": task.start_qvel.to(device).expand(n, -1).clone(),
+            "act": torch.zeros(n, task.mj_model.na, device=device),
+            "setpoint": qpos[:, task.robot_qpos.to(device)].clone(),
+        },
+        batch_size=[n],
+        device=device,
+    )
+
+
 class BatchedSim:
     """``nworld`` MuJoCo Warp worlds of one task on one device.
 
@@ -252,9 +265,7 @@ class BatchedSim:
         self._steps_sensor = buffer(nworld, kcap, ns)
         self._steps_valid = buffer(nworld, kcap, dtype=int)
         self._actuators = wp.array(task.actuators.int().numpy(), dtype=int, device=self._wp_device)
-        self._sensor_sites = wp.array(
-            task.sensor_sites.int().numpy().reshape(ns, 2), dtype=int, device=self._wp_device
-        )
+        self._sensor_sites = wp.array(task.sensor_sites.int().numpy().reshape(ns, 2), dtype=int, device=self._wp_device)
         self._graph = None
 
         t = wp.to_torch
@@ -279,19 +290,8 @@ class BatchedSim:
 
     # ------------------------------------------------------------------------- state access
     def default_state(self, n: int | None = None) -> TensorDict:
-        """The task's start state repeated ``n`` (default nworld) times, setpoint = robot qpos."""
-        n = self.nworld if n is None else n
-        qpos = self.task.start_qpos.to(self.device).expand(n, -1).clone()
-        return TensorDict(
-            {
-                "qpos": qpos,
-                "qvel": self.task.start_qvel.to(self.device).expand(n, -1).clone(),
-                "act": torch.zeros(n, self.task.mj_model.na, device=self.device),
-                "setpoint": qpos[:, self._robot_qpos].clone(),
-            },
-            batch_size=[n],
-            device=self.device,
-        )
+        """The task's start state repeated ``n`` (default nworld) times."""
+        return start_state(self.task, self.nworld if n is None else n, self.device)
 
     def reset(self) -> None:
         """Put every world at the task's start state."""

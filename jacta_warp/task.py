@@ -284,9 +284,7 @@ def _build_task(name: str, folder: Path, spec: TaskSpec, m: mujoco.MjModel, sour
     weights[torch.from_numpy(robot_dofs)] = vector(dw.robot_position, nr, "distance_weights.robot_position")
     weights[nv + torch.from_numpy(robot_dofs)] = vector(dw.robot_velocity, nr, "distance_weights.robot_velocity")
     weights[torch.from_numpy(object_dofs)] = vector(dw.object_position, no, "distance_weights.object_position")
-    weights[nv + torch.from_numpy(object_dofs)] = vector(
-        dw.object_velocity, no, "distance_weights.object_velocity"
-    )
+    weights[nv + torch.from_numpy(object_dofs)] = vector(dw.object_velocity, no, "distance_weights.object_velocity")
     if (weights < 0).any():
         raise ConfigError(source, "distance_weights", "weights must be non-negative")
 

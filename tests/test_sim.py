@@ -49,7 +49,9 @@ def mujoco_end_state(name: str, state, action, k) -> tuple[np.ndarray, np.ndarra
     as64 = {key: state[key].double().numpy() for key in ("qpos", "qvel", "act", "setpoint")}
     for kk in torch.unique(k).tolist():
         idx = (k == kk).numpy()
-        q, v, _ = ref(*(as64[key][idx] for key in ("qpos", "qvel", "act", "setpoint")), action.double().numpy()[idx], kk)
+        q, v, _ = ref(
+            *(as64[key][idx] for key in ("qpos", "qvel", "act", "setpoint")), action.double().numpy()[idx], kk
+        )
         qpos[idx], qvel[idx] = q, v
     ref.close()
     return qpos, qvel
@@ -92,7 +94,9 @@ def test_setpoint_and_recorded_steps_follow_first_order_hold() -> None:
     ref = MujocoActionStep(task)
     w = int(torch.nonzero(k == 3)[0])
     s64 = {key: state[key][w : w + 1].double().numpy() for key in ("qpos", "qvel", "act", "setpoint")}
-    q_all, _, _ = ref(s64["qpos"], s64["qvel"], s64["act"], s64["setpoint"], action[w : w + 1].double().numpy(), 3, all_steps=True)
+    q_all, _, _ = ref(
+        s64["qpos"], s64["qvel"], s64["act"], s64["setpoint"], action[w : w + 1].double().numpy(), 3, all_steps=True
+    )
     every = task.physics_steps_per_action
     np.testing.assert_allclose(steps["qpos"][w].numpy(), q_all[0, every - 1 :: every], atol=QPOS_TOL)
     ref.close()
@@ -145,7 +149,7 @@ def test_invalid_world_is_flagged_and_does_not_poison_others(poison: str) -> Non
 def test_contact_capacity_overflow_is_flagged() -> None:
     task = cached_task("box_push")
     sim = BatchedSim(task, 2, "cpu", nconmax=1, njmax=2)
-    state, action, k = scenario("box_push", 2)
+    state, action, _ = scenario("box_push", 2)
     out = sim.rollout(state, action, 3)
     assert not out["valid"].any()
 

@@ -1,0 +1,135 @@
+"""Action-step Jacobians from perturbation worlds against float64 MuJoCo finite differences."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+import torch
+import yaml
+from conftest import cached_task
+
+from jacta_warp.jacobian import DEFAULT_EPS, control_jacobian, expand_for_jacobian, worlds_per_node
+from jacta_warp.reference import MujocoActionStep, one_step_transition
+from jacta_warp.sim import BatchedSim, start_state
+from jacta_warp.state import state_difference
+from jacta_warp.task import Task, load_task
+
+# Relative error bound (max |ΔB| / max |B|) of float32 MuJoCo Warp against float64 MuJoCo with the
+# same eps, over a whole 0.4 s action (40-80 physics steps). Rounding in float32 is ~1e-7 |s| / eps
+# per entry, amplified by the dynamics; measured 4e-5 to 3.3e-4 across the four planar tasks.
+REL_TOL = 2e-3
+
+
+def nodes(name: str, n: int):
+    task = cached_task(name)
+    state = start_state(task, n)
+    if name == "box_push":
+        state["qpos"][:, 0] = 0.3  # pusher touching the box
+        state["setpoint"][:, 0] = 0.3
+        action = torch.full((n, 1), 0.2) + 0.05 * torch.rand(n, 1)
+    elif name == "box_push_2d":
+        state["qpos"][:, :2] = torch.tensor([0.3, 0.0])
+        state["setpoint"][:] = torch.tensor([0.3, 0.0])
+        action = torch.stack((0.2 + 0.05 * torch.rand(n), 0.02 * (torch.rand(n) - 0.5)), dim=1)
+    else:  # free finger motion above a resting box
+        action = -task.action_magnitude * (0.2 + 0.3 * torch.rand(n, task.nu))
+    return task, state, action, torch.ones(n, dtype=torch.int32)
+
+
+def float64_jacobian(task: Task, state, action, eps: float, k: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """Forward differences of the plain-MuJoCo action step: B [N, 2nv, nu], dsensor [N, ns, nu]."""
+    ref = MujocoActionStep(task)
+    s = [state[key].double().numpy() for key in ("qpos", "qvel", "act", "setpoint")]
+    a = action.double().numpy()
+    base = ref(*s, a, k)
+    b = np.zeros((a.shape[0], 2 * task.nv, task.nu))
+    ds = np.zeros((a.shape[0], task.n_sensors, task.nu))
+    base_sensor = site_distances(task, base[0])
+    for i in range(task.nu):
+        ap = a.copy()
+        ap[:, i] += eps
+        q, v, _ = ref(*s, ap, k)
+        diff = state_difference(task.layout, *map(torch.from_numpy, (q, v, base[0], base[1])))
+        b[:, :, i] = diff.numpy() / eps
+        ds[:, :, i] = (site_distances(task, q) - base_sensor) / eps
+    ref.close()
+    return b, ds
+
+
+def site_distances(task: Task, qpos: np.ndarray) -> np.ndarray:
+    m, d = task.mj_model, mujoco.MjData(task.mj_model)
+    out = np.zeros((qpos.shape[0], task.n_sensors))
+    for w in range(qpos.shape[0]):
+        d.qpos[:] = qpos[w]
+        mujoco.mj_kinematics(m, d)
+        for s, (r, o) in enumerate(task.sensor_sites.tolist()):
+            out[w, s] = np.linalg.norm(d.site_xpos[r] - d.site_xpos[o])
+    return out
+
+
+@pytest.mark.parametrize("name", ["box_push", "box_push_2d", "planar_hand", "floating_hand"])
+def test_action_step_jacobian_matches_float64_finite_difference(name: str) -> None:
+    n = 2
+    task, state, action, k = nodes(name, n)
+    sim = BatchedSim(task, n * worlds_per_node(task.nu, False), "cpu")
+    jac = control_jacobian(sim, state, action, k)
+    b64, ds64 = float64_jacobian(task, state, action, DEFAULT_EPS)
+    assert jac["valid"].all()
+    scale = np.abs(b64).max()
+    assert scale > 0.1, "the action must move the state"
+    assert np.abs(jac["B"].numpy() - b64).max() <= REL_TOL * scale
+    ds_scale = max(np.abs(ds64).max(), 1e-3)
+    assert np.abs(jac["dsensor"].numpy() - ds64).max() <= REL_TOL * ds_scale + 1e-3
+
+
+def test_centred_jacobian_agrees_with_forward_on_smooth_motion() -> None:
+    task, state, action, k = nodes("planar_hand", 1)
+    forward = control_jacobian(BatchedSim(task, 1 + task.nu, "cpu"), state, action, k)
+    centred = control_jacobian(BatchedSim(task, 1 + 2 * task.nu, "cpu"), state, action, k, centred=True)
+    scale = forward["B"].abs().max()
+    assert (forward["B"] - centred["B"]).abs().max() <= 5e-3 * scale
+
+
+def test_one_physics_step_matches_mjd_transition_fd(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """With Δt_a equal to the physics step, B is mjd_transitionFD's ∂x_next/∂ctrl."""
+    source = load_task("box_push").folder
+    folder = tmp_path / "box_push_one_step"
+    shutil.copytree(source, folder)
+    spec = yaml.safe_load((folder / "task.yaml").read_text())
+    spec["action"]["time_step"] = 0.01
+    (folder / "task.yaml").write_text(yaml.safe_dump(spec))
+    monkeypatch.setenv("JACTA_ENVS", str(tmp_path))
+    task = load_task("box_push_one_step")
+    assert task.physics_steps_per_action == 1
+    state = start_state(task, 1)
+    state["qpos"][:, 0] = 0.3
+    state["setpoint"][:, 0] = 0.3
+    action = torch.tensor([[0.1]])
+    eps = 1e-2  # one step moves q by only dt² kp eps / m: a larger eps keeps float32 rounding small
+    jac = control_jacobian(BatchedSim(task, 2, "cpu"), state, action, torch.ones(1, dtype=torch.int32), eps=eps)
+    d = mujoco.MjData(task.mj_model)
+    d.qpos[:] = state["qpos"][0].double().numpy()
+    d.ctrl[:] = (state["qpos"][0, :1] + action[0]).double().numpy()
+    _, b = one_step_transition(task, d, eps=1e-6, centred=True)
+    b_ref = b[: 2 * task.nv, task.actuators.numpy()]
+    np.testing.assert_allclose(jac["B"][0].numpy(), b_ref, atol=2e-3 * np.abs(b_ref).max())
+
+
+def test_expand_for_jacobian_layout() -> None:
+    task = cached_task("box_push_2d")
+    state = start_state(task, 3)
+    action = torch.arange(6.0).reshape(3, 2)
+    states, actions, ks = expand_for_jacobian(state, action, torch.tensor([1, 2, 3]), eps=0.5, centred=True)
+    assert states.batch_size == torch.Size([15]) and ks.tolist() == [1] * 5 + [2] * 5 + [3] * 5
+    expected_node1 = torch.tensor([[2.0, 3.0], [2.5, 3.0], [2.0, 3.5], [1.5, 3.0], [2.0, 2.5]])
+    torch.testing.assert_close(actions[5:10], expected_node1)
+
+
+def test_wrong_world_count_is_a_clear_error() -> None:
+    task, state, action, k = nodes("box_push", 2)
+    with pytest.raises(ValueError, match="needs 4 worlds"):
+        control_jacobian(BatchedSim(task, 3, "cpu"), state, action, k)
