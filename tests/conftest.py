@@ -22,8 +22,21 @@ def cached_task(name: str) -> Task:
 
 
 @functools.cache
-def cached_sim(name: str, nworld: int) -> BatchedSim:
-    return BatchedSim(cached_task(name), nworld, "cpu")
+def cached_sim(name: str, nworld: int, device: str = "cpu") -> BatchedSim:
+    return BatchedSim(cached_task(name), nworld, device)
+
+
+DEVICES = ["cpu", pytest.param("cuda", marks=pytest.mark.gpu)]
+"""Parametrisation for tests that must hold on both devices: the GPU computes what the CPU computes."""
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    if torch.cuda.is_available():
+        return
+    skip = pytest.mark.skip(reason="needs a CUDA device")
+    for item in items:
+        if "gpu" in item.keywords:
+            item.add_marker(skip)
 
 
 @pytest.fixture(autouse=True)

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import torch
 import yaml
-from conftest import cached_task
+from conftest import DEVICES, cached_task
 
 from jacta_warp.jacobian import DEFAULT_EPS, control_jacobian, expand_for_jacobian, worlds_per_node
 from jacta_warp.reference import MujocoActionStep, one_step_transition
@@ -71,12 +71,13 @@ def site_distances(task: Task, qpos: np.ndarray) -> np.ndarray:
     return out
 
 
+@pytest.mark.parametrize("device", DEVICES)
 @pytest.mark.parametrize("name", ["box_push", "box_push_2d", "planar_hand", "floating_hand"])
-def test_action_step_jacobian_matches_float64_finite_difference(name: str) -> None:
+def test_action_step_jacobian_matches_float64_finite_difference(name: str, device: str) -> None:
     n = 2
     task, state, action, k = nodes(name, n)
-    sim = BatchedSim(task, n * worlds_per_node(task.nu, False), "cpu")
-    jac = control_jacobian(sim, state, action, k)
+    sim = BatchedSim(task, n * worlds_per_node(task.nu, False), device)
+    jac = control_jacobian(sim, state.to(sim.device), action.to(sim.device), k.to(sim.device)).cpu()
     b64, ds64 = float64_jacobian(task, state, action, DEFAULT_EPS)
     assert jac["valid"].all()
     scale = np.abs(b64).max()

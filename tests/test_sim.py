@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
-from conftest import PLANAR_TASKS, cached_sim, cached_task
+from conftest import DEVICES, PLANAR_TASKS, cached_sim, cached_task
 
 from jacta_warp.reference import MujocoActionStep
-from jacta_warp.sim import BatchedSim
+from jacta_warp.sim import BatchedSim, start_state
 
 NWORLD = 6
 
@@ -22,8 +22,7 @@ QVEL_TOL = 1e-4
 def scenario(name: str, n: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """Start states, actions and k with contact but no impacts: pushing, or fingers opening."""
     task = cached_task(name)
-    sim = cached_sim(name, n)
-    state = sim.default_state(n)
+    state = start_state(task, n)
     mag = task.action_magnitude
     if name == "box_push":
         state["qpos"][:, 0] = 0.28  # 2 cm behind the box: it is pushed during the action
@@ -57,10 +56,12 @@ def mujoco_end_state(name: str, state, action, k) -> tuple[np.ndarray, np.ndarra
     return qpos, qvel
 
 
+@pytest.mark.parametrize("device", DEVICES)
 @pytest.mark.parametrize("name", PLANAR_TASKS)
-def test_rollout_matches_mujoco_float64(name: str) -> None:
+def test_rollout_matches_mujoco_float64(name: str, device: str) -> None:
     state, action, k = scenario(name, NWORLD)
-    out = cached_sim(name, NWORLD).rollout(state, action, k)
+    sim = cached_sim(name, NWORLD, device)
+    out = sim.rollout(state.to(sim.device), action.to(sim.device), k.to(sim.device)).cpu()
     qpos, qvel = mujoco_end_state(name, state, action, k)
     assert out["valid"].all()
     np.testing.assert_allclose(out["qpos"].numpy(), qpos, atol=QPOS_TOL, rtol=0)

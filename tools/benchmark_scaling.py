@@ -1,0 +1,402 @@
+"""Scaling benchmark: throughput versus the number of parallel worlds, against plain MuJoCo.
+
+Sections (``--sections``, comma separated):
+  sim       action steps/s and physics steps/s of ``BatchedSim.rollout`` versus nworld, next to the raw
+            graph-captured ``mujoco_warp.step`` loop of the same length on the same worlds (the physics
+            ceiling), and the same action steps on plain MuJoCo (``mujoco.rollout`` on all cores).
+            Also GPU memory per world.
+  jacobian  exact action-step Jacobians/s (N·(1+nu) perturbation worlds in one rollout) versus N, next
+            to the reference's node-by-node one-step ``mjd_transitionFD`` + Σ AᵏB approximation on the
+            CPU, and that approximation's error against the exact float64 Jacobian.
+
+Every timing is a median over ``--repeats`` synchronised runs after ``--warmup`` runs. Results go to
+``<out>/scaling_<device>_<date>.json`` (device, date, versions, command) and a PNG plot beside it.
+
+    python tools/benchmark_scaling.py --device cpu --quick          # minutes on a laptop CPU
+    python tools/benchmark_scaling.py --device cuda                 # 1 .. 65536 worlds on a GPU
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import datetime as dt
+import json
+import os
+import platform
+import statistics
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import matplotlib
+import mujoco
+import mujoco_warp as mjw
+import numpy as np
+import tensordict
+import torch
+import torchrl
+import warp as wp
+from tensordict import TensorDict
+from tqdm import tqdm
+
+from jacta_warp.jacobian import expand_for_jacobian, jacobian_from_rollout, worlds_per_node
+from jacta_warp.reference import MujocoActionStep, chained_one_step_jacobian, one_step_transition
+from jacta_warp.sim import BatchedSim, resolve_device, start_state
+from jacta_warp.state import state_difference
+from jacta_warp.task import Task, load_task
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+
+TASKS = ["box_push", "box_push_2d", "planar_hand", "floating_hand"]
+GPU_NWORLDS = [1, 16, 256, 1024, 4096, 16384, 32768, 65536]
+CPU_NWORLDS = [1, 4, 16, 64]
+GPU_JACOBIAN_NODES = [1, 16, 256, 1024, 4096]
+CPU_JACOBIAN_NODES = [1, 4, 16]
+
+
+def synchronize(device: torch.device) -> None:
+    if device.type == "cuda":
+        torch.cuda.synchronize(device)
+        wp.synchronize_device(str(device))
+
+
+def median_seconds(fn: Callable[[], object], device: torch.device, repeats: int, warmup: int) -> float:
+    """Median wall time of ``fn`` over ``repeats`` synchronised calls after ``warmup`` calls."""
+    for _ in range(warmup):
+        fn()
+    synchronize(device)
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        synchronize(device)
+        times.append(time.perf_counter() - start)
+    return statistics.median(times)
+
+
+def random_actions(task: Task, n: int, device: torch.device, seed: int = 0) -> torch.Tensor:
+    gen = torch.Generator().manual_seed(seed)
+    return ((torch.rand(n, task.nu, generator=gen) * 2 - 1) * task.action_magnitude).to(device)
+
+
+def sample_nodes(task: Task, n: int, n_actions: int = 4, seed: int = 0) -> TensorDict:
+    """Search-like node states: the end of ``n_actions`` random actions from the start (plain MuJoCo)."""
+    ref = MujocoActionStep(task)
+    state = start_state(task, n)
+    arrays = [state[key].double().numpy() for key in ("qpos", "qvel", "act", "setpoint")]
+    for i in range(n_actions):
+        action = random_actions(task, n, torch.device("cpu"), seed=seed + i).double().numpy()
+        target = np.clip(
+            arrays[0][:, task.robot_qpos.numpy()] + action, task.ctrl_lower.numpy(), task.ctrl_upper.numpy()
+        )
+        qpos, qvel, act = ref(*arrays, action, 1)
+        arrays = [qpos, qvel, act, target]
+    ref.close()
+    for key, value in zip(("qpos", "qvel", "act", "setpoint"), arrays, strict=True):
+        state[key] = torch.from_numpy(value).float()
+    return state
+
+
+def gpu_memory_bytes(device: torch.device) -> int:
+    if device.type != "cuda":
+        return 0
+    synchronize(device)
+    return int(wp.get_mempool_used_mem_current(str(device))) + torch.cuda.memory_allocated(device)
+
+
+# ----------------------------------------------------------------------------- sim section
+def bench_sim_size(task: Task, nworld: int, device: torch.device, repeats: int, warmup: int) -> dict:
+    before = gpu_memory_bytes(device)
+    sim = BatchedSim(task, nworld, device)
+    state = sim.default_state()
+    action = random_actions(task, nworld, device)
+    sim.rollout(state, action, 1, k_max=1)  # compiles and captures
+    memory = gpu_memory_bytes(device) - before
+    n_phys = task.physics_steps_per_action
+
+    rollout_s = median_seconds(lambda: sim.rollout(state, action, 1, k_max=1), device, repeats, warmup)
+
+    # Raw physics ceiling: the same number of mjw.step calls on the same worlds, one captured graph.
+    with wp.ScopedDevice(str(device)):
+        sim.set_state(state)
+        stream = wp.Stream(str(device)) if device.type == "cuda" else None
+        with wp.ScopedStream(stream) if stream else contextlib.nullcontext():
+            with wp.ScopedCapture(stream=stream) as capture:
+                for _ in range(n_phys):
+                    mjw.step(sim.model, sim.data)
+        graph = capture.graph
+
+        def raw() -> None:
+            wp.capture_launch(graph, stream=stream)
+
+        raw_s = median_seconds(raw, device, repeats, warmup)
+    return {
+        "task": task.name,
+        "nworld": nworld,
+        "physics_steps_per_action": n_phys,
+        "rollout_action_steps_per_s": nworld / rollout_s,
+        "rollout_physics_steps_per_s": nworld * n_phys / rollout_s,
+        "raw_physics_steps_per_s": nworld * n_phys / raw_s,
+        "rollout_over_raw": raw_s / rollout_s,
+        "memory_bytes_per_world": memory / nworld if device.type == "cuda" else None,
+        "nconmax": sim.nconmax,
+        "njmax": sim.njmax,
+    }
+
+
+def bench_mujoco_baseline(task: Task, nbatch: int, nthread: int, repeats: int) -> dict:
+    """Plain MuJoCo action steps with ``mujoco.rollout`` on ``nthread`` threads (float64)."""
+    ref = MujocoActionStep(task, nthread=nthread)
+    s = start_state(task, nbatch)
+    args = [s[key].double().numpy() for key in ("qpos", "qvel", "act", "setpoint")]
+    action = random_actions(task, nbatch, torch.device("cpu")).double().numpy()
+    seconds = median_seconds(lambda: ref(*args, action, 1), torch.device("cpu"), repeats, 1)
+    ref.close()
+    return {
+        "task": task.name,
+        "nbatch": nbatch,
+        "nthread": nthread,
+        "action_steps_per_s": nbatch / seconds,
+        "action_steps_per_s_per_core": nbatch / seconds / max(nthread, 1),
+        "physics_steps_per_s": nbatch * task.physics_steps_per_action / seconds,
+    }
+
+
+# ----------------------------------------------------------------------------- jacobian section
+def bench_exact_jacobian(task: Task, n_nodes: int, device: torch.device, repeats: int, warmup: int) -> dict:
+    p = worlds_per_node(task.nu, centred=False)
+    sim = BatchedSim(task, n_nodes * p, device)
+    state = sample_nodes(task, n_nodes).to(device)
+    action = random_actions(task, n_nodes, device)
+    k = torch.ones(n_nodes, dtype=torch.int32, device=device)
+
+    def jacobian() -> torch.Tensor:
+        states, actions, ks = expand_for_jacobian(state, action, k)
+        return jacobian_from_rollout(task, sim.rollout(states, actions, ks, k_max=1), task.nu)["B"]
+
+    seconds = median_seconds(jacobian, device, repeats, warmup)
+    return {"task": task.name, "nodes": n_nodes, "worlds": n_nodes * p, "jacobians_per_s": n_nodes / seconds}
+
+
+def bench_reference_jacobian(task: Task, n_nodes: int, repeats: int) -> dict:
+    """Node by node on one CPU thread: mjd_transitionFD at the node, then the chained Σ AᵏB."""
+    d = mujoco.MjData(task.mj_model)
+    states = sample_nodes(task, n_nodes)
+
+    def all_nodes() -> None:
+        for i in range(n_nodes):
+            d.qpos[:] = states["qpos"][i].double().numpy()
+            d.qvel[:] = states["qvel"][i].double().numpy()
+            d.ctrl[task.actuators.numpy()] = states["setpoint"][i].double().numpy()
+            a, b = one_step_transition(task, d, eps=1e-6, centred=False)
+            chained_one_step_jacobian(task, a, b)
+
+    seconds = median_seconds(all_nodes, torch.device("cpu"), repeats, 1)
+    return {"task": task.name, "nodes": n_nodes, "jacobians_per_s": n_nodes / seconds}
+
+
+def approximation_error(task: Task, n_nodes: int = 32, eps: float = 1e-4) -> dict:
+    """Relative Frobenius error of the chained one-step Jacobian against the exact float64 one."""
+    states = sample_nodes(task, n_nodes)
+    ref = MujocoActionStep(task)
+    action = random_actions(task, n_nodes, torch.device("cpu"), seed=100)
+    s = [states[key].double().numpy() for key in ("qpos", "qvel", "act", "setpoint")]
+    a = action.double().numpy()
+    base = ref(*s, a, 1)
+    exact = np.zeros((n_nodes, 2 * task.nv, task.nu))
+    for i in range(task.nu):
+        ap = a.copy()
+        ap[:, i] += eps
+        q, v, _ = ref(*s, ap, 1)
+        diff = state_difference(task.layout, *map(torch.from_numpy, (q, v, base[0], base[1])))
+        exact[:, :, i] = diff.numpy() / eps
+    ref.close()
+    d = mujoco.MjData(task.mj_model)
+    errors = []
+    for n in range(n_nodes):
+        d.qpos[:], d.qvel[:] = s[0][n], s[1][n]
+        d.ctrl[task.actuators.numpy()] = s[3][n]
+        am, bm = one_step_transition(task, d, eps=1e-6, centred=True)
+        approx = chained_one_step_jacobian(task, am, bm)[: 2 * task.nv]
+        errors.append(np.linalg.norm(approx - exact[n]) / max(np.linalg.norm(exact[n]), 1e-12))
+    return {
+        "task": task.name,
+        "nodes": n_nodes,
+        "median_relative_error": float(np.median(errors)),
+        "p90_relative_error": float(np.percentile(errors, 90)),
+    }
+
+
+# ----------------------------------------------------------------------------- driver
+def versions() -> dict:
+    return {
+        "python": platform.python_version(),
+        "torch": torch.__version__,
+        "warp": wp.config.version,
+        "mujoco": mujoco.__version__,
+        "mujoco_warp": mjw.__version__,
+        "tensordict": tensordict.__version__,
+        "torchrl": torchrl.__version__,
+    }
+
+
+def device_name(device: torch.device) -> str:
+    if device.type == "cuda":
+        return torch.cuda.get_device_name(device)
+    return f"{platform.processor() or platform.machine()} ({os.cpu_count()} cores)"
+
+
+def plot(results: dict, path: Path) -> None:
+    sections = [s for s in ("sim", "jacobian") if results["sections"].get(s)]
+    fig, axes = plt.subplots(1, len(sections), figsize=(6.5 * len(sections), 4.5), squeeze=False)
+    colors = dict(zip(TASKS, plt.rcParams["axes.prop_cycle"].by_key()["color"], strict=False))
+    for ax, section in zip(axes[0], sections, strict=True):
+        data = results["sections"][section]
+        for task in dict.fromkeys(r["task"] for r in data["rows"]):
+            rows = [r for r in data["rows"] if r["task"] == task]
+            c = colors.get(task)
+            if section == "sim":
+                x = [r["nworld"] for r in rows]
+                ax.plot(x, [r["rollout_physics_steps_per_s"] for r in rows], "-o", color=c, label=f"{task} rollout")
+                ax.plot(x, [r["raw_physics_steps_per_s"] for r in rows], "--", color=c, alpha=0.6)
+                base = [b for b in data["mujoco_baseline"] if b["task"] == task]
+                if base:
+                    ax.axhline(base[0]["physics_steps_per_s"], color=c, linestyle=":", alpha=0.8)
+                ax.set_xlabel("worlds")
+                ax.set_ylabel("physics steps / s")
+                ax.set_title("rollout (solid), raw mjw.step (dashed), plain MuJoCo (dotted)")
+            else:
+                x = [r["nodes"] for r in rows]
+                ax.plot(x, [r["jacobians_per_s"] for r in rows], "-o", color=c, label=f"{task} exact")
+                ref = [b for b in data["reference"] if b["task"] == task]
+                if ref:
+                    ax.axhline(ref[0]["jacobians_per_s"], color=c, linestyle=":", alpha=0.8)
+                ax.set_xlabel("nodes")
+                ax.set_ylabel("Jacobians / s")
+                ax.set_title("exact action-step FD (solid), reference one-step (dotted)")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.suptitle(f"{results['device_name']} - {results['date']}")
+    fig.tight_layout()
+    tmp = path.with_suffix(".tmp.png")
+    fig.savefig(tmp, dpi=120)
+    plt.close(fig)
+    tmp.replace(path)
+
+
+def write_json(data: dict, path: Path) -> None:
+    tmp = path.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(data, indent=1))
+    tmp.replace(path)
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--sections", default="sim,jacobian", help="comma-separated: sim, jacobian")
+    parser.add_argument("--tasks", default=",".join(TASKS), help="comma-separated task names")
+    parser.add_argument("--device", default="auto", help="cpu, cuda or auto")
+    parser.add_argument("--nworlds", default=None, help="comma-separated world counts (default per device)")
+    parser.add_argument("--jacobian-nodes", default=None, help="comma-separated node counts (default per device)")
+    parser.add_argument("--baseline-threads", type=int, default=os.cpu_count(), help="threads of plain MuJoCo")
+    parser.add_argument("--baseline-batch", type=int, default=256, help="states per plain-MuJoCo rollout call")
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--warmup", type=int, default=2)
+    parser.add_argument("--quick", action="store_true", help="small sizes and 3 repeats, for a CPU smoke run")
+    parser.add_argument("--out", default="benchmarks/results", help="output folder")
+    parser.add_argument("--tag", default=None, help="file name tag (default: device type)")
+    return parser.parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> dict:
+    args = parse_args(argv)
+    device = resolve_device(args.device)
+    sections = [s.strip() for s in args.sections.split(",") if s.strip()]
+    unknown = set(sections) - {"sim", "jacobian"}
+    if unknown:
+        raise SystemExit(f"unknown sections {sorted(unknown)}; available: sim, jacobian")
+    tasks = [load_task(name.strip()) for name in args.tasks.split(",") if name.strip()]
+    gpu = device.type == "cuda"
+    nworlds = [int(x) for x in args.nworlds.split(",")] if args.nworlds else (GPU_NWORLDS if gpu else CPU_NWORLDS)
+    nodes = (
+        [int(x) for x in args.jacobian_nodes.split(",")]
+        if args.jacobian_nodes
+        else (GPU_JACOBIAN_NODES if gpu else CPU_JACOBIAN_NODES)
+    )
+    repeats, warmup = (3, 1) if args.quick else (args.repeats, args.warmup)
+    if args.quick and not args.nworlds:
+        nworlds = [1, 16]
+    if args.quick and not args.jacobian_nodes:
+        nodes = [1, 4]
+    now = dt.datetime.now(dt.UTC)
+    results = {
+        "device": str(device),
+        "device_name": device_name(device),
+        "date": now.isoformat(timespec="seconds"),
+        "command": " ".join([Path(sys.argv[0]).name, *(argv if argv is not None else sys.argv[1:])]),
+        "cpu_count": os.cpu_count(),
+        "versions": versions(),
+        "timing": f"median of {repeats} synchronised runs after {warmup} warm-up runs",
+        "sections": {},
+    }
+    out_dir = Path(args.out)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    stem = f"scaling_{args.tag or device.type}_{now.strftime('%Y%m%d')}"
+
+    if "sim" in sections:
+        rows, baseline = [], []
+        jobs = [(t, n) for t in tasks for n in nworlds]
+        for task, n in tqdm(jobs, desc="sim", unit="config"):
+            rows.append(bench_sim_size(task, n, device, repeats, warmup))
+        for task in tqdm(tasks, desc="plain MuJoCo", unit="task"):
+            baseline.append(bench_mujoco_baseline(task, args.baseline_batch, args.baseline_threads, repeats))
+        results["sections"]["sim"] = {"rows": rows, "mujoco_baseline": baseline}
+        write_json(results, out_dir / f"{stem}.json")
+    if "jacobian" in sections:
+        rows = []
+        jobs = [(t, n) for t in tasks for n in nodes]
+        for task, n in tqdm(jobs, desc="jacobian", unit="config"):
+            rows.append(bench_exact_jacobian(task, n, device, repeats, warmup))
+        reference = [bench_reference_jacobian(t, 16, repeats) for t in tasks]
+        errors = [approximation_error(t) for t in tasks]
+        results["sections"]["jacobian"] = {"rows": rows, "reference": reference, "approximation_error": errors}
+
+    write_json(results, out_dir / f"{stem}.json")
+    plot(results, out_dir / f"{stem}.png")
+    print_summary(results)
+    print(f"wrote {out_dir / stem}.json and .png")
+    return results
+
+
+def print_summary(results: dict) -> None:
+    sim = results["sections"].get("sim")
+    if sim:
+        print(f"\n{'task':<14}{'nworld':>8}{'action/s':>12}{'phys/s':>12}{'raw/s':>12}{'ratio':>7}{'B/world':>9}")
+        for r in sim["rows"]:
+            mem = r["memory_bytes_per_world"]
+            print(
+                f"{r['task']:<14}{r['nworld']:>8}{r['rollout_action_steps_per_s']:>12.3g}"
+                f"{r['rollout_physics_steps_per_s']:>12.3g}{r['raw_physics_steps_per_s']:>12.3g}"
+                f"{r['rollout_over_raw']:>7.2f}{(f'{mem:.0f}' if mem else '-'):>9}"
+            )
+        for b in sim["mujoco_baseline"]:
+            print(
+                f"plain MuJoCo {b['task']:<14} {b['nthread']} threads: {b['action_steps_per_s']:.3g} action/s "
+                f"({b['action_steps_per_s_per_core']:.3g} per core)"
+            )
+    jac = results["sections"].get("jacobian")
+    if jac:
+        for r in jac["rows"]:
+            print(f"jacobian {r['task']:<14} N={r['nodes']:<6} {r['jacobians_per_s']:.3g} /s")
+        for r in jac["reference"]:
+            print(f"reference one-step {r['task']:<14} {r['jacobians_per_s']:.3g} /s (1 thread)")
+        for r in jac["approximation_error"]:
+            print(f"Σ AᵏB approximation error {r['task']:<14} {r['median_relative_error']:.3g} (median relative)")
+
+
+if __name__ == "__main__":
+    main()
