@@ -53,7 +53,7 @@ import matplotlib.pyplot as plt
 TASKS = ["box_push", "box_push_2d", "planar_hand", "floating_hand"]
 GPU_NWORLDS = [1, 16, 256, 1024, 4096, 16384, 32768, 65536]
 CPU_NWORLDS = [1, 4, 16, 64]
-GPU_JACOBIAN_NODES = [1, 16, 256, 1024, 4096]
+GPU_JACOBIAN_NODES = [1, 16, 256, 1024, 4096, 16384]
 CPU_JACOBIAN_NODES = [1, 4, 16]
 
 
@@ -166,19 +166,27 @@ def bench_mujoco_baseline(task: Task, nbatch: int, nthread: int, repeats: int) -
 
 
 # ----------------------------------------------------------------------------- jacobian section
-def bench_exact_jacobian(task: Task, n_nodes: int, device: torch.device, repeats: int, warmup: int) -> dict:
-    p = worlds_per_node(task.nu, centred=False)
+def bench_exact_jacobian(
+    task: Task, n_nodes: int, centred: bool, device: torch.device, repeats: int, warmup: int
+) -> dict:
+    p = worlds_per_node(task.nu, centred)
     sim = BatchedSim(task, n_nodes * p, device)
     state = sample_nodes(task, n_nodes).to(device)
     action = random_actions(task, n_nodes, device)
     k = torch.ones(n_nodes, dtype=torch.int32, device=device)
 
     def jacobian() -> torch.Tensor:
-        states, actions, ks = expand_for_jacobian(state, action, k)
-        return jacobian_from_rollout(task, sim.rollout(states, actions, ks, k_max=1), task.nu)["B"]
+        states, actions, ks = expand_for_jacobian(state, action, k, centred=centred)
+        return jacobian_from_rollout(task, sim.rollout(states, actions, ks, k_max=1), task.nu, centred=centred)["B"]
 
     seconds = median_seconds(jacobian, device, repeats, warmup)
-    return {"task": task.name, "nodes": n_nodes, "worlds": n_nodes * p, "jacobians_per_s": n_nodes / seconds}
+    return {
+        "task": task.name,
+        "scheme": "centred" if centred else "forward",
+        "nodes": n_nodes,
+        "worlds": n_nodes * p,
+        "jacobians_per_s": n_nodes / seconds,
+    }
 
 
 def bench_reference_jacobian(task: Task, n_nodes: int, repeats: int) -> dict:
@@ -269,14 +277,16 @@ def plot(results: dict, path: Path) -> None:
                 ax.set_ylabel("physics steps / s")
                 ax.set_title("rollout (solid), raw mjw.step (dashed), plain MuJoCo (dotted)")
             else:
-                x = [r["nodes"] for r in rows]
-                ax.plot(x, [r["jacobians_per_s"] for r in rows], "-o", color=c, label=f"{task} exact")
+                for scheme, style in (("forward", "-o"), ("centred", "--s")):
+                    sub = [r for r in rows if r.get("scheme", "forward") == scheme]
+                    x = [r["nodes"] for r in sub]
+                    ax.plot(x, [r["jacobians_per_s"] for r in sub], style, color=c, label=f"{task} {scheme}")
                 ref = [b for b in data["reference"] if b["task"] == task]
                 if ref:
                     ax.axhline(ref[0]["jacobians_per_s"], color=c, linestyle=":", alpha=0.8)
                 ax.set_xlabel("nodes")
                 ax.set_ylabel("Jacobians / s")
-                ax.set_title("exact action-step FD (solid), reference one-step (dotted)")
+                ax.set_title("action-step FD: forward (solid), centred (dashed); reference (dotted)")
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.grid(True, which="both", alpha=0.3)
@@ -314,6 +324,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 
 def main(argv: list[str] | None = None) -> dict:
     args = parse_args(argv)
+    wp.init()
     device = resolve_device(args.device)
     sections = [s.strip() for s in args.sections.split(",") if s.strip()]
     unknown = set(sections) - {"sim", "jacobian"}
@@ -358,9 +369,9 @@ def main(argv: list[str] | None = None) -> dict:
         write_json(results, out_dir / f"{stem}.json")
     if "jacobian" in sections:
         rows = []
-        jobs = [(t, n) for t in tasks for n in nodes]
-        for task, n in tqdm(jobs, desc="jacobian", unit="config"):
-            rows.append(bench_exact_jacobian(task, n, device, repeats, warmup))
+        jobs = [(t, n, c) for t in tasks for c in (False, True) for n in nodes]
+        for task, n, centred in tqdm(jobs, desc="jacobian", unit="config"):
+            rows.append(bench_exact_jacobian(task, n, centred, device, repeats, warmup))
         reference = [bench_reference_jacobian(t, 16, repeats) for t in tasks]
         errors = [approximation_error(t) for t in tasks]
         results["sections"]["jacobian"] = {"rows": rows, "reference": reference, "approximation_error": errors}
@@ -391,7 +402,7 @@ def print_summary(results: dict) -> None:
     jac = results["sections"].get("jacobian")
     if jac:
         for r in jac["rows"]:
-            print(f"jacobian {r['task']:<14} N={r['nodes']:<6} {r['jacobians_per_s']:.3g} /s")
+            print(f"jacobian {r['task']:<14} {r['scheme']:<8} N={r['nodes']:<6} {r['jacobians_per_s']:.3g} /s")
         for r in jac["reference"]:
             print(f"reference one-step {r['task']:<14} {r['jacobians_per_s']:.3g} /s (1 thread)")
         for r in jac["approximation_error"]:

@@ -1,0 +1,120 @@
+"""Summarise scaling-benchmark JSON files into a Markdown table of the headline ratios.
+
+    python tools/benchmark_report.py --gpu benchmarks/results/scaling_cuda_20261214.json \\
+        --gpu-jacobian benchmarks/results/scaling_cuda_jacobian_20261214.json \\
+        --cpu benchmarks/results/scaling_cpu_20261214.json --out benchmarks/results/REPORT.md
+
+GPU figures and the CPU baseline come from different machines (the GPU host and the 2-core
+development machine); each JSON names its device, date and command, and the report repeats them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+
+def load(path: str | None) -> dict | None:
+    return json.loads(Path(path).read_text()) if path else None
+
+
+def source_line(name: str, data: dict) -> str:
+    return f"- {name}: {data['device_name']} ({data['device']}), {data['date']}, `{data['command']}`"
+
+
+def sim_table(gpu: dict, cpu: dict | None, lines: list[str]) -> None:
+    rows = gpu["sections"]["sim"]["rows"]
+    lines += [
+        "## Rollout throughput (GPU) and its cost over raw `mjw.step`",
+        "",
+        "| task | worlds | action steps/s | physics steps/s | raw mjw.step steps/s | rollout / raw | GPU bytes/world |",
+        "| --- | ---: | ---: | ---: | ---: | ---: | ---: |",
+    ]
+    for r in rows:
+        if r["nworld"] in (1024, 32768, 65536):
+            lines.append(
+                f"| {r['task']} | {r['nworld']} | {r['rollout_action_steps_per_s']:.3g} | "
+                f"{r['rollout_physics_steps_per_s']:.3g} | {r['raw_physics_steps_per_s']:.3g} | "
+                f"{r['rollout_over_raw']:.2f} | {r['memory_bytes_per_world']:.0f} |"
+            )
+    lines += ["", "## GPU versus plain MuJoCo (`mujoco.rollout`, float64, all cores)", ""]
+    lines += [
+        "| task | best GPU action steps/s | plain MuJoCo, GPU host | plain MuJoCo, 2-core dev CPU | "
+        "GPU / 2-core CPU | GPU / one dev core |",
+        "| --- | ---: | ---: | ---: | ---: | ---: |",
+    ]
+    host = {b["task"]: b for b in gpu["sections"]["sim"]["mujoco_baseline"]}
+    dev = {b["task"]: b for b in cpu["sections"]["sim"]["mujoco_baseline"]} if cpu else {}
+    for task in dict.fromkeys(r["task"] for r in rows):
+        best = max(r["rollout_action_steps_per_s"] for r in rows if r["task"] == task)
+        h = host.get(task)
+        d = dev.get(task)
+        host_txt = f"{h['action_steps_per_s']:.3g} ({h['nthread']} thr)" if h else "-"
+        dev_txt = f"{d['action_steps_per_s']:.3g} ({d['nthread']} thr)" if d else "-"
+        ratio = f"{best / d['action_steps_per_s']:.0f}x" if d else "-"
+        per_core = f"{best / d['action_steps_per_s_per_core']:.0f}x" if d else "-"
+        lines.append(f"| {task} | {best:.3g} | {host_txt} | {dev_txt} | {ratio} | {per_core} |")
+    lines.append("")
+
+
+def jacobian_table(gpu_jac: dict, cpu: dict | None, lines: list[str]) -> None:
+    section = gpu_jac["sections"]["jacobian"]
+    dev_ref = {r["task"]: r for r in cpu["sections"]["jacobian"]["reference"]} if cpu else {}
+    host_ref = {r["task"]: r for r in section["reference"]}
+    errors = {r["task"]: r for r in section["approximation_error"]}
+    lines += [
+        "## Exact action-step Jacobians (GPU) versus the reference's one-step `mjd_transitionFD` (CPU)",
+        "",
+        "| task | scheme | nodes | GPU Jacobians/s | reference/s, dev CPU (1 thread) | reference/s, GPU host | "
+        "GPU / dev reference | Σ AᵏB error (median, p90) |",
+        "| --- | --- | ---: | ---: | ---: | ---: | ---: | --- |",
+    ]
+    for task in dict.fromkeys(r["task"] for r in section["rows"]):
+        for scheme in ("forward", "centred"):
+            sub = [r for r in section["rows"] if r["task"] == task and r.get("scheme", "forward") == scheme]
+            if not sub:
+                continue
+            best = max(sub, key=lambda r: r["jacobians_per_s"])
+            d, h, e = dev_ref.get(task), host_ref.get(task), errors.get(task)
+            lines.append(
+                f"| {task} | {scheme} | {best['nodes']} | {best['jacobians_per_s']:.3g} | "
+                f"{d['jacobians_per_s']:.3g} | {h['jacobians_per_s']:.3g} | "
+                f"{best['jacobians_per_s'] / d['jacobians_per_s']:.0f}x | "
+                f"{e['median_relative_error']:.2g}, {e.get('p90_relative_error', float('nan')):.2g} |"
+                if d
+                else f"| {task} | {scheme} | {best['nodes']} | {best['jacobians_per_s']:.3g} | - | "
+                f"{h['jacobians_per_s']:.3g} | - | - |"
+            )
+    lines.append("")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--gpu", required=True, help="JSON with the sim section, from the GPU")
+    parser.add_argument("--gpu-jacobian", help="JSON with the jacobian section, from the GPU (default: --gpu)")
+    parser.add_argument("--cpu", help="JSON from the development CPU (plain-MuJoCo baseline)")
+    parser.add_argument("--out", required=True)
+    args = parser.parse_args()
+    gpu, cpu = load(args.gpu), load(args.cpu)
+    gpu_jac = load(args.gpu_jacobian) or gpu
+    lines = ["# Scaling benchmark summary", "", "Sources:"]
+    lines.append(source_line("GPU sim", gpu))
+    if gpu_jac is not gpu:
+        lines.append(source_line("GPU jacobian", gpu_jac))
+    if cpu:
+        lines.append(source_line("CPU", cpu))
+    lines.append("")
+    if "sim" in gpu["sections"]:
+        sim_table(gpu, cpu, lines)
+    if "jacobian" in gpu_jac["sections"]:
+        jacobian_table(gpu_jac, cpu, lines)
+    out = Path(args.out)
+    tmp = out.with_suffix(".tmp")
+    tmp.write_text("\n".join(lines) + "\n")
+    tmp.replace(out)
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
