@@ -50,9 +50,9 @@ def _foh_reference(
     # Out:
     ctrl_out: wp.array2d[float],
 ):
-    """ctrl = setpoint_from + min(t / (k n_c), 1) (setpoint_to - setpoint_from), t = control updates so far + 1."""
+    """ctrl = setpoint_from + min(t / (k n_c), 1) (setpoint_to - setpoint_from), t = the world's update count + 1."""
     world, i = wp.tid()
-    alpha = wp.min(float(control_count_in[0] + 1) / float(control_total_in[world]), 1.0)
+    alpha = wp.min(float(control_count_in[world] + 1) / float(control_total_in[world]), 1.0)
     start = setpoint_from_in[world, i]
     ctrl_out[world, actuator_in[i]] = start + alpha * (setpoint_to_in[world, i] - start)
 
@@ -101,8 +101,11 @@ def _check_worlds(
 
 
 @wp.kernel
-def _increment(counter_io: wp.array[int]):
-    counter_io[0] = counter_io[0] + 1
+def _increment(control_total_in: wp.array[int], control_count_io: wp.array[int]):
+    """Count one control update in every world that is still inside its action."""
+    world = wp.tid()
+    if control_count_io[world] < control_total_in[world]:
+        control_count_io[world] = control_count_io[world] + 1
 
 
 @wp.kernel
@@ -119,6 +122,8 @@ def _record_base_step(
     setpoint_from_in: wp.array2d[float],
     setpoint_to_in: wp.array2d[float],
     valid_in: wp.array[int],
+    # In and out:
+    recorded_io: wp.array[int],
     # Out:
     end_qpos_out: wp.array2d[float],
     end_qvel_out: wp.array2d[float],
@@ -131,12 +136,17 @@ def _record_base_step(
     steps_sensor_out: wp.array3d[float],
     steps_valid_out: wp.array2d[int],
 ):
-    """After base step j: store the state of every world still inside its action, and end states at j + 1 == k."""
+    """After a world's base step j: store its state, and its end state when j + 1 == k.
+
+    A world whose action ended at an earlier base step holds its final setpoint and records nothing.
+    """
     world = wp.tid()
-    j = control_count_in[0] / control_steps - 1
+    count = control_count_in[world]
     k = action_steps_in[world]
-    if j >= k:
+    if count % control_steps != 0 or count == 0 or recorded_io[world] >= count:
         return
+    recorded_io[world] = count
+    j = count / control_steps - 1
     alpha = float(j + 1) / float(k)
     for i in range(qpos_in.shape[1]):
         steps_qpos_out[world, j, i] = qpos_in[world, i]
@@ -245,7 +255,8 @@ class BatchedSim:
         def buffer(*shape: int, dtype: type = float) -> wp.array:
             return wp.zeros(shape, dtype=dtype, device=self._wp_device)
 
-        self._control_count = buffer(1, dtype=int)
+        self._control_count = buffer(nworld, dtype=int)
+        self._recorded = buffer(nworld, dtype=int)
         self._control_total = buffer(nworld, dtype=int)
         self._action_steps = buffer(nworld, dtype=int)
         self._setpoint_from = buffer(nworld, nu)
@@ -361,10 +372,79 @@ class BatchedSim:
             and with ``record_steps`` a TensorDict ``steps`` [nworld, k_max] of the same keys
             (entries past a world's own k are undefined).
         """
-        n, nu = self.nworld, self.task.nu
+        k, k_max = self._check_k(k, k_max)
+        self.start(state, action, k)
+        self.advance(k_max)
+        out = self.end_state()
+        if record_steps:
+            t = wp.to_torch
+            out["steps"] = TensorDict(
+                {
+                    "qpos": t(self._steps_qpos)[:, :k_max].clone(),
+                    "qvel": t(self._steps_qvel)[:, :k_max].clone(),
+                    "act": t(self._steps_act)[:, :k_max].clone(),
+                    "setpoint": t(self._steps_setpoint)[:, :k_max].clone(),
+                    "sensor": t(self._steps_sensor)[:, :k_max].clone(),
+                    "valid": t(self._steps_valid)[:, :k_max].bool(),
+                },
+                batch_size=[self.nworld, k_max],
+                device=self.device,
+            )
+        return out
+
+    # ------------------------------------------------------------------------- continuous batching
+    def start(
+        self, state: TensorDict, action: torch.Tensor, k: torch.Tensor | int, mask: torch.Tensor | None = None
+    ) -> None:
+        """Begin new actions in the worlds selected by ``mask`` ([nworld] bool; all if None).
+
+        ``state`` [nworld], ``action`` [nworld, nu] and ``k`` [nworld] are full-size; rows outside
+        the mask are ignored and those worlds go on with the action they are in. Together with
+        ``advance`` and ``finished`` this lets a caller restart each world as soon as its own action
+        ends, so no world idles while longer actions finish.
+        """
+        n = self.nworld
         self._check_state(state, n)
-        if tuple(action.shape) != (n, nu):
-            raise ValueError(f"action has shape {list(action.shape)}, expected [{n}, {nu}]")
+        if tuple(action.shape) != (n, self.task.nu):
+            raise ValueError(f"action has shape {list(action.shape)}, expected [{n}, {self.task.nu}]")
+        k, _ = self._check_k(k, self.max_action_steps if mask is not None else None)
+        if mask is not None and (tuple(mask.shape) != (n,) or mask.dtype != torch.bool):
+            raise ValueError(f"mask must be a bool tensor of shape [{n}], got {mask.dtype} {list(mask.shape)}")
+        with self._on_sim_stream():
+            self._load(state, action.to(self.device, torch.float32), k.to(self.device), mask)
+
+    def advance(self, base_steps: int = 1) -> None:
+        """Run every world for ``base_steps`` base action steps (captured graph replays)."""
+        with self._on_sim_stream():
+            for _ in range(base_steps):
+                self._base_step()
+
+    def finished(self) -> torch.Tensor:
+        """[nworld] bool: the world's action has ended (its end state is in ``end_state``)."""
+        t = wp.to_torch
+        return t(self._control_count) >= t(self._control_total)
+
+    def end_state(self) -> TensorDict:
+        """End states of the worlds' last finished actions (copies), as returned by ``rollout``."""
+        t = wp.to_torch
+        with self._on_sim_stream():
+            out = TensorDict(
+                {
+                    "qpos": t(self._end_qpos).clone(),
+                    "qvel": t(self._end_qvel).clone(),
+                    "act": t(self._end_act).clone(),
+                    "setpoint": t(self._setpoint_to).clone(),
+                    "sensor": t(self._end_sensor).clone(),
+                    "valid": t(self._valid).bool(),
+                },
+                batch_size=[self.nworld],
+                device=self.device,
+            )
+            self.setpoint.copy_(out["setpoint"])
+        return out
+
+    def _check_k(self, k: torch.Tensor | int, k_max: int | None) -> tuple[torch.Tensor, int]:
+        n = self.nworld
         if isinstance(k, int):
             k_max = k
             k = torch.full((n,), k, dtype=torch.int32, device=self.device)
@@ -376,39 +456,7 @@ class BatchedSim:
             k_min = 1
         if k_min < 1 or k_max > self.max_action_steps:
             raise ValueError(f"k must lie in [1, {self.max_action_steps}], got [{k_min}, {k_max}]")
-
-        with self._on_sim_stream():
-            self._load(state, action.to(self.device, torch.float32), k)
-            for _ in range(k_max):
-                self._base_step()
-            t = wp.to_torch
-            out = TensorDict(
-                {
-                    "qpos": t(self._end_qpos).clone(),
-                    "qvel": t(self._end_qvel).clone(),
-                    "act": t(self._end_act).clone(),
-                    "setpoint": t(self._setpoint_to).clone(),
-                    "sensor": t(self._end_sensor).clone(),
-                    "valid": t(self._valid).bool(),
-                },
-                batch_size=[n],
-                device=self.device,
-            )
-            if record_steps:
-                out["steps"] = TensorDict(
-                    {
-                        "qpos": t(self._steps_qpos)[:, :k_max].clone(),
-                        "qvel": t(self._steps_qvel)[:, :k_max].clone(),
-                        "act": t(self._steps_act)[:, :k_max].clone(),
-                        "setpoint": t(self._steps_setpoint)[:, :k_max].clone(),
-                        "sensor": t(self._steps_sensor)[:, :k_max].clone(),
-                        "valid": t(self._steps_valid)[:, :k_max].bool(),
-                    },
-                    batch_size=[n, k_max],
-                    device=self.device,
-                )
-            self.setpoint.copy_(out["setpoint"])
-        return out
+        return k, k_max
 
     def sensor_distances(self) -> torch.Tensor:
         """[nworld, n_sensors] proximity distances (m) of the worlds' current qpos."""
@@ -418,33 +466,46 @@ class BatchedSim:
             gap = self._site_xpos[:, sites[:, 0]] - self._site_xpos[:, sites[:, 1]]
             return torch.linalg.vector_norm(gap, dim=-1)
 
-    def _load(self, state: TensorDict, action: torch.Tensor, k: torch.Tensor) -> None:
+    def _load(self, state: TensorDict, action: torch.Tensor, k: torch.Tensor, mask: torch.Tensor | None) -> None:
         t = wp.to_torch
+
+        def put(buffer: torch.Tensor, value: torch.Tensor) -> None:
+            if mask is None:
+                buffer.copy_(value)
+            else:
+                buffer.copy_(torch.where(mask.view(-1, *([1] * (buffer.dim() - 1))), value, buffer))
+
         qpos, qvel, act = state["qpos"], state["qvel"], state["act"]
         finite = torch.isfinite(qpos).all(1) & torch.isfinite(qvel).all(1) & torch.isfinite(act).all(1)
         # Non-finite start states are invalid; they simulate the task's start state instead.
         qpos = torch.where(finite[:, None], qpos, self._start_qpos)
         qvel = torch.where(finite[:, None], qvel, 0.0)
         act = torch.where(finite[:, None], act, 0.0)
-        self.qpos.copy_(qpos)
-        self.qvel.copy_(qvel)
-        self.act.copy_(act)
-        t(self._qpos_start).copy_(qpos)
-        t(self._qvel_start).copy_(qvel)
-        t(self._act_start).copy_(act)
+        for buffer, value in (
+            (self.qpos, qpos),
+            (self.qvel, qvel),
+            (self.act, act),
+            (t(self._qpos_start), qpos),
+            (t(self._qvel_start), qvel),
+            (t(self._act_start), act),
+        ):
+            put(buffer, value)
         setpoint = state["setpoint"]
         # A world with a non-finite command is invalid from the start and holds its old setpoint.
         commanded = finite & torch.isfinite(action).all(dim=1) & torch.isfinite(setpoint).all(dim=1)
-        t(self._setpoint_from).copy_(torch.where(commanded[:, None], setpoint, qpos[:, self._robot_qpos]))
+        start = torch.where(commanded[:, None], setpoint, qpos[:, self._robot_qpos])
         target = torch.clamp(qpos[:, self._robot_qpos] + action, self._ctrl_lower, self._ctrl_upper)
-        t(self._setpoint_to).copy_(torch.where(commanded[:, None], target, t(self._setpoint_from)))
-        t(self._action_steps).copy_(k)
-        t(self._control_total).copy_(k * self.task.control_steps)
-        t(self._control_count).zero_()
-        t(self._valid).copy_(commanded)
-        self._overflow.zero_()
+        put(t(self._setpoint_from), start)
+        put(t(self._setpoint_to), torch.where(commanded[:, None], target, start))
+        put(t(self._action_steps), k.int())
+        put(t(self._control_total), k.int() * self.task.control_steps)
+        zeros = torch.zeros(self.nworld, dtype=torch.int32, device=self.device)
+        put(t(self._control_count), zeros)
+        put(t(self._recorded), zeros)
+        put(t(self._valid), commanded.int())
+        put(self._overflow, zeros)
+        put(self._qacc_warmstart, torch.zeros_like(self._qacc_warmstart))
         self._time.zero_()
-        self._qacc_warmstart.zero_()
 
     def _base_step(self) -> None:
         with wp.ScopedDevice(self._wp_device):
@@ -491,7 +552,7 @@ class BatchedSim:
                 ],
                 outputs=[d.qpos, d.qvel, d.act, d.qacc_warmstart, d.overflow, self._valid],
             )
-            wp.launch(_increment, dim=1, inputs=[self._control_count])
+            wp.launch(_increment, dim=n, inputs=[self._control_total], outputs=[self._control_count])
         mjw.kinematics(m, d)
         wp.launch(
             _record_base_step,
@@ -508,6 +569,7 @@ class BatchedSim:
                 self._setpoint_from,
                 self._setpoint_to,
                 self._valid,
+                self._recorded,
             ],
             outputs=[
                 self._end_qpos,

@@ -174,3 +174,26 @@ def test_get_and_set_subsets_of_worlds() -> None:
     torch.testing.assert_close(sim.qpos[:, 1], torch.tensor([0.5, 0.9, 0.5, 1.1]))
     mask = torch.tensor([True, False, False, True])
     torch.testing.assert_close(sim.get_state(mask)["qpos"][:, 1], torch.tensor([0.5, 1.1]))
+
+
+def test_restarting_finished_worlds_gives_the_same_result_as_a_fresh_rollout() -> None:
+    """Continuous batching: a world restarted mid-batch computes what a fresh rollout computes."""
+    sim = cached_sim("box_push_2d", NWORLD)
+    state, action, _ = scenario("box_push_2d", NWORLD)
+    k = torch.tensor([1, 3, 2, 1, 3, 2], dtype=torch.int32)
+    sim.start(state, action, k)
+    sim.advance()
+    done = sim.finished()
+    assert done.tolist() == (k == 1).tolist()
+    first = sim.end_state()
+    second_action = -0.5 * action
+    second_k = torch.full((NWORLD,), 2, dtype=torch.int32)
+    restart_state = first.select("qpos", "qvel", "act", "setpoint")
+    sim.start(restart_state, second_action, second_k, mask=done)
+    sim.advance(2)
+    assert sim.finished().all()
+    out = sim.end_state()
+    fresh_first = sim.rollout(state, action, k)
+    fresh_second = sim.rollout(restart_state, second_action, second_k)
+    torch.testing.assert_close(out["qpos"][done], fresh_second["qpos"][done], atol=1e-6, rtol=0)
+    torch.testing.assert_close(out["qpos"][~done], fresh_first["qpos"][~done], atol=1e-6, rtol=0)
