@@ -443,6 +443,68 @@ class BatchedSim:
             self.setpoint.copy_(out["setpoint"])
         return out
 
+    def penetration(self, qpos: torch.Tensor) -> torch.Tensor:
+        """[nworld] deepest contact penetration (m, >= 0) of each world posed at ``qpos`` [nworld, nq].
+
+        Overwrites the worlds' positions (velocities are untouched); call between actions only.
+        """
+        if tuple(qpos.shape) != (self.nworld, self.task.nq):
+            raise ValueError(f"qpos has shape {list(qpos.shape)}, expected [{self.nworld}, {self.task.nq}]")
+        with self._on_sim_stream(), wp.ScopedDevice(self._wp_device):
+            self.qpos.copy_(qpos)
+            mjw.kinematics(self.model, self.data)
+            mjw.collision(self.model, self.data)
+            contact = self.data.contact
+            dist = wp.to_torch(contact.dist)
+            world = wp.to_torch(contact.worldid).long()
+            used = torch.arange(dist.shape[0], device=self.device) < wp.to_torch(self.data.nacon)[0]
+            depth = torch.where(used, (-dist).clamp_min(0.0), 0.0)
+            out = torch.zeros(self.nworld, device=self.device)
+            return out.scatter_reduce(0, world.clamp(0, self.nworld - 1), depth, reduce="amax")
+
+    _SNAPSHOT = (
+        "_control_count",
+        "_control_total",
+        "_action_steps",
+        "_recorded",
+        "_setpoint_from",
+        "_setpoint_to",
+        "_qpos_start",
+        "_qvel_start",
+        "_act_start",
+        "_valid",
+        "_end_qpos",
+        "_end_qvel",
+        "_end_act",
+        "_end_sensor",
+    )
+
+    def snapshot(self) -> TensorDict:
+        """Everything needed to resume the worlds mid-action exactly (copies), TensorDict [nworld]."""
+        t = wp.to_torch
+        with self._on_sim_stream():
+            data = {name.lstrip("_"): t(getattr(self, name)).clone() for name in self._SNAPSHOT}
+            data.update(
+                qpos=self.qpos.clone(),
+                qvel=self.qvel.clone(),
+                act=self.act.clone(),
+                qacc_warmstart=self._qacc_warmstart.clone(),
+            )
+        return TensorDict(data, batch_size=[self.nworld], device=self.device)
+
+    def restore(self, snapshot: TensorDict) -> None:
+        """Put the worlds back exactly as ``snapshot`` recorded them."""
+        if snapshot.batch_size != torch.Size([self.nworld]):
+            raise ValueError(f"snapshot is for {list(snapshot.batch_size)} worlds, this sim has {self.nworld}")
+        t = wp.to_torch
+        with self._on_sim_stream():
+            for name in self._SNAPSHOT:
+                t(getattr(self, name)).copy_(snapshot[name.lstrip("_")])
+            self.qpos.copy_(snapshot["qpos"])
+            self.qvel.copy_(snapshot["qvel"])
+            self.act.copy_(snapshot["act"])
+            self._qacc_warmstart.copy_(snapshot["qacc_warmstart"])
+
     def _check_k(self, k: torch.Tensor | int, k_max: int | None) -> tuple[torch.Tensor, int]:
         n = self.nworld
         if isinstance(k, int):

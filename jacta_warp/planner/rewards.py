@@ -1,0 +1,58 @@
+"""Node rewards (paper Sec. 4.2, Appendix A): r = r_d + r_p + r_m, batched over any leading shape."""
+
+from __future__ import annotations
+
+import torch
+
+from jacta_warp.state import qpos_difference, state_difference
+from jacta_warp.task import Task
+
+
+def weighted_distance(task: Task, qpos, qvel, goal_qpos, goal_qvel) -> torch.Tensor:
+    """d(s, s_g) = ||s ⊖ s_g||_{Q_d} (tangent space, diagonal Q_d): [..., nq], [..., nv] -> [...]."""
+    diff = state_difference(task.layout, qpos, qvel, goal_qpos, goal_qvel)
+    weights = task.distance_weights.to(diff.device)
+    return torch.sqrt((weights * diff.square()).sum(-1))
+
+
+def distance_reward(task: Task, qpos, qvel, goal_qpos, goal_qvel) -> torch.Tensor:
+    """r_d = -d(s, s_g)."""
+    return -weighted_distance(task, qpos, qvel, goal_qpos, goal_qvel)
+
+
+def proximity_reward(sensor: torch.Tensor, weight: float) -> torch.Tensor:
+    """r_p = -||d||_{Q_p} with Q_p = weight·I: [..., n_sensors] -> [...]."""
+    return -torch.sqrt(weight * sensor.square().sum(-1))
+
+
+def reachability_measure(task: Task, qpos, goal_qpos, jacobian: torch.Tensor, mu: float) -> torch.Tensor:
+    """m = Δs_oᵀ (B_o B_oᵀ + μ I)⁻¹ Δs_o over the object's position dofs.
+
+    Args:
+        qpos, goal_qpos: [..., nq]; jacobian: [..., 2 nv, nu] action-step Jacobian of the node.
+    Returns:
+        [...] the local Mahalanobis distance of the object to its goal.
+    """
+    dofs = task.object_dofs.to(qpos.device)
+    delta = qpos_difference(task.layout, qpos, goal_qpos)[..., dofs]
+    b_o = jacobian[..., dofs, :]
+    eye = torch.eye(dofs.numel(), device=qpos.device, dtype=qpos.dtype)
+    metric = b_o @ b_o.transpose(-1, -2) + mu * eye
+    solved = torch.linalg.solve(metric, delta.unsqueeze(-1)).squeeze(-1)
+    return (delta * solved).sum(-1)
+
+
+def reachability_reward(measure: torch.Tensor, weight: float, m_min: float) -> torch.Tensor:
+    """r_m = -q_m log(max(m, m_min) / m_min)."""
+    return -weight * torch.log(measure.clamp_min(m_min) / m_min)
+
+
+def node_rewards(
+    task: Task, qpos, qvel, sensor, jacobian, goal_qpos, goal_qvel, *, mu: float, m_min: float
+) -> dict[str, torch.Tensor]:
+    """All three terms and their sum for nodes [...] and goals broadcastable to them."""
+    r_d = distance_reward(task, qpos, qvel, goal_qpos, goal_qvel)
+    r_p = proximity_reward(sensor, task.spec.proximity.weight)
+    m = reachability_measure(task, qpos, goal_qpos.expand_as(qpos), jacobian, mu)
+    r_m = reachability_reward(m, task.spec.reachability_weight, m_min)
+    return {"reward": r_d + r_p + r_m, "reward_distance": r_d, "reward_proximity": r_p, "reward_reachability": r_m}

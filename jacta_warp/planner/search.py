@@ -1,0 +1,417 @@
+"""The batched Jacta search (paper Alg. 1 and 2) with continuous batching of extensions.
+
+Layout: ``n_trees`` trees x ``batch_per_tree`` slots; each slot runs one extension chain at a time in
+P = 1 + nu simulator worlds (the nominal action and its finite-difference perturbations, so every
+new node carries the Jacobian of the action that created it). One ``tick`` advances every world by
+one base action step; slots whose action has ended append their node, then either continue their
+chain from it or select a new node, and start their next action at once, so no world waits for a
+longer action elsewhere in the batch.
+
+The paper's sequential updates become per-tree batched ones: a new best node in a tick sets
+β = β_max and pulls n_e towards its chain position; every chain that ends without a new best node
+decays β by 0.99 (floored at β_min) and moves n_e 0.05 towards n_e,max.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import torch
+from tensordict import TensorDict
+
+from jacta_warp.jacobian import expand_for_jacobian, jacobian_from_rollout, worlds_per_node
+from jacta_warp.planner import actions as A
+from jacta_warp.planner.config import PlannerConfig, config_dict
+from jacta_warp.planner.goals import GoalSampler
+from jacta_warp.planner.rewards import node_rewards, weighted_distance
+from jacta_warp.planner.selection import select_nodes
+from jacta_warp.planner.tree import Tree
+from jacta_warp.sim import BatchedSim, resolve_device, start_state
+from jacta_warp.state import state_difference
+from jacta_warp.task import Task
+
+_TREE_STATE = ("beta", "n_e", "goal_qpos", "goal_qvel", "goals_used", "chains_on_goal", "best_reward")
+_TREE_STATE += ("best_node", "best_task_distance", "best_task_node")
+_SLOT_STATE = ("slot_node", "chain_left", "chain_pos", "chain_improved", "slot_action", "slot_direction", "slot_k")
+_SLOT_STATE += ("slot_type",)
+
+
+@dataclass
+class SearchStatus:
+    """Host-side summary after a tick."""
+
+    nodes: torch.Tensor
+    """[n_trees] nodes in each tree."""
+    progress: torch.Tensor
+    """[n_trees] search progress 1 - d(best, s_task) / d(s_0, s_task)."""
+    done: bool
+    reason: str
+
+
+class Search:
+    """A batched search over ``config.n_trees`` trees of one task."""
+
+    def __init__(self, task: Task, config: PlannerConfig):
+        self._setup(task, config)
+        t, s, dev = config.n_trees, config.batch_per_tree, self.device
+        self.tree = Tree.empty(task, t, config.capacity, dev)
+        self.generator.manual_seed(config.seed)
+        self.ticks = 0
+        self.seconds = 0.0
+        self.history: list[tuple[int, list[int], list[float]]] = []
+        """(tick, nodes per tree, progress per tree) after every tick, for the progress plot."""
+        self.goal_log: list[dict] = []
+        """Per goal switch: the goal and the node closest to it when it was replaced (demo_mode per_goal)."""
+        self.beta = torch.full((t,), config.beta_max, device=dev)
+        self.n_e = torch.ones(t, device=dev)
+        self.goal_qpos, self.goal_qvel = self.goals.task_goal()
+        self.goals_used = torch.zeros(t, dtype=torch.int64, device=dev)
+        self.chains_on_goal = torch.zeros(t, dtype=torch.int64, device=dev)
+        self.best_reward = torch.full((t,), -torch.inf, device=dev)
+        self.best_node = torch.zeros(t, dtype=torch.int64, device=dev)
+        self.best_task_distance = torch.full((t,), torch.inf, device=dev)
+        self.best_task_node = torch.zeros(t, dtype=torch.int64, device=dev)
+        self.slot_node = torch.zeros(t, s, dtype=torch.int64, device=dev)
+        self.chain_left = torch.zeros(t, s, dtype=torch.int64, device=dev)
+        self.chain_pos = torch.zeros(t, s, dtype=torch.int64, device=dev)
+        self.chain_improved = torch.zeros(t, s, dtype=torch.bool, device=dev)
+        self.slot_action = torch.zeros(t, s, task.nu, device=dev)
+        self.slot_direction = torch.zeros(t, s, task.nu, device=dev)
+        self.slot_k = torch.ones(t, s, dtype=torch.int64, device=dev)
+        self.slot_type = torch.zeros(t, s, dtype=torch.int64, device=dev)
+        self._add_roots()
+
+    def _setup(self, task: Task, config: PlannerConfig) -> None:
+        """What a fresh and a loaded search share: simulator, goal sampler, constants."""
+        self.task = task
+        self.config = config
+        self.device = resolve_device(config.device)
+        t, s = config.n_trees, config.batch_per_tree
+        self.worlds_per_slot = worlds_per_node(task.nu, centred=False)
+        self.sim = BatchedSim(task, t * s * self.worlds_per_slot, self.device, max_action_steps=config.k_max)
+        self.goals = GoalSampler(task, t, config.goal_candidates, config.max_goal_penetration, self.device)
+        self.generator = torch.Generator(self.device)
+        self._alpha_max = task.action_magnitude.to(self.device)
+        self._p_a = torch.tensor(task.spec.planner.action_distribution, device=self.device)
+        self._q = task.distance_weights.to(self.device)
+        root = start_state(task, 1, self.device)
+        goal_qpos, goal_qvel = self.goals.task_goal()
+        self.start_distance = float(
+            weighted_distance(task, root["qpos"], root["qvel"], goal_qpos[:1], goal_qvel[:1])[0]
+        )
+        if self.start_distance <= 0:
+            raise ValueError(f"task {task.name}: the start state already is the goal (distance 0)")
+
+    # ------------------------------------------------------------------------- setup
+    def _add_roots(self) -> None:
+        """Root nodes: the start state, with the Jacobian of holding still for one action."""
+        t, s = self.config.n_trees, self.config.batch_per_tree
+        n_slots = t * s
+        root = start_state(self.task, n_slots, self.device)
+        zero = torch.zeros(n_slots, self.task.nu, device=self.device)
+        one = torch.ones(n_slots, dtype=torch.int64, device=self.device)
+        states, actions, ks = expand_for_jacobian(root, zero, one, self.config.jacobian_eps)
+        result = self.sim.rollout(states, actions, ks, k_max=1)
+        jac = jacobian_from_rollout(self.task, result, self.task.nu, self.config.jacobian_eps).reshape(t, s)[:, :1]
+        base = root.reshape(t, s)[:, :1]
+        nodes = self._new_nodes(base, jac, base["setpoint"], torch.zeros_like(jac["valid"], dtype=torch.int64) - 1)
+        nodes["valid"] = torch.ones_like(nodes["valid"])
+        mask = torch.ones(t, 1, dtype=torch.bool, device=self.device)
+        index = self.tree.append(nodes, mask)
+        self._update_bests(nodes, index, mask)
+        # every slot is idle: the first tick selects nodes for all of them
+        self._launch(torch.ones(t, s, dtype=torch.bool, device=self.device))
+
+    def _new_nodes(self, base: TensorDict, jac: TensorDict, setpoint: torch.Tensor, parent: torch.Tensor) -> TensorDict:
+        """Node entries [T, S] from end states (``jac`` of jacobian_from_rollout) and the slots' actions."""
+        shape = parent.shape
+        rewards = node_rewards(
+            self.task,
+            jac["qpos"],
+            jac["qvel"],
+            jac["sensor"],
+            jac["B"],
+            self.goal_qpos[:, None],
+            self.goal_qvel[:, None],
+            mu=self.config.reachability_regularization,
+            m_min=self.config.reachability_min,
+        )
+        task_goal_qpos, task_goal_qvel = self.goals.task_goal()
+        task_distance = weighted_distance(
+            self.task, jac["qpos"], jac["qvel"], task_goal_qpos[:, None], task_goal_qvel[:, None]
+        )
+        parent_depth = self.tree.gather(parent.clamp_min(0))["depth"]
+        fields = {
+            "qpos": jac["qpos"],
+            "qvel": jac["qvel"],
+            "act": base["act"],
+            "setpoint": setpoint,
+            "action": self.slot_action[:, : shape[1]],
+            "direction": self.slot_direction[:, : shape[1]],
+            "k": self.slot_k[:, : shape[1]],
+            "action_type": self.slot_type[:, : shape[1]],
+            "parent": parent,
+            "depth": torch.where(parent >= 0, parent_depth + 1, 0),
+            "task_distance": task_distance,
+            "sensor": jac["sensor"],
+            "jacobian": jac["B"],
+            "dsensor": jac["dsensor"],
+            "valid": jac["valid"],
+            **rewards,
+        }
+        return TensorDict(fields, batch_size=list(shape), device=self.device)
+
+    # ------------------------------------------------------------------------- one tick
+    def tick(self) -> None:
+        """Advance every world one base step; harvest finished actions and start new ones."""
+        t, s, p = self.config.n_trees, self.config.batch_per_tree, self.worlds_per_slot
+        self.sim.advance()
+        done = self.sim.finished().view(t, s, p)[..., 0]
+        end = self.sim.end_state()
+        jac = jacobian_from_rollout(self.task, end, self.task.nu, self.config.jacobian_eps).reshape(t, s)
+        nominal = end.reshape(t, s, p)[:, :, 0]
+        nodes = self._new_nodes(nominal, jac, nominal["setpoint"], self.slot_node)
+        index = self.tree.append(nodes, done)
+        improved = self._update_bests(nodes, index, done)
+        self._update_search_parameters(done, improved, nodes["valid"])
+        self.slot_node = torch.where(done, index, self.slot_node)
+        self._launch(done)
+        self.ticks += 1
+
+    def _update_bests(self, nodes: TensorDict, index: torch.Tensor, added: torch.Tensor) -> torch.Tensor:
+        """Track the best node per tree for the current goal and for the task goal; [T, S] improved."""
+        ok = added & nodes["valid"] & (index < self.tree.capacity)
+        reward = torch.where(ok, nodes["reward"], -torch.inf)
+        best_new, where = reward.max(dim=1)
+        improved_tree = best_new > self.best_reward
+        improved = ok & improved_tree[:, None] & (torch.arange(reward.shape[1], device=self.device) == where[:, None])
+        self.best_node = torch.where(improved_tree, index.gather(1, where[:, None])[:, 0], self.best_node)
+        self.best_reward = torch.maximum(self.best_reward, best_new)
+        distance = torch.where(ok, nodes["task_distance"], torch.inf)
+        best_d, where_d = distance.min(dim=1)
+        closer = best_d < self.best_task_distance
+        self.best_task_node = torch.where(closer, index.gather(1, where_d[:, None])[:, 0], self.best_task_node)
+        self.best_task_distance = torch.minimum(self.best_task_distance, best_d)
+        return improved
+
+    def _update_search_parameters(self, done: torch.Tensor, improved: torch.Tensor, valid: torch.Tensor) -> None:
+        """Alg. 2, batched per tree (see the module docstring)."""
+        cfg = self.config
+        self.chain_pos = torch.where(done, self.chain_pos + 1, self.chain_pos)
+        self.chain_left = torch.where(done, self.chain_left - 1, self.chain_left)
+        self.chain_left = torch.where(done & ~valid, 0, self.chain_left)  # no chain continues from a failed node
+        improved_tree = improved.any(dim=1)
+        position = (self.chain_pos * improved).sum(dim=1).float()
+        self.beta = torch.where(improved_tree, torch.full_like(self.beta, cfg.beta_max), self.beta)
+        self.n_e = torch.where(improved_tree, 0.95 * self.n_e + 0.05 * (position + 1), self.n_e)
+        self.chain_improved = self.chain_improved | improved
+        ended_flat = done & (self.chain_left <= 0) & ~self.chain_improved
+        ended = ended_flat.sum(dim=1)
+        self.beta = torch.maximum(self.beta * 0.99 ** ended.float(), torch.full_like(self.beta, cfg.beta_min))
+        self.n_e = torch.clamp(self.n_e + 0.05 * ended.float(), max=cfg.extension_horizon_max)
+
+    def _launch(self, idle: torch.Tensor) -> None:
+        """Start the next action in every idle slot [T, S]: continue its chain or select a new node."""
+        cfg = self.config
+        t, s, p = cfg.n_trees, cfg.batch_per_tree, self.worlds_per_slot
+        fresh = idle & (self.chain_left <= 0)
+        self._switch_goals()
+        selected = select_nodes(self.tree.selectable_rewards(), self.beta, s, self.generator)
+        self.slot_node = torch.where(fresh, selected, self.slot_node)
+        horizon = torch.round(self.n_e).long().clamp_min(1)[:, None].expand(t, s)
+        self.chain_left = torch.where(fresh, horizon, self.chain_left)
+        self.chain_pos = torch.where(fresh, 0, self.chain_pos)
+        self.chain_improved = torch.where(fresh, False, self.chain_improved)
+        node = self.tree.gather(self.slot_node)
+        action, direction, kind = self._actions(node)
+        k = torch.randint(1, cfg.k_max + 1, (t, s), generator=self.generator, device=self.device)
+        self.slot_action = torch.where(idle[..., None], action, self.slot_action)
+        self.slot_direction = torch.where(idle[..., None], direction, self.slot_direction)
+        self.slot_k = torch.where(idle, k, self.slot_k)
+        self.slot_type = torch.where(idle, kind, self.slot_type)
+        flat = node.select("qpos", "qvel", "act", "setpoint").reshape(t * s)
+        states, actions, ks = expand_for_jacobian(
+            flat, self.slot_action.reshape(t * s, -1), self.slot_k.reshape(-1), cfg.jacobian_eps
+        )
+        mask = idle.reshape(t * s, 1).expand(t * s, p).reshape(-1)
+        self.sim.start(states, actions, ks, mask)
+        self.chains_on_goal += fresh.sum(dim=1)
+
+    def _actions(self, node: TensorDict) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Action [T, S, nu], direction and type [T, S] for each slot's node, by p_a."""
+        shape = tuple(node.batch_size)
+        gen, alpha = self.generator, self._alpha_max
+        kind = A.sample_types(self._p_a, shape, gen)
+        random_dir = A.random_directions(shape, self.task.nu, gen)
+        magnitude = A.random_magnitudes(alpha, shape, gen)
+        cont_dir, cont_ok = A.normalize(node["direction"])
+        prox_dir, prox_ok = A.proximity_direction(node["dsensor"], node["sensor"])
+        offset = state_difference(
+            self.task.layout, node["qpos"], node["qvel"], self.goal_qpos[:, None], self.goal_qvel[:, None]
+        )
+        goal_action = A.goal_directed_action(
+            node["jacobian"], offset, node["action"], self._q, self.config.goal_action_regularization
+        )
+        goal_dir, goal_ok = A.normalize(goal_action)
+        direction = random_dir
+        for code, cand, ok in (
+            (A.CONTINUATION, cont_dir, cont_ok),
+            (A.PROXIMITY, prox_dir, prox_ok),
+            (A.GOAL_DIRECTED, goal_dir, goal_ok),
+        ):
+            use = (kind == code) & ok
+            direction = torch.where(use[..., None], cand, direction)
+        magnitude = torch.where((kind == A.GOAL_DIRECTED)[..., None], alpha.expand_as(magnitude), magnitude)
+        action = torch.clamp(direction * magnitude, -alpha, alpha)
+        return action, direction, kind
+
+    def _switch_goals(self) -> None:
+        """After n_i chains on a goal, sample the tree's next one (the task goal after n_g goals)."""
+        cfg = self.config
+        switch = self.chains_on_goal >= cfg.iterations_per_goal
+        if cfg.goal_bias >= 1.0 and cfg.demo_mode == "best":
+            return  # every goal is the task goal: nothing changes
+        switch_host = switch.cpu()
+        if not bool(switch_host.any()):
+            return
+        if cfg.demo_mode == "per_goal":
+            closest = self._closest_to_goal()
+            for tree in torch.nonzero(switch_host).flatten().tolist():
+                self.goal_log.append(
+                    {
+                        "tree": tree,
+                        "goal_qpos": self.goal_qpos[tree].tolist(),
+                        "goal_qvel": self.goal_qvel[tree].tolist(),
+                        "node": int(closest[tree]),
+                    }
+                )
+        new_qpos, new_qvel = self.goals.sample(cfg.goal_bias, self.generator)
+        task_qpos, task_qvel = self.goals.task_goal()
+        exhausted = (self.goals_used + 1 >= cfg.n_goals)[:, None]
+        new_qpos = torch.where(exhausted, task_qpos, new_qpos)
+        new_qvel = torch.where(exhausted, task_qvel, new_qvel)
+        self.goal_qpos = torch.where(switch[:, None], new_qpos, self.goal_qpos)
+        self.goal_qvel = torch.where(switch[:, None], new_qvel, self.goal_qvel)
+        self.goals_used = torch.where(switch, self.goals_used + 1, self.goals_used)
+        self.chains_on_goal = torch.where(switch, 0, self.chains_on_goal)
+        self._rescore(switch)
+
+    def _closest_to_goal(self) -> torch.Tensor:
+        """[T] node of each tree closest (weighted distance) to its current goal."""
+        data = self.tree.data
+        d = weighted_distance(self.task, data["qpos"], data["qvel"], self.goal_qpos[:, None], self.goal_qvel[:, None])
+        d = torch.where(self.tree.in_use() & data["valid"], d, torch.inf)
+        return d.argmin(dim=1)
+
+    def _rescore(self, trees: torch.Tensor) -> None:
+        """Recompute every node's reward in the selected trees [T] bool for their new goal."""
+        data = self.tree.data
+        rewards = node_rewards(
+            self.task,
+            data["qpos"],
+            data["qvel"],
+            data["sensor"],
+            data["jacobian"],
+            self.goal_qpos[:, None],
+            self.goal_qvel[:, None],
+            mu=self.config.reachability_regularization,
+            m_min=self.config.reachability_min,
+        )
+        for key, value in rewards.items():
+            data[key] = torch.where(trees[:, None], value, data[key])
+        best = self.tree.selectable_rewards().max(dim=1)
+        self.best_reward = torch.where(trees, best.values, self.best_reward)
+        self.best_node = torch.where(trees, best.indices, self.best_node)
+
+    # ------------------------------------------------------------------------- driving
+    def progress(self) -> torch.Tensor:
+        """[T] search progress 1 - d(best, s_task) / d(s_0, s_task) (paper Sec. 5 A)."""
+        return 1.0 - self.best_task_distance / self.start_distance
+
+    def status(self) -> SearchStatus:
+        """One host sync: node counts, progress and whether a budget or the threshold is reached."""
+        nodes, progress = self.tree.count.cpu(), self.progress().cpu()
+        cfg = self.config
+        reason = ""
+        if bool((progress >= cfg.progress_threshold).all()):
+            reason = "progress threshold"
+        elif bool((nodes >= min(cfg.max_nodes, cfg.capacity)).any()):
+            reason = "node budget"
+        elif self.seconds >= cfg.max_seconds:
+            reason = "time budget"
+        return SearchStatus(nodes=nodes, progress=progress, done=bool(reason), reason=reason)
+
+    def run(self, progress_bar: bool = True, callback=None) -> SearchStatus:
+        """Tick until a budget or the progress threshold is reached; returns the final status."""
+        from tqdm import tqdm
+
+        status = self.status()
+        bar = tqdm(total=self.config.max_nodes * self.config.n_trees, unit="node", disable=not progress_bar)
+        bar.update(int(status.nodes.sum()))
+        while not status.done:
+            start = time.perf_counter()
+            self.tick()
+            status = self.status()
+            self.seconds += time.perf_counter() - start
+            self.history.append((self.ticks, status.nodes.tolist(), status.progress.tolist()))
+            bar.update(int(status.nodes.sum()) - bar.n)
+            bar.set_postfix(best=f"{float(status.progress.max()):.3f}", median=f"{float(status.progress.median()):.3f}")
+            if callback is not None:
+                callback(self, status)
+        bar.close()
+        return status
+
+    # ------------------------------------------------------------------------- persistence
+    def save(self, path: Path) -> None:
+        """Tree, search state, random state and in-flight worlds, so ``load`` continues exactly."""
+        path = Path(path)
+        tmp = path.with_name(path.name + ".tmp")
+        shutil.rmtree(tmp, ignore_errors=True)
+        tmp.mkdir(parents=True)
+        self.tree.save(tmp / "tree")
+        state = {name: getattr(self, name) for name in (*_TREE_STATE, *_SLOT_STATE)}
+        state["generator"] = self.generator.get_state()
+        TensorDict(state, batch_size=[]).memmap(tmp / "state")
+        self.sim.snapshot().memmap(tmp / "sim")
+        meta = {
+            "task": self.task.name,
+            "config": config_dict(self.config),
+            "ticks": self.ticks,
+            "seconds": self.seconds,
+            "history": self.history,
+            "goal_log": self.goal_log,
+        }
+        (tmp / "search.json").write_text(json.dumps(meta))
+        shutil.rmtree(path, ignore_errors=True)
+        tmp.rename(path)
+
+    @staticmethod
+    def load(path: Path, task: Task, config: PlannerConfig | None = None) -> Search:
+        """Rebuild a saved search; ``config`` may change budgets, not the batch layout."""
+        path = Path(path)
+        meta = json.loads((path / "search.json").read_text())
+        if meta["task"] != task.name:
+            raise ValueError(f"{path} holds a search of task {meta['task']!r}, not {task.name!r}")
+        saved = PlannerConfig(**meta["config"])
+        config = config or saved
+        for key in ("n_trees", "batch_per_tree", "capacity", "k_max", "jacobian_eps"):
+            if getattr(config, key) != getattr(saved, key):
+                raise ValueError(
+                    f"cannot continue with {key}={getattr(config, key)}: the search used {getattr(saved, key)}"
+                )
+        search = Search.__new__(Search)
+        search._setup(task, config)
+        search.tree = Tree.load(path / "tree", search.device)
+        state = TensorDict.load_memmap(path / "state")
+        for name in (*_TREE_STATE, *_SLOT_STATE):
+            setattr(search, name, state[name].to(search.device).clone())
+        search.generator.set_state(state["generator"].cpu().clone())
+        search.sim.restore(TensorDict.load_memmap(path / "sim").to(search.device))
+        search.ticks, search.seconds = meta["ticks"], meta["seconds"]
+        search.history = [tuple(h) for h in meta["history"]]
+        search.goal_log = meta["goal_log"]
+        return search

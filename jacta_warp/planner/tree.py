@@ -1,0 +1,121 @@
+"""The search trees: one preallocated TensorDict [n_trees, capacity + 1] and a node count per tree.
+
+Column ``capacity`` is a scratch slot: masked-out appends are written there, so appending never
+needs a host sync to compact indices. Node 0 of every tree is its root.
+"""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import torch
+from tensordict import TensorDict
+
+from jacta_warp.task import Task
+
+
+def node_fields(task: Task) -> dict[str, tuple[tuple[int, ...], torch.dtype]]:
+    """Per-node entries: name -> (shape, dtype)."""
+    nq, nv, nu, na, ns = task.nq, task.nv, task.nu, task.mj_model.na, task.n_sensors
+    f32, i64 = torch.float32, torch.int64
+    return {
+        "qpos": ((nq,), f32),
+        "qvel": ((nv,), f32),
+        "act": ((na,), f32),
+        "setpoint": ((nu,), f32),
+        "action": ((nu,), f32),
+        "direction": ((nu,), f32),
+        "k": ((), i64),
+        "action_type": ((), i64),
+        "parent": ((), i64),
+        "depth": ((), i64),
+        "reward": ((), f32),
+        "reward_distance": ((), f32),
+        "reward_proximity": ((), f32),
+        "reward_reachability": ((), f32),
+        "task_distance": ((), f32),
+        "sensor": ((ns,), f32),
+        "jacobian": ((2 * nv, nu), f32),
+        "dsensor": ((ns, nu), f32),
+        "valid": ((), torch.bool),
+    }
+
+
+class Tree:
+    """``data`` [n_trees, capacity + 1] of nodes and ``count`` [n_trees] nodes in use."""
+
+    def __init__(self, data: TensorDict, count: torch.Tensor):
+        self.data = data
+        self.count = count
+
+    @staticmethod
+    def empty(task: Task, n_trees: int, capacity: int, device: torch.device) -> Tree:
+        shape = (n_trees, capacity + 1)
+        data = TensorDict(
+            {name: torch.zeros(*shape, *s, dtype=dt, device=device) for name, (s, dt) in node_fields(task).items()},
+            batch_size=list(shape),
+            device=device,
+        )
+        data["parent"].fill_(-1)
+        return Tree(data, torch.zeros(n_trees, dtype=torch.int64, device=device))
+
+    @property
+    def n_trees(self) -> int:
+        return self.data.batch_size[0]
+
+    @property
+    def capacity(self) -> int:
+        return self.data.batch_size[1] - 1
+
+    def append(self, nodes: TensorDict, mask: torch.Tensor) -> torch.Tensor:
+        """Append the masked entries of ``nodes`` [n_trees, S] to their trees, in slot order.
+
+        Returns node indices [n_trees, S]; entries that were masked out or did not fit point at the
+        scratch column ``capacity``.
+        """
+        offset = self.count[:, None] + torch.cumsum(mask.long(), dim=1) - 1
+        fits = mask & (offset < self.capacity)
+        index = torch.where(fits, offset, self.capacity)
+        rows = torch.arange(self.n_trees, device=index.device)[:, None].expand_as(index)
+        for key, value in nodes.items():
+            self.data.get(key)[rows, index] = value
+        self.count += fits.sum(dim=1)
+        return index
+
+    def gather(self, index: torch.Tensor) -> TensorDict:
+        """Nodes at ``index`` [n_trees, S] -> TensorDict [n_trees, S]."""
+        rows = torch.arange(self.n_trees, device=index.device)[:, None].expand_as(index)
+        return self.data[rows, index]
+
+    def in_use(self) -> torch.Tensor:
+        """[n_trees, capacity + 1] bool: the column holds a node."""
+        column = torch.arange(self.capacity + 1, device=self.count.device)
+        return column[None, :] < self.count[:, None]
+
+    def selectable_rewards(self) -> torch.Tensor:
+        """Rewards [n_trees, capacity + 1], -inf where there is no valid node."""
+        ok = self.in_use() & self.data["valid"]
+        return torch.where(ok, self.data["reward"], -torch.inf)
+
+    def path(self, tree: int, node: int) -> list[int]:
+        """Node indices from the root to ``node`` in tree ``tree``."""
+        parents = self.data["parent"][tree].tolist()
+        path = [node]
+        while parents[path[-1]] >= 0:
+            path.append(parents[path[-1]])
+        return path[::-1]
+
+    def save(self, path: Path) -> None:
+        """Memory-mapped copy under ``path`` (written to a temporary folder, then renamed)."""
+        path = Path(path)
+        tmp = path.with_name(path.name + ".tmp")
+        shutil.rmtree(tmp, ignore_errors=True)
+        TensorDict({"nodes": self.data, "count": self.count}, batch_size=[]).memmap(tmp)
+        shutil.rmtree(path, ignore_errors=True)
+        tmp.rename(path)
+
+    @staticmethod
+    def load(path: Path, device: torch.device) -> Tree:
+        saved = TensorDict.load_memmap(Path(path)).to(device)
+        return Tree(saved["nodes"].clone(), saved["count"].clone())
