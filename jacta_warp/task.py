@@ -110,6 +110,8 @@ class TaskSpec:
     reachability_weight: float
     action: ActionSpec
     horizon: int
+    success_threshold: float = 0.05
+    """ε of Eq. 1: success when d(s, s_g) / d(s_0, s_g) <= ε."""
     model: str = "scene.xml"
     planner: PlannerSpec = field(default_factory=PlannerSpec)
     learning: LearningSpec = field(default_factory=LearningSpec)

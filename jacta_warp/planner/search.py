@@ -62,8 +62,8 @@ class Search:
         self.generator.manual_seed(config.seed)
         self.ticks = 0
         self.seconds = 0.0
-        self.history: list[tuple[int, list[int], list[float]]] = []
-        """(tick, nodes per tree, progress per tree) after every tick, for the progress plot."""
+        self.history: list[tuple[int, float, list[int], list[float]]] = []
+        """(tick, search seconds, nodes per tree, progress per tree) after every tick."""
         self.goal_log: list[dict] = []
         """Per goal switch: the goal and the node closest to it when it was replaced (demo_mode per_goal)."""
         self.beta = torch.full((t,), config.beta_max, device=dev)
@@ -357,7 +357,7 @@ class Search:
             self.tick()
             status = self.status()
             self.seconds += time.perf_counter() - start
-            self.history.append((self.ticks, status.nodes.tolist(), status.progress.tolist()))
+            self.history.append((self.ticks, self.seconds, status.nodes.tolist(), status.progress.tolist()))
             bar.update(int(status.nodes.sum()) - bar.n)
             bar.set_postfix(best=f"{float(status.progress.max()):.3f}", median=f"{float(status.progress.median()):.3f}")
             if callback is not None:
