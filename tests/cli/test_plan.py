@@ -1,0 +1,58 @@
+"""jacta-plan end to end on a tiny box_push search, and its error messages."""
+
+from __future__ import annotations
+
+import json
+
+from jacta_warp.cli.plan import main
+from jacta_warp.planner.demos import load_demos
+
+
+def test_plan_writes_a_complete_run_folder(tmp_path) -> None:
+    out = tmp_path / "run"
+    code = main(
+        [
+            "task=box_push",
+            "device=cpu",
+            "n_trees=2",
+            "batch_per_tree=4",
+            "max_nodes=80",
+            "capacity=80",
+            "render=false",
+            "quiet=true",
+            f"out={out}",
+        ]
+    )
+    assert code == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["task"] == "box_push" and len(summary["progress"]) == 2
+    assert summary["demos"]["count"] >= 1 and summary["demos"]["max_replay_error"] < 1e-5
+    assert (out / "progress.png").stat().st_size > 0
+    assert load_demos(out / "demos").batch_size[0] == summary["demos"]["count"]
+    assert not list(tmp_path.rglob("*.tmp*"))
+    resumed = tmp_path / "resumed"
+    code = main(
+        [
+            "task=box_push",
+            "device=cpu",
+            "n_trees=2",
+            "batch_per_tree=4",
+            "max_nodes=120",
+            "capacity=80",
+            "render=false",
+            "quiet=true",
+            f"resume={out}",
+            f"out={resumed}",
+        ]
+    )
+    assert code == 0
+    assert max(json.loads((resumed / "summary.json").read_text())["nodes"]) >= 80
+
+
+def test_plan_reports_bad_input(capsys) -> None:
+    assert main(["device=cpu"]) == 2
+    assert "task" in capsys.readouterr().err
+    assert main(["task=nope"]) == 2
+    assert "unknown task 'nope'" in capsys.readouterr().err
+    assert main(["task=box_push", "n_tres=3"]) == 2
+    assert "n_tres: unknown key" in capsys.readouterr().err

@@ -1,0 +1,121 @@
+"""The batched search: Alg. 2 parameter updates, determinism, save/load/continue, box_push progress."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import torch
+from conftest import cached_task
+
+from jacta_warp.planner.config import load_planner_config
+from jacta_warp.planner.rewards import node_rewards
+from jacta_warp.planner.search import Search
+
+
+def small_search(**overrides) -> Search:
+    config = {"device": "cpu", "n_trees": 2, "batch_per_tree": 4, "capacity": 400, "max_nodes": 400, **overrides}
+    return Search(cached_task(overrides.pop("task", "box_push")), load_planner_config(config))
+
+
+def assert_same_trees(a: Search, b: Search) -> None:
+    torch.testing.assert_close(a.tree.count, b.tree.count)
+    used = a.tree.in_use()
+    for key, value in a.tree.data.items():
+        torch.testing.assert_close(value[used], b.tree.data[key][used], rtol=0, atol=0, msg=key)
+
+
+def test_parameter_updates_follow_alg2() -> None:
+    search = small_search(n_trees=1, batch_per_tree=3)
+    search.beta[:] = 0.5
+    search.n_e[:] = 2.0
+    search.chain_left[:] = torch.tensor([[1, 2, 3]])
+    search.chain_pos[:] = torch.tensor([[0, 1, 0]])
+    search.chain_improved[:] = False
+    done = torch.tensor([[True, True, False]])
+    improved = torch.tensor([[False, True, False]])
+    search._update_search_parameters(done, improved, torch.ones_like(done))
+    assert search.chain_pos.tolist() == [[1, 2, 0]]
+    assert search.chain_left.tolist() == [[0, 1, 3]]
+    # new best at chain position 2: beta = beta_max, n_e = 0.95*2 + 0.05*(2+1); slot 0 ended without one
+    assert search.beta.item() == pytest.approx(1.2 * 0.99)
+    assert search.n_e.item() == pytest.approx(0.95 * 2 + 0.05 * 3 + 0.05)
+
+    search.beta[:] = 0.5
+    search.n_e[:] = 9.98
+    search.chain_left[:] = 1
+    search.chain_improved[:] = False
+    done = torch.tensor([[True, True, False]])
+    search._update_search_parameters(done, torch.zeros_like(done), torch.ones_like(done))
+    assert search.beta.item() == pytest.approx(0.5 * 0.99**2)
+    assert search.n_e.item() == pytest.approx(10.0)  # bounded by n_e,max
+    search.beta[:] = 0.2
+    search._update_search_parameters(done, torch.zeros_like(done), torch.ones_like(done))
+    assert search.beta.item() == pytest.approx(0.2)  # bounded by beta_min
+
+
+def test_same_seed_same_tree_and_different_seed_differs() -> None:
+    a, b, c = small_search(seed=3), small_search(seed=3), small_search(seed=4)
+    for _ in range(12):
+        a.tick()
+        b.tick()
+        c.tick()
+    assert_same_trees(a, b)
+    assert not torch.equal(a.tree.data["action"], c.tree.data["action"])
+
+
+def test_save_load_continue_equals_uninterrupted(tmp_path: Path) -> None:
+    straight = small_search(seed=5)
+    for _ in range(16):
+        straight.tick()
+    interrupted = small_search(seed=5)
+    for _ in range(8):
+        interrupted.tick()
+    interrupted.save(tmp_path / "search")
+    assert not (tmp_path / "search.tmp").exists()
+    resumed = Search.load(tmp_path / "search", cached_task("box_push"), interrupted.config)
+    for _ in range(8):
+        resumed.tick()
+    assert_same_trees(straight, resumed)
+    torch.testing.assert_close(straight.beta, resumed.beta)
+
+
+def test_load_rejects_other_task_and_layout(tmp_path: Path) -> None:
+    search = small_search()
+    search.save(tmp_path / "s")
+    with pytest.raises(ValueError, match="task 'box_push'"):
+        Search.load(tmp_path / "s", cached_task("box_push_2d"))
+    other = load_planner_config({"device": "cpu", "n_trees": 3, "batch_per_tree": 4, "capacity": 400})
+    with pytest.raises(ValueError, match="n_trees"):
+        Search.load(tmp_path / "s", cached_task("box_push"), other)
+
+
+def test_box_push_reaches_progress_095_in_a_small_budget() -> None:
+    search = small_search(batch_per_tree=8, seed=0)
+    status = search.run(progress_bar=False)
+    assert (status.progress >= 0.95).all(), status
+    assert status.nodes.max() <= 400
+
+
+def test_goal_switching_rescores_the_tree() -> None:
+    search = small_search(goal_bias=0.0, iterations_per_goal=2, demo_mode="per_goal", seed=1)
+    for _ in range(10):
+        search.tick()
+    assert (search.goals_used > 0).all()
+    assert search.goal_log, "replaced goals are logged with their closest node"
+    task_goal, _ = search.goals.task_goal()
+    assert not torch.allclose(search.goal_qpos, task_goal)
+    data, used = search.tree.data, search.tree.in_use()
+    expected = node_rewards(
+        search.task,
+        data["qpos"],
+        data["qvel"],
+        data["sensor"],
+        data["jacobian"],
+        search.goal_qpos[:, None],
+        search.goal_qvel[:, None],
+        mu=search.config.reachability_regularization,
+        m_min=search.config.reachability_min,
+    )["reward"]
+    # nodes added since the last switch were scored for the current goal, older ones were rescored
+    torch.testing.assert_close(data["reward"][used], expected[used], atol=1e-4, rtol=1e-4)
