@@ -42,7 +42,9 @@ from tensordict import TensorDict
 from tqdm import tqdm
 
 from jacta_warp.jacobian import expand_for_jacobian, jacobian_from_rollout, worlds_per_node
-from jacta_warp.reference import MujocoActionStep, chained_one_step_jacobian, one_step_transition
+from jacta_warp.planner.config import PlannerConfig
+from jacta_warp.planner.search import Search
+from jacta_warp.reference import MujocoActionStep, chained_one_step_jacobian, foh_controls, one_step_transition
 from jacta_warp.sim import BatchedSim, resolve_device, start_state
 from jacta_warp.state import state_difference
 from jacta_warp.task import Task, load_task
@@ -55,6 +57,8 @@ GPU_NWORLDS = [1, 16, 256, 1024, 4096, 16384, 32768, 65536]
 CPU_NWORLDS = [1, 4, 16, 64]
 GPU_JACOBIAN_NODES = [1, 16, 256, 1024, 4096, 16384]
 CPU_JACOBIAN_NODES = [1, 4, 16]
+GPU_PLANNER_SLOTS = [8, 64, 512, 2048, 8192]
+CPU_PLANNER_SLOTS = [8, 32]
 
 
 def synchronize(device: torch.device) -> None:
@@ -238,6 +242,122 @@ def approximation_error(task: Task, n_nodes: int = 32, eps: float = 1e-4) -> dic
     }
 
 
+# ----------------------------------------------------------------------------- planner section
+def bench_planner(task: Task, slots: int, device: torch.device, ticks: int, warmup: int) -> dict:
+    """Node expansions/s of the batched search with ``slots`` = n_trees x batch_per_tree chains."""
+    n_trees = min(8, slots)
+    per_tree = slots // n_trees
+    capacity = per_tree * (ticks + warmup) + 16
+    config = PlannerConfig(
+        n_trees=n_trees, batch_per_tree=per_tree, capacity=capacity, max_nodes=capacity, device=str(device)
+    )
+    search = Search(task, config)
+    for _ in range(warmup):
+        search.tick()
+        search.status()
+    synchronize(device)
+    nodes_before = int(search.tree.count.sum())
+    start = time.perf_counter()
+    for _ in range(ticks):
+        search.tick()
+        search.status()  # one host sync per tick, as Search.run does
+    synchronize(device)
+    seconds = time.perf_counter() - start
+    nodes = int(search.tree.count.sum()) - nodes_before
+    worlds = search.sim.nworld
+    n_phys = task.physics_steps_per_action
+    raw = raw_step_rate(search.sim, n_phys, device)
+    planner_phys = worlds * n_phys * ticks / seconds
+    return {
+        "task": task.name,
+        "slots": slots,
+        "n_trees": n_trees,
+        "batch_per_tree": per_tree,
+        "worlds": worlds,
+        "node_expansions_per_s": nodes / seconds,
+        "ticks_per_s": ticks / seconds,
+        "planner_physics_steps_per_s": planner_phys,
+        "raw_physics_steps_per_s": raw,
+        "efficiency": planner_phys / raw,
+    }
+
+
+def raw_step_rate(sim: BatchedSim, n_phys: int, device: torch.device, repeats: int = 5) -> float:
+    """Physics steps/s of a captured loop of n_phys ``mjw.step`` calls on ``sim``'s worlds."""
+    with wp.ScopedDevice(str(device)):
+        stream = wp.Stream(str(device)) if device.type == "cuda" else None
+        with wp.ScopedStream(stream) if stream else contextlib.nullcontext():
+            with wp.ScopedCapture(stream=stream) as capture:
+                for _ in range(n_phys):
+                    mjw.step(sim.model, sim.data)
+        graph = capture.graph
+        seconds = median_seconds(lambda: wp.capture_launch(graph, stream=stream), device, repeats, 1)
+    return sim.nworld * n_phys / seconds
+
+
+def bench_reference_search(task: Task, expansions: int = 100, seed: int = 0) -> dict:
+    """Per-node cost of the reference's sequential loop on plain MuJoCo (one thread).
+
+    Each expansion rolls out one action of k ~ U{1..3} base steps with ``mj_step`` and computes the
+    new node's one-step ``mjd_transitionFD``; node selection and bookkeeping are left out, which
+    favours the baseline.
+    """
+    m, d = task.mj_model, mujoco.MjData(task.mj_model)
+    rng = np.random.default_rng(seed)
+    nodes = sample_nodes(task, expansions)
+    actions = random_actions(task, expansions, torch.device("cpu"), seed=seed).double().numpy()
+    ks = rng.integers(1, 4, size=expansions)
+    act_ids = task.actuators.numpy()
+
+    def expand_all() -> None:
+        for i in range(expansions):
+            d.qpos[:], d.qvel[:] = nodes["qpos"][i].double().numpy(), nodes["qvel"][i].double().numpy()
+            d.qacc_warmstart[:] = 0
+            ctrl = foh_controls(
+                task, d.qpos[None].copy(), nodes["setpoint"][i : i + 1].double().numpy(), actions[i : i + 1], int(ks[i])
+            )[0]
+            for u in ctrl:
+                d.ctrl[:] = u
+                mujoco.mj_step(m, d)
+            d.ctrl[act_ids] = ctrl[-1][act_ids]
+            one_step_transition(task, d, eps=1e-6, centred=False)
+
+    seconds = median_seconds(expand_all, torch.device("cpu"), 3, 1)
+    return {"task": task.name, "expansions": expansions, "node_expansions_per_s": expansions / seconds}
+
+
+def time_to_solution(task: Task, device: torch.device, n_trees: int, per_tree: int, max_seconds: float) -> dict:
+    """Search until every tree's progress reaches 0.95: setup (JIT, capture) and search time separately."""
+    start = time.perf_counter()
+    config = PlannerConfig(
+        n_trees=n_trees,
+        batch_per_tree=per_tree,
+        capacity=200_000,
+        max_nodes=200_000,
+        max_seconds=max_seconds,
+        progress_threshold=0.95,
+        device=str(device),
+    )
+    search = Search(task, config)
+    synchronize(device)
+    setup = time.perf_counter() - start
+    status = search.run(progress_bar=False)
+    reached = []
+    for t in range(n_trees):
+        first = next((h for h in search.history if h[3][t] >= 0.95), None)
+        reached.append(None if first is None else {"seconds": first[1], "nodes": first[2][t]})
+    seconds = [r["seconds"] for r in reached if r is not None]
+    return {
+        "task": task.name,
+        "n_trees": n_trees,
+        "batch_per_tree": per_tree,
+        "setup_seconds_including_jit": setup,
+        "per_tree": reached,
+        "median_seconds_to_solution": float(np.median(seconds)) if len(seconds) == n_trees else None,
+        "final_progress": status.progress.tolist(),
+    }
+
+
 # ----------------------------------------------------------------------------- driver
 def versions() -> dict:
     return {
@@ -258,7 +378,9 @@ def device_name(device: torch.device) -> str:
 
 
 def plot(results: dict, path: Path) -> None:
-    sections = [s for s in ("sim", "jacobian") if results["sections"].get(s)]
+    sections = [s for s in ("sim", "jacobian", "planner") if results["sections"].get(s)]
+    if not sections:
+        return
     fig, axes = plt.subplots(1, len(sections), figsize=(6.5 * len(sections), 4.5), squeeze=False)
     colors = dict(zip(TASKS, plt.rcParams["axes.prop_cycle"].by_key()["color"], strict=False))
     for ax, section in zip(axes[0], sections, strict=True):
@@ -276,6 +398,15 @@ def plot(results: dict, path: Path) -> None:
                 ax.set_xlabel("worlds")
                 ax.set_ylabel("physics steps / s")
                 ax.set_title("rollout (solid), raw mjw.step (dashed), plain MuJoCo (dotted)")
+            elif section == "planner":
+                x = [r["slots"] for r in rows]
+                ax.plot(x, [r["node_expansions_per_s"] for r in rows], "-o", color=c, label=task)
+                ref = [b for b in data["reference"] if b["task"] == task]
+                if ref:
+                    ax.axhline(ref[0]["node_expansions_per_s"], color=c, linestyle=":", alpha=0.8)
+                ax.set_xlabel("parallel chains (n_trees x batch_per_tree)")
+                ax.set_ylabel("node expansions / s")
+                ax.set_title("batched search (solid), sequential plain MuJoCo (dotted)")
             else:
                 for scheme, style in (("forward", "-o"), ("centred", "--s")):
                     sub = [r for r in rows if r.get("scheme", "forward") == scheme]
@@ -312,6 +443,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--device", default="auto", help="cpu, cuda or auto")
     parser.add_argument("--nworlds", default=None, help="comma-separated world counts (default per device)")
     parser.add_argument("--jacobian-nodes", default=None, help="comma-separated node counts (default per device)")
+    parser.add_argument("--planner-slots", default=None, help="comma-separated n_trees x batch_per_tree totals")
+    parser.add_argument("--planner-ticks", type=int, default=20, help="timed ticks per planner configuration")
+    parser.add_argument("--solution-batch", type=int, default=None, help="chains per tree for time to solution")
+    parser.add_argument("--solution-seconds", type=float, default=60.0, help="search budget per task, s")
     parser.add_argument("--baseline-threads", type=int, default=os.cpu_count(), help="threads of plain MuJoCo")
     parser.add_argument("--baseline-batch", type=int, default=256, help="states per plain-MuJoCo rollout call")
     parser.add_argument("--repeats", type=int, default=5)
@@ -327,9 +462,9 @@ def main(argv: list[str] | None = None) -> dict:
     wp.init()
     device = resolve_device(args.device)
     sections = [s.strip() for s in args.sections.split(",") if s.strip()]
-    unknown = set(sections) - {"sim", "jacobian"}
+    unknown = set(sections) - {"sim", "jacobian", "planner", "solution"}
     if unknown:
-        raise SystemExit(f"unknown sections {sorted(unknown)}; available: sim, jacobian")
+        raise SystemExit(f"unknown sections {sorted(unknown)}; available: sim, jacobian, planner, solution")
     tasks = [load_task(name.strip()) for name in args.tasks.split(",") if name.strip()]
     gpu = device.type == "cuda"
     nworlds = [int(x) for x in args.nworlds.split(",")] if args.nworlds else (GPU_NWORLDS if gpu else CPU_NWORLDS)
@@ -376,6 +511,24 @@ def main(argv: list[str] | None = None) -> dict:
         errors = [approximation_error(t) for t in tasks]
         results["sections"]["jacobian"] = {"rows": rows, "reference": reference, "approximation_error": errors}
 
+    if "planner" in sections:
+        slot_counts = (
+            [int(x) for x in args.planner_slots.split(",")]
+            if args.planner_slots
+            else (GPU_PLANNER_SLOTS if gpu else CPU_PLANNER_SLOTS)
+        )
+        rows = []
+        jobs = [(t, n) for t in tasks for n in slot_counts]
+        for task, n in tqdm(jobs, desc="planner", unit="config"):
+            rows.append(bench_planner(task, n, device, ticks=args.planner_ticks, warmup=3))
+        reference = [bench_reference_search(t) for t in tasks]
+        results["sections"]["planner"] = {"rows": rows, "reference": reference}
+        write_json(results, out_dir / f"{stem}.json")
+    if "solution" in sections:
+        per_tree = args.solution_batch or (512 if gpu else 8)
+        results["sections"]["solution"] = [
+            time_to_solution(t, device, 5, per_tree, args.solution_seconds) for t in tqdm(tasks, desc="solution")
+        ]
     write_json(results, out_dir / f"{stem}.json")
     plot(results, out_dir / f"{stem}.png")
     print_summary(results)
@@ -399,6 +552,18 @@ def print_summary(results: dict) -> None:
                 f"plain MuJoCo {b['task']:<14} {b['nthread']} threads: {b['action_steps_per_s']:.3g} action/s "
                 f"({b['action_steps_per_s_per_core']:.3g} per core)"
             )
+    planner = results["sections"].get("planner")
+    if planner:
+        for r in planner["rows"]:
+            print(
+                f"planner {r['task']:<14} slots={r['slots']:<6} worlds={r['worlds']:<7} "
+                f"{r['node_expansions_per_s']:.3g} nodes/s  efficiency {r['efficiency']:.2f}"
+            )
+        for r in planner["reference"]:
+            print(f"reference sequential search {r['task']:<14} {r['node_expansions_per_s']:.3g} nodes/s (1 thread)")
+    for r in results["sections"].get("solution", []):
+        median, setup = r["median_seconds_to_solution"], r["setup_seconds_including_jit"]
+        print(f"time to solution {r['task']:<14} median {median} s (setup incl. JIT {setup:.1f} s)")
     jac = results["sections"].get("jacobian")
     if jac:
         for r in jac["rows"]:

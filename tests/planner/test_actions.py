@@ -1,0 +1,83 @@
+"""Action sampling and the proximity / goal-directed actions against independent numpy solutions."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from jacta_warp.planner.actions import (
+    goal_directed_action,
+    proximity_direction,
+    random_directions,
+    random_magnitudes,
+    sample_types,
+)
+
+
+def _gen(seed: int = 0) -> torch.Generator:
+    return torch.Generator().manual_seed(seed)
+
+
+@pytest.mark.parametrize(("n_state", "nu"), [(4, 1), (8, 2), (14, 4)])
+def test_goal_directed_action_is_the_regularised_least_squares_optimum(n_state: int, nu: int) -> None:
+    batch, r = 6, 0.3
+    rng = np.random.default_rng(n_state)
+    jac = rng.normal(size=(batch, n_state, nu))
+    offset = rng.normal(size=(batch, n_state))
+    a0 = rng.normal(size=(batch, nu))
+    q = rng.uniform(0.1, 2.0, size=n_state)
+    q[::3] = 0.0  # some state dimensions do not count
+    got = goal_directed_action(*(torch.from_numpy(x) for x in (jac, offset, a0, q)), r)
+    sq, sr = np.sqrt(q)[:, None], math.sqrt(r)
+    for b in range(batch):
+        lhs = np.vstack((sq * jac[b], sr * np.eye(nu)))
+        rhs = -np.concatenate((sq[:, 0] * offset[b], sr * a0[b]))
+        delta = np.linalg.lstsq(lhs, rhs, rcond=None)[0]
+        np.testing.assert_allclose(got[b].numpy(), a0[b] + delta, rtol=1e-9, atol=1e-10)
+
+
+def test_proximity_direction_by_hand() -> None:
+    dsensor = torch.tensor([[[1.0, 2.0], [0.0, -1.0]], [[1.0, 2.0], [0.0, -1.0]], [[1.0, 0.0], [1.0, 0.0]]])
+    sensor = torch.tensor([[3.0, 1.0], [0.0, 0.0], [2.0, -2.0]])
+    direction, ok = proximity_direction(dsensor, sensor)
+    # case 0: g = Dᵀd = (1·3 + 0·1, 2·3 - 1·1) = (3, 5); cases 1 and 2: g = 0
+    assert torch.allclose(direction[0], -torch.tensor([3.0, 5.0]) / math.sqrt(34.0), atol=1e-7)
+    assert ok.tolist() == [True, False, False]
+    assert torch.isfinite(direction).all()
+
+
+def test_random_directions_are_uniform_unit_vectors() -> None:
+    n, nu = 20_000, 4
+    d = random_directions((n,), nu, _gen(1))
+    assert d.shape == (n, nu)
+    assert torch.allclose(torch.linalg.vector_norm(d, dim=-1), torch.ones(n), atol=1e-5)
+    assert d.mean(0).abs().max() < 0.02  # σ of a component mean: 0.5 / sqrt(n) = 0.0035
+    assert (d.square().mean(0) - 1 / nu).abs().max() < 0.01  # isotropic: E[d_i²] = 1 / nu
+
+
+def test_random_magnitudes_lie_in_range() -> None:
+    alpha = torch.tensor([0.3, 0.1, 1.0])
+    m = random_magnitudes(alpha, (50, 200), _gen(2))
+    assert m.shape == (50, 200, 3)
+    assert (m >= 0).all() and (m <= alpha).all()
+    flat = m.reshape(-1, 3)
+    assert torch.allclose(flat.mean(0), alpha / 2, rtol=0.02)
+    assert (flat.max(0).values > 0.99 * alpha).all()
+
+
+def test_sample_types_follow_the_distribution() -> None:
+    draws = 120_000
+    types = sample_types(torch.tensor([1.0, 1.0, 2.0, 2.0]), (300, 400), _gen(3))
+    assert types.shape == (300, 400) and types.dtype == torch.int64
+    freq = torch.bincount(types.flatten(), minlength=4).double() / draws
+    assert (freq - torch.tensor([1 / 6, 1 / 6, 1 / 3, 1 / 3], dtype=torch.float64)).abs().max() < 0.006
+
+
+def test_sample_types_never_draws_a_zero_weight() -> None:
+    types = sample_types(torch.tensor([1.0, 0.0, 3.0, 1.0]), (50_000,), _gen(4))
+    counts = torch.bincount(types, minlength=4)
+    assert counts[1] == 0
+    assert (counts[[0, 2, 3]] > 0).all()
