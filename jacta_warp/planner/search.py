@@ -144,7 +144,7 @@ class Search:
         task_distance = weighted_distance(
             self.task, jac["qpos"], jac["qvel"], task_goal_qpos[:, None], task_goal_qvel[:, None]
         )
-        parent_depth = self.tree.gather(parent.clamp_min(0))["depth"]
+        parent_depth = self.tree.data["depth"].gather(1, parent.clamp_min(0))
         fields = {
             "qpos": jac["qpos"],
             "qvel": jac["qvel"],
