@@ -275,8 +275,10 @@ class BatchedSim:
         self._steps_setpoint = buffer(nworld, kcap, nu)
         self._steps_sensor = buffer(nworld, kcap, ns)
         self._steps_valid = buffer(nworld, kcap, dtype=int)
-        self._actuators = wp.array(task.actuators.int().numpy(), dtype=int, device=self._wp_device)
-        self._sensor_sites = wp.array(task.sensor_sites.int().numpy().reshape(ns, 2), dtype=int, device=self._wp_device)
+        self._actuators = wp.array(task.actuators.int().cpu().numpy(), dtype=int, device=self._wp_device)
+        self._sensor_sites = wp.array(
+            task.sensor_sites.int().cpu().numpy().reshape(ns, 2), dtype=int, device=self._wp_device
+        )
         self._graph = None
 
         t = wp.to_torch

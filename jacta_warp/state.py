@@ -8,6 +8,7 @@ slide and hinge joints subtract, ball and free joints take the rotation vector o
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import mujoco
@@ -64,6 +65,16 @@ class JointLayout:
             linear_dofs=torch.tensor(lin_d, dtype=torch.long),
             quat_qpos=torch.tensor(quat_q, dtype=torch.long).reshape(-1, 4),
             quat_dofs=torch.tensor(quat_d, dtype=torch.long).reshape(-1, 3),
+        )
+
+    def to(self, device: str | torch.device) -> JointLayout:
+        """The same layout with its index tensors on ``device``."""
+        return dataclasses.replace(
+            self,
+            linear_qpos=self.linear_qpos.to(device),
+            linear_dofs=self.linear_dofs.to(device),
+            quat_qpos=self.quat_qpos.to(device),
+            quat_dofs=self.quat_dofs.to(device),
         )
 
     def qpos_of(self, joint: int) -> np.ndarray:

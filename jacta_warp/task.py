@@ -7,6 +7,7 @@ the file and key in the message.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 from dataclasses import dataclass, field
@@ -157,6 +158,15 @@ class Task:
     qpos_upper: torch.Tensor
     qvel_lower: torch.Tensor
     qvel_upper: torch.Tensor
+
+    def to(self, device: str | torch.device) -> Task:
+        """The same task with every tensor on ``device`` (hot loops then never copy them)."""
+        moved = {
+            f.name: getattr(self, f.name).to(device)
+            for f in dataclasses.fields(self)
+            if isinstance(getattr(self, f.name), torch.Tensor)
+        }
+        return dataclasses.replace(self, layout=self.layout.to(device), **moved)
 
     @property
     def nq(self) -> int:

@@ -87,9 +87,9 @@ class Search:
 
     def _setup(self, task: Task, config: PlannerConfig) -> None:
         """What a fresh and a loaded search share: simulator, goal sampler, constants."""
-        self.task = task
-        self.config = config
         self.device = resolve_device(config.device)
+        self.task = task = task.to(self.device)
+        self.config = config
         t, s = config.n_trees, config.batch_per_tree
         self.worlds_per_slot = worlds_per_node(task.nu, centred=False)
         self.sim = BatchedSim(task, t * s * self.worlds_per_slot, self.device, max_action_steps=config.k_max)
