@@ -510,6 +510,7 @@ def main(argv: list[str] | None = None) -> dict:
         reference = [bench_reference_jacobian(t, 16, repeats) for t in tasks]
         errors = [approximation_error(t) for t in tasks]
         results["sections"]["jacobian"] = {"rows": rows, "reference": reference, "approximation_error": errors}
+        write_json(results, out_dir / f"{stem}.json")
 
     if "planner" in sections:
         slot_counts = (
@@ -529,6 +530,7 @@ def main(argv: list[str] | None = None) -> dict:
         results["sections"]["solution"] = [
             time_to_solution(t, device, 5, per_tree, args.solution_seconds) for t in tqdm(tasks, desc="solution")
         ]
+        write_json(results, out_dir / f"{stem}.json")
     write_json(results, out_dir / f"{stem}.json")
     plot(results, out_dir / f"{stem}.png")
     print_summary(results)
