@@ -1,0 +1,89 @@
+"""Planner demonstrations for the replay buffer (Appendix B) and the schedules that mix them in.
+
+``demo_episodes`` turns the planner's demos (``jacta_warp.planner.demos``) into episodes of exactly
+the rollout horizon: long demos keep their last ``horizon`` transitions (they hold the reward
+signal), short ones are padded at the front by repeating the start state with the action that holds
+the robot where it is (relative command 0). The result has the keys and trailing shapes of a
+``JactaEnv`` rollout, so demo and online episodes go into one TorchRL replay buffer.
+
+``DemoSchedule`` says how many of the ``n_rollouts`` episodes of a training cycle come from the
+planner: a fixed ratio n_p / n_r, a ratio that decreases with the policy's success rate, or
+demonstrations in the first epoch only.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import torch
+from tensordict import TensorDict
+
+_KEYS = ("observation", "goal", "action", ("next", "observation"), ("next", "reward"), ("next", "success"))
+_KEYS += (("next", "done"), ("next", "terminated"), ("next", "truncated"))
+
+
+def demo_episodes(demos: TensorDict, horizon: int) -> TensorDict:
+    """Demos [n, T] with ``mask`` -> episodes [n, horizon] (cut at the front or padded with the start state)."""
+    n = demos.batch_size[0]
+    lengths = demos["mask"].sum(1)
+    if (lengths < 1).any():
+        raise ValueError("a demonstration has no transitions")
+    steps = torch.arange(horizon, device=lengths.device)
+    # source index of output step j: lengths - horizon + j; negative means padding with the start state
+    source = lengths[:, None] - horizon + steps[None, :]
+    pad = source < 0
+    index = source.clamp_min(0)
+    out = {}
+    for key in _KEYS:
+        value = demos.get(key)
+        gathered = torch.gather(
+            value, 1, index.view(n, horizon, *[1] * (value.dim() - 2)).expand(n, horizon, *value.shape[2:])
+        )
+        out[key] = gathered
+    start = demos["observation"][:, :1].expand(n, horizon, -1)
+    pad3 = pad[..., None]
+    out["observation"] = torch.where(pad3, start, out["observation"])
+    out[("next", "observation")] = torch.where(pad3, start, out[("next", "observation")])
+    out["action"] = torch.where(pad3, 0.0, out["action"])
+    out[("next", "success")] = out[("next", "success")] & ~pad3
+    out[("next", "reward")] = torch.where(pad3, -1.0, out[("next", "reward")])
+    last = (steps == horizon - 1)[None, :, None].expand(n, horizon, 1)
+    out[("next", "done")] = last.clone()
+    out[("next", "truncated")] = last.clone()
+    out[("next", "terminated")] = torch.zeros_like(last)
+    episodes = TensorDict({}, batch_size=[n, horizon], device=demos.device)
+    for key, value in out.items():
+        episodes.set(key, value)
+    return episodes
+
+
+@dataclass(frozen=True)
+class DemoSchedule:
+    """How many of a cycle's episodes are planner demonstrations.
+
+    strategy: ``fixed`` (ratio n_p / n_r every cycle), ``decreasing`` (ratio scaled by 1 - the last
+    eval success rate) or ``initial`` (only demonstrations in epoch 0, none afterwards); ``none``
+    for pure DDPG.
+    """
+
+    strategy: Literal["fixed", "decreasing", "initial", "none"] = "fixed"
+    ratio: float = 0.25
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.ratio <= 1.0:
+            raise ValueError(f"ratio must lie in [0, 1], got {self.ratio}")
+
+    def demo_count(self, n_rollouts: int, epoch: int, success_rate: float, cycle: int = 0) -> int:
+        """Demonstration episodes among ``n_rollouts`` in cycle ``cycle`` of ``epoch``.
+
+        Fractional expectations are met on average over cycles (floor of the running total).
+        """
+        if self.strategy == "none":
+            return 0
+        if self.strategy == "initial":
+            return n_rollouts if epoch == 0 else 0
+        ratio = self.ratio if self.strategy == "fixed" else self.ratio * (1.0 - success_rate)
+        expected = ratio * n_rollouts
+        return math.floor(expected * (cycle + 1)) - math.floor(expected * cycle)

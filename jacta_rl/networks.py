@@ -1,0 +1,84 @@
+"""Actor and critic of Appendix B: 4 x 256 ReLU MLPs behind a running input normaliser.
+
+The normaliser lives inside the networks (not as an env transform) because the replay buffer mixes
+online transitions with planner demonstrations that never pass through the env: both must be
+normalised identically, and the statistics travel with the checkpoint.
+"""
+
+from __future__ import annotations
+
+import torch
+from tensordict.nn import TensorDictModule
+from torch import nn
+from torchrl.modules import MLP
+
+
+class RunningNormalizer(nn.Module):
+    """(x - mean) / std with statistics accumulated by ``update`` (Welford, batched); clipped to ±clip."""
+
+    def __init__(self, size: int, eps: float = 1e-2, clip: float = 5.0):
+        super().__init__()
+        self.eps, self.clip = eps, clip
+        self.register_buffer("count", torch.zeros(()))
+        self.register_buffer("mean", torch.zeros(size))
+        self.register_buffer("m2", torch.zeros(size))
+
+    @torch.no_grad()
+    def update(self, x: torch.Tensor) -> None:
+        """Add samples x [..., size] to the statistics."""
+        x = x.reshape(-1, self.mean.numel()).to(self.mean)
+        n = x.shape[0]
+        if n == 0:
+            return
+        batch_mean = x.mean(0)
+        delta = batch_mean - self.mean
+        total = self.count + n
+        self.mean += delta * n / total
+        self.m2 += ((x - batch_mean) ** 2).sum(0) + delta**2 * self.count * n / total
+        self.count.copy_(total)
+
+    @property
+    def std(self) -> torch.Tensor:
+        var = self.m2 / self.count.clamp_min(1.0)
+        return torch.sqrt(var + self.eps**2)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return ((x - self.mean) / self.std).clamp(-self.clip, self.clip)
+
+
+class Actor(nn.Module):
+    """π(s, s_g) -> a in [-1, 1]^nu."""
+
+    def __init__(self, state_dim: int, action_dim: int, hidden: int = 256, depth: int = 4):
+        super().__init__()
+        self.normalizer = RunningNormalizer(2 * state_dim)
+        self.mlp = MLP(in_features=2 * state_dim, out_features=action_dim, num_cells=[hidden] * depth)
+
+    def forward(self, observation: torch.Tensor, goal: torch.Tensor) -> torch.Tensor:
+        return torch.tanh(self.mlp(self.normalizer(torch.cat((observation, goal), -1))))
+
+
+class Critic(nn.Module):
+    """Q(s, a, s_g); shares the actor's normaliser for (s, s_g)."""
+
+    def __init__(
+        self, normalizer: RunningNormalizer, state_dim: int, action_dim: int, hidden: int = 256, depth: int = 4
+    ):
+        super().__init__()
+        self.normalizer = normalizer
+        self.mlp = MLP(in_features=2 * state_dim + action_dim, out_features=1, num_cells=[hidden] * depth)
+
+    def forward(self, observation: torch.Tensor, goal: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        return self.mlp(torch.cat((self.normalizer(torch.cat((observation, goal), -1)), action), -1))
+
+
+def make_actor_critic(
+    state_dim: int, action_dim: int, hidden: int = 256, depth: int = 4
+) -> tuple[TensorDictModule, TensorDictModule]:
+    """TensorDict modules: actor (observation, goal) -> action; critic (+ action) -> state_action_value."""
+    actor = Actor(state_dim, action_dim, hidden, depth)
+    critic = Critic(actor.normalizer, state_dim, action_dim, hidden, depth)
+    return (
+        TensorDictModule(actor, in_keys=["observation", "goal"], out_keys=["action"]),
+        TensorDictModule(critic, in_keys=["observation", "goal", "action"], out_keys=["state_action_value"]),
+    )

@@ -1,0 +1,70 @@
+"""Demo episodes (cut / pad to the horizon) and the demo-mixing schedules."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+from tensordict import TensorDict
+
+from jacta_rl.buffers import DemoSchedule, demo_episodes
+
+
+def fake_demos(lengths: list[int], t_max: int = 6) -> TensorDict:
+    """Two demos with state = step index (so cutting and padding are visible), state dim 2, nu 1."""
+    n = len(lengths)
+    steps = torch.arange(t_max, dtype=torch.float32)[None, :, None].expand(n, t_max, 2)
+    mask = torch.arange(t_max)[None] < torch.tensor(lengths)[:, None]
+    success = (torch.arange(t_max)[None] == torch.tensor(lengths)[:, None] - 1)[..., None]
+    return TensorDict(
+        {
+            "observation": steps.clone(),
+            "goal": torch.ones(n, t_max, 2),
+            "action": steps[..., :1] + 0.5,
+            "setpoint": torch.zeros(n, t_max, 1),
+            "mask": mask,
+            "next": {
+                "observation": steps + 1,
+                "reward": torch.where(success, 0.0, -1.0),
+                "success": success,
+                "done": success.clone(),
+                "terminated": torch.zeros_like(success),
+                "truncated": success.clone(),
+            },
+        },
+        batch_size=[n, t_max],
+    )
+
+
+def test_long_demos_keep_their_last_steps_and_short_ones_are_padded_with_the_start() -> None:
+    episodes = demo_episodes(fake_demos([6, 2]), horizon=4)
+    assert episodes.batch_size == torch.Size([2, 4])
+    # long demo (6 steps): steps 2..5 remain
+    assert episodes["observation"][0, :, 0].tolist() == [2.0, 3.0, 4.0, 5.0]
+    assert episodes["next", "reward"][0, :, 0].tolist() == [-1.0, -1.0, -1.0, 0.0]
+    # short demo (2 steps): two padding steps at the start state with a zero action, then the demo
+    assert episodes["observation"][1, :, 0].tolist() == [0.0, 0.0, 0.0, 1.0]
+    assert episodes["next", "observation"][1, :, 0].tolist() == [0.0, 0.0, 1.0, 2.0]
+    assert episodes["action"][1, :, 0].tolist() == [0.0, 0.0, 0.5, 1.5]
+    assert episodes["next", "reward"][1, :, 0].tolist() == [-1.0, -1.0, -1.0, 0.0]
+    # every episode ends (truncated) at the horizon, like an env rollout
+    assert episodes["next", "truncated"][:, :, 0].tolist() == [[False, False, False, True]] * 2
+
+
+@pytest.mark.parametrize("ratio", [0.25, 0.5])
+def test_fixed_ratio_yields_its_proportion(ratio: float) -> None:
+    schedule = DemoSchedule("fixed", ratio)
+    counts = [schedule.demo_count(2, epoch=e, success_rate=0.0, cycle=c) for e in range(3) for c in range(50)]
+    assert sum(counts) / (2 * len(counts)) == pytest.approx(ratio, abs=1e-9)
+    assert all(0 <= c <= 2 for c in counts)
+
+
+def test_decreasing_ratio_follows_success_and_initial_only_stops_after_epoch_0() -> None:
+    decreasing = DemoSchedule("decreasing", 0.5)
+    assert sum(decreasing.demo_count(4, 1, success_rate=0.5, cycle=c) for c in range(100)) == 100
+    assert sum(decreasing.demo_count(4, 1, success_rate=1.0, cycle=c) for c in range(100)) == 0
+    initial = DemoSchedule("initial")
+    assert initial.demo_count(2, epoch=0, success_rate=0.0) == 2
+    assert initial.demo_count(2, epoch=1, success_rate=0.0) == 0
+    assert DemoSchedule("none").demo_count(2, epoch=0, success_rate=0.0) == 0
+    with pytest.raises(ValueError, match="ratio"):
+        DemoSchedule("fixed", 1.5)

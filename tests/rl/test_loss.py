@@ -1,0 +1,57 @@
+"""Networks and the clipped DDPG loss: shapes, tanh range, normaliser statistics, target clipping."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+from tensordict import TensorDict
+
+from jacta_rl.loss import make_ddpg_loss, value_bounds
+from jacta_rl.networks import RunningNormalizer, make_actor_critic
+
+
+def test_normalizer_matches_batch_statistics() -> None:
+    norm = RunningNormalizer(3, eps=0.0)
+    data = torch.randn(1000, 3) * torch.tensor([1.0, 2.0, 0.5]) + torch.tensor([3.0, -1.0, 0.0])
+    for chunk in data.split(137):
+        norm.update(chunk)
+    torch.testing.assert_close(norm.mean, data.mean(0), atol=1e-5, rtol=0)
+    torch.testing.assert_close(norm.std, data.std(0, unbiased=False), atol=1e-4, rtol=0)
+
+
+def test_actor_is_bounded_and_critic_scalar() -> None:
+    actor, critic = make_actor_critic(state_dim=4, action_dim=2)
+    td = TensorDict({"observation": 100 * torch.randn(8, 4), "goal": torch.randn(8, 4)}, [8])
+    actor(td)
+    assert td["action"].shape == (8, 2) and td["action"].abs().max() <= 1.0
+    critic(td)
+    assert td["state_action_value"].shape == (8, 1)
+    assert sum(p.numel() for p in actor.parameters()) > 3 * 256 * 256, "four hidden layers of 256"
+
+
+def test_value_bounds_and_clipped_target() -> None:
+    low, high = value_bounds(0.98, 75)
+    assert low == pytest.approx(-(1 - 0.98**75) / 0.02) and high == 0.0
+    actor, critic = make_actor_critic(4, 1)
+    with torch.no_grad():
+        critic.module.mlp[-1].bias.fill_(1e3)  # a wildly optimistic critic
+    loss = make_ddpg_loss(actor, critic, gamma=0.98, horizon=75)
+    n = 16
+    td = TensorDict(
+        {
+            "observation": torch.randn(n, 4),
+            "goal": torch.randn(n, 4),
+            "action": torch.zeros(n, 1),
+            "next": {
+                "observation": torch.randn(n, 4),
+                "goal": torch.randn(n, 4),
+                "reward": -torch.ones(n, 1),
+                "done": torch.zeros(n, 1, dtype=torch.bool),
+                "terminated": torch.zeros(n, 1, dtype=torch.bool),
+            },
+        },
+        [n],
+    )
+    out = loss(td)
+    assert (out["target_value"] <= 0.0).all(), "target clipped to the highest possible return"
+    assert torch.isfinite(out["loss_actor"]) and torch.isfinite(out["loss_value"])
