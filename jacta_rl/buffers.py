@@ -87,3 +87,33 @@ class DemoSchedule:
         ratio = self.ratio if self.strategy == "fixed" else self.ratio * (1.0 - success_rate)
         expected = ratio * n_rollouts
         return math.floor(expected * (cycle + 1)) - math.floor(expected * cycle)
+
+
+def her_relabel(episodes: TensorDict, task, fraction: float, generator: torch.Generator) -> TensorDict:
+    """Hindsight relabelling, "future" strategy: for ``fraction`` of the transitions of episodes
+    [n, T], the goal becomes a state reached later in the same episode and the Eq. 1 reward and
+    success are recomputed (distances relative to the episode's start state, as in the env)."""
+    from jacta_warp.planner.rewards import weighted_distance
+
+    n, t = episodes.batch_size
+    device = episodes.device
+    steps = torch.arange(t, device=device)
+    future = steps[None] + (torch.rand(n, t, generator=generator, device=device) * (t - steps[None])).long()
+    relabel = torch.rand(n, t, generator=generator, device=device) < fraction
+    achieved = torch.gather(
+        episodes["next", "observation"], 1, future.clamp_max(t - 1)[..., None].expand(n, t, episodes["goal"].shape[-1])
+    )
+    out = episodes.clone()
+    goal = torch.where(relabel[..., None], achieved, episodes["goal"])
+    out["goal"] = goal
+    nq = task.nq
+    start = episodes["observation"][:, :1].expand(n, t, -1)
+    nxt = episodes["next", "observation"]
+    d0 = weighted_distance(task, start[..., :nq], start[..., nq:], goal[..., :nq], goal[..., nq:]).clamp_min(1e-9)
+    d = weighted_distance(task, nxt[..., :nq], nxt[..., nq:], goal[..., :nq], goal[..., nq:])
+    success = (d / d0 <= task.spec.success_threshold)[..., None]
+    out["next", "success"] = success
+    out["next", "reward"] = torch.where(success, 0.0, -1.0)
+    if ("next", "goal") in out.keys(include_nested=True):
+        out["next", "goal"] = goal
+    return out

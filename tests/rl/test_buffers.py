@@ -68,3 +68,41 @@ def test_decreasing_ratio_follows_success_and_initial_only_stops_after_epoch_0()
     assert DemoSchedule("none").demo_count(2, epoch=0, success_rate=0.0) == 0
     with pytest.raises(ValueError, match="ratio"):
         DemoSchedule("fixed", 1.5)
+
+
+def test_her_future_relabelling_uses_a_later_achieved_state() -> None:
+    from conftest import cached_task
+
+    from jacta_rl.buffers import her_relabel
+
+    task = cached_task("box_push")  # state (pusher x, box x, velocities): weights on the box only
+    n, t = 3, 5
+    box = torch.arange(t, dtype=torch.float32) * 0.1 + 0.6
+    obs = torch.zeros(n, t, 4)
+    obs[..., 1] = box - 0.1
+    nxt = obs.clone()
+    nxt[..., 1] = box
+    episodes = TensorDict(
+        {
+            "observation": obs,
+            "goal": torch.tensor([0.0, 1.5, 0.0, 0.0]).expand(n, t, 4).clone(),
+            "action": torch.zeros(n, t, 1),
+            "next": {
+                "observation": nxt,
+                "reward": -torch.ones(n, t, 1),
+                "success": torch.zeros(n, t, 1, dtype=torch.bool),
+            },
+        },
+        [n, t],
+    )
+    out = her_relabel(episodes, task, fraction=1.0, generator=torch.Generator().manual_seed(0))
+    goal_box = out["goal"][..., 1]
+    achieved_later = (goal_box[..., None] - nxt[:, None, :, 1]).abs() < 1e-6  # [n, t, t']
+    for j in range(t):
+        assert achieved_later[:, j, j:].any(-1).all(), "goal comes from the same or a later step"
+    # the reward is recomputed: reaching the relabelled goal at this very step is a success
+    same_step = (goal_box - nxt[..., 1]).abs() < 1e-6
+    assert torch.equal(out["next", "reward"][..., 0] == 0.0, same_step | out["next", "success"][..., 0])
+    assert (out["next", "reward"][..., 0][same_step] == 0.0).all()
+    untouched = her_relabel(episodes, task, fraction=0.0, generator=torch.Generator().manual_seed(0))
+    torch.testing.assert_close(untouched["goal"], episodes["goal"])
