@@ -20,8 +20,9 @@ from typing import Literal
 import torch
 from tensordict import TensorDict
 
-_KEYS = ("observation", "goal", "action", ("next", "observation"), ("next", "reward"), ("next", "success"))
-_KEYS += (("next", "done"), ("next", "terminated"), ("next", "truncated"))
+TRANSITION_KEYS = ("observation", "goal", "action", ("next", "observation"), ("next", "goal"), ("next", "reward"))
+TRANSITION_KEYS += (("next", "success"), ("next", "done"), ("next", "terminated"), ("next", "truncated"))
+"""The keys every replay-buffer transition carries, from the env or from a demonstration."""
 
 
 def demo_episodes(demos: TensorDict, horizon: int) -> TensorDict:
@@ -36,8 +37,8 @@ def demo_episodes(demos: TensorDict, horizon: int) -> TensorDict:
     pad = source < 0
     index = source.clamp_min(0)
     out = {}
-    for key in _KEYS:
-        value = demos.get(key)
+    for key in TRANSITION_KEYS:
+        value = demos.get("goal") if key == ("next", "goal") else demos.get(key)
         gathered = torch.gather(
             value, 1, index.view(n, horizon, *[1] * (value.dim() - 2)).expand(n, horizon, *value.shape[2:])
         )

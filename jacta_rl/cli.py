@@ -1,0 +1,54 @@
+"""``jacta-train task=<name> [key=value ...]``: DDPG with planner demonstrations.
+
+Keys are those of ``TrainConfig`` (jacta_rl/train.py) plus ``out=<dir>`` (default
+runs/train/<task>_<UTC time>), ``resume=<checkpoint.pt>`` and ``quiet=<bool>``. The run folder
+gets checkpoint.pt, metrics.csv, summary.json and learning_curve.png.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import sys
+from pathlib import Path
+
+from jacta_rl.plots import plot_learning_curve
+from jacta_rl.train import TrainConfig, Trainer, write_summary
+from jacta_warp.config import ConfigError, parse
+from jacta_warp.planner.config import parse_overrides
+
+
+def run(argv: list[str]) -> Trainer:
+    overrides = parse_overrides(argv)
+    task = overrides.pop("task", None)
+    if not task:
+        raise ConfigError("command line", "task", "missing: use jacta-train task=<name> [key=value ...]")
+    out = overrides.pop("out", None)
+    resume = overrides.pop("resume", None)
+    quiet = bool(overrides.pop("quiet", False))
+    config = parse(TrainConfig, overrides, "command line")
+    stamp = dt.datetime.now(dt.UTC).strftime("%Y%m%d_%H%M%S")
+    trainer = Trainer(str(task), config, Path(out or f"runs/train/{task}_{stamp}"))
+    if resume:
+        trainer.load(Path(resume))
+    trainer.train(progress_bar=not quiet)
+    write_summary(trainer)
+    plot_learning_curve(trainer.history, trainer.out / "learning_curve.png", title=f"{task} ({trainer.device})")
+    last = trainer.history[-1] if trainer.history else {}
+    print(
+        f"jacta-train: {task}: epoch {trainer.epoch}, success {last.get('success_rate', 0.0):.2f}, "
+        f"{trainer.env_steps} env steps. Run folder: {trainer.out}"
+    )
+    return trainer
+
+
+def main(argv: list[str] | None = None) -> int:
+    try:
+        run(list(sys.argv[1:] if argv is None else argv))
+    except (ConfigError, ValueError) as err:
+        print(f"jacta-train: error: {err}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,261 @@
+"""DDPG with planner demonstrations in the replay buffer (paper Sec. 5, Appendix B, Table 3).
+
+Training runs epochs x cycles; each cycle adds ``rollouts`` episodes to one replay buffer, of which
+``DemoSchedule`` decides how many are planner demonstrations and the rest are online episodes of
+the exploring policy, then makes ``updates`` DDPG updates on minibatches drawn from the whole
+buffer. Each epoch ends with ``eval_episodes`` noiseless episodes; training stops early at success
+rate 1.0. Every epoch writes ``checkpoint.pt`` (write then rename), a CSV row and TensorBoard
+scalars; the end writes ``learning_curve.png``.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+import torch
+from tensordict import TensorDict
+from tensordict.nn import TensorDictSequential
+from torchrl.data import LazyTensorStorage, ReplayBuffer
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+from torchrl.modules import AdditiveGaussianModule, EGreedyModule
+from torchrl.objectives import SoftUpdate
+
+from jacta_rl.buffers import TRANSITION_KEYS, DemoSchedule, demo_episodes, her_relabel
+from jacta_rl.env import JactaEnv
+from jacta_rl.loss import make_ddpg_loss
+from jacta_rl.networks import make_actor_critic
+from jacta_warp.planner.demos import load_demos
+from jacta_warp.sim import resolve_device
+from jacta_warp.task import Task, load_task
+
+CHECKPOINT_VERSION = 1
+
+
+@dataclass(frozen=True, kw_only=True)
+class TrainConfig:
+    """Defaults from the paper's Table 3."""
+
+    epochs: int | None = None
+    """n_epochs; None takes the task's (Table 4)."""
+    cycles: int = 50
+    rollouts: int = 2
+    """Episodes added to the buffer per cycle (n_r = n_p + n_π)."""
+    updates: int = 40
+    """DDPG updates per cycle (n_episode)."""
+    batch_size: int = 256
+    buffer_size: int = 1_000_000
+    """Transitions kept in the replay buffer."""
+    actor_lr: float = 1e-3
+    critic_lr: float = 1e-3
+    tau: float = 0.05
+    gamma: float = 0.98
+    random_action_probability: float = 0.3
+    """η: chance of a uniformly random action during rollouts."""
+    noise_std: float = 0.2
+    """Gaussian noise on the policy's action, in [-1, 1] units."""
+    eval_episodes: int = 10
+    demos: str | None = None
+    """Folder of planner demonstrations (a jacta-plan run's demos/)."""
+    demo_strategy: Literal["fixed", "decreasing", "initial", "none"] = "fixed"
+    demo_ratio: float = 0.25
+    her_fraction: float = 0.0
+    """Fraction of transitions relabelled with future goals (0.5 or 0.8 for the HER baselines)."""
+    goal_bias: float = 1.0
+    """Probability that an episode uses the task goal (else a sampled goal)."""
+    device: str = "auto"
+    seed: int = 0
+
+
+def task_metadata(task: Task) -> dict:
+    """What deployment needs to map the policy onto a robot."""
+    m = task.mj_model
+    return {
+        "task": task.name,
+        "robot_joints": list(task.spec.robot_joints),
+        "object_joints": list(task.spec.object_joints),
+        "actuators": [m.actuator(int(a)).name for a in task.actuators.cpu()],
+        "action_magnitude": task.action_magnitude.cpu().tolist(),
+        "ctrl_lower": task.ctrl_lower.cpu().tolist(),
+        "ctrl_upper": task.ctrl_upper.cpu().tolist(),
+        "action_time_step": task.action_time_step,
+        "physics_timestep": task.timestep,
+        "nq": task.nq,
+        "nv": task.nv,
+    }
+
+
+class Trainer:
+    """Builds env, networks, loss, buffer and optimisers; ``train()`` runs the epochs."""
+
+    def __init__(self, task: Task | str, config: TrainConfig, out: Path):
+        self.task = load_task(task) if isinstance(task, str) else task
+        self.config = config
+        self.out = Path(out)
+        self.out.mkdir(parents=True, exist_ok=True)
+        self.device = resolve_device(config.device)
+        torch.manual_seed(config.seed)
+        task = self.task
+        self.env = JactaEnv(task, config.rollouts, self.device, goal_bias=config.goal_bias, seed=config.seed)
+        self.eval_env = JactaEnv(
+            task, config.eval_episodes, self.device, goal_bias=config.goal_bias, seed=config.seed + 1
+        )
+        state_dim = task.nq + task.nv
+        self.actor, self.critic = make_actor_critic(state_dim, task.nu)
+        self.actor.to(self.device)
+        self.critic.to(self.device)
+        self.normalizer = self.actor.module.normalizer
+        self.loss = make_ddpg_loss(self.actor, self.critic, config.gamma, task.horizon)
+        self.updater = SoftUpdate(self.loss, tau=config.tau)
+        self.actor_optim = torch.optim.Adam(self.loss.actor_network_params.values(True, True), lr=config.actor_lr)
+        self.critic_optim = torch.optim.Adam(self.loss.value_network_params.values(True, True), lr=config.critic_lr)
+        spec = self.env.action_spec
+        self.explore = TensorDictSequential(
+            self.actor,
+            AdditiveGaussianModule(spec, sigma_init=config.noise_std, sigma_end=config.noise_std, device=self.device),
+            EGreedyModule(spec, config.random_action_probability, config.random_action_probability, device=self.device),
+        )
+        self.buffer = ReplayBuffer(
+            storage=LazyTensorStorage(config.buffer_size, device=self.device), batch_size=config.batch_size
+        )
+        self.schedule = DemoSchedule(config.demo_strategy if config.demos else "none", config.demo_ratio)
+        self.demos = (
+            demo_episodes(load_demos(Path(config.demos)).to(self.device), task.horizon) if config.demos else None
+        )
+        self.generator = torch.Generator(self.device).manual_seed(config.seed)
+        self.epoch = 0
+        self.env_steps = 0
+        self.history: list[dict] = []
+
+    # ------------------------------------------------------------------------- pieces
+    def collect(self, cycle: int, success_rate: float) -> TensorDict:
+        """One cycle's episodes [rollouts, horizon]: demonstrations first, then online ones."""
+        horizon, n = self.task.horizon, self.config.rollouts
+        n_demo = self.schedule.demo_count(n, self.epoch, success_rate, cycle) if self.demos is not None else 0
+        episodes = []
+        if n_demo:
+            pick = torch.randint(0, self.demos.batch_size[0], (n_demo,), generator=self.generator, device=self.device)
+            episodes.append(self.demos[pick])
+        if n - n_demo:
+            with set_exploration_type(ExplorationType.RANDOM), torch.no_grad():
+                online = self.env.rollout(horizon, self.explore, break_when_any_done=False, auto_reset=True)
+            self.env_steps += (n - n_demo) * horizon
+            episodes.append(online[: n - n_demo].select(*TRANSITION_KEYS))
+        batch = torch.cat(episodes) if len(episodes) > 1 else episodes[0]
+        if self.config.her_fraction > 0:
+            batch = her_relabel(batch, self.task, self.config.her_fraction, self.generator)
+        return batch
+
+    def update(self) -> dict[str, float]:
+        """``updates`` DDPG steps on minibatches from the whole buffer; mean losses."""
+        totals = {"loss_actor": 0.0, "loss_value": 0.0}
+        for _ in range(self.config.updates):
+            sample = self.buffer.sample().to(self.device)
+            losses = self.loss(sample)  # the actor loss sees detached critic parameters
+            self.actor_optim.zero_grad()
+            self.critic_optim.zero_grad()
+            (losses["loss_actor"] + losses["loss_value"]).backward()
+            self.actor_optim.step()
+            self.critic_optim.step()
+            self.updater.step()
+            totals["loss_actor"] += float(losses["loss_actor"].detach())
+            totals["loss_value"] += float(losses["loss_value"].detach())
+        return {k: v / self.config.updates for k, v in totals.items()}
+
+    @torch.no_grad()
+    def evaluate(self) -> float:
+        """Success rate of noiseless episodes: success at the episode's last step."""
+        with set_exploration_type(ExplorationType.DETERMINISTIC):
+            rollout = self.eval_env.rollout(self.task.horizon, self.actor, break_when_any_done=False)
+        return float(rollout["next", "success"][:, -1].float().mean())
+
+    # ------------------------------------------------------------------------- loop
+    def train(self, progress_bar: bool = True) -> list[dict]:
+        from tqdm import tqdm
+
+        epochs = self.config.epochs or self.task.spec.learning.epochs
+        success = self.history[-1]["success_rate"] if self.history else 0.0
+        bar = tqdm(total=epochs, initial=self.epoch, unit="epoch", disable=not progress_bar)
+        while self.epoch < epochs and success < 1.0:
+            start = time.perf_counter()
+            losses = {"loss_actor": 0.0, "loss_value": 0.0}
+            for cycle in range(self.config.cycles):
+                episodes = self.collect(cycle, success).reshape(-1)
+                self.normalizer.update(torch.cat((episodes["observation"], episodes["goal"]), -1))
+                self.buffer.extend(episodes)
+                losses = self.update()
+            success = self.evaluate()
+            self.epoch += 1
+            row = {
+                "epoch": self.epoch,
+                "env_steps": self.env_steps,
+                "success_rate": success,
+                **losses,
+                "seconds": time.perf_counter() - start,
+            }
+            self.history.append(row)
+            self._log(row)
+            self.save(self.out / "checkpoint.pt")
+            bar.update(1)
+            bar.set_postfix(success=f"{success:.2f}", critic=f"{losses['loss_value']:.3f}")
+        bar.close()
+        return self.history
+
+    def _log(self, row: dict) -> None:
+        path = self.out / "metrics.csv"
+        new = not path.exists()
+        with path.open("a", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=list(row))
+            if new:
+                writer.writeheader()
+            writer.writerow(row)
+
+    # ------------------------------------------------------------------------- checkpoints
+    def save(self, path: Path) -> None:
+        """Actor, critic (with the shared normaliser), optimisers, config and task metadata."""
+        state = {
+            "version": CHECKPOINT_VERSION,
+            "actor": self.actor.state_dict(),
+            "critic": self.critic.state_dict(),
+            "target": self.loss.state_dict(),
+            "actor_optim": self.actor_optim.state_dict(),
+            "critic_optim": self.critic_optim.state_dict(),
+            "config": dataclasses.asdict(self.config),
+            "task": task_metadata(self.task),
+            "epoch": self.epoch,
+            "env_steps": self.env_steps,
+            "history": self.history,
+        }
+        path = Path(path)
+        tmp = path.with_name(path.name + ".tmp")
+        torch.save(state, tmp)
+        tmp.replace(path)
+
+    def load(self, path: Path) -> None:
+        """Resume from ``save``; refuses a checkpoint of another task or format."""
+        try:
+            state = torch.load(Path(path), map_location=self.device, weights_only=False)
+        except Exception as err:
+            raise ValueError(f"cannot read checkpoint {path}: {err}") from err
+        if not isinstance(state, dict) or state.get("version") != CHECKPOINT_VERSION:
+            raise ValueError(f"{path} is not a jacta-train checkpoint (version {CHECKPOINT_VERSION})")
+        if state["task"]["task"] != self.task.name:
+            raise ValueError(f"{path} was trained on task {state['task']['task']!r}, not {self.task.name!r}")
+        self.actor.load_state_dict(state["actor"])
+        self.critic.load_state_dict(state["critic"])
+        self.loss.load_state_dict(state["target"])
+        self.actor_optim.load_state_dict(state["actor_optim"])
+        self.critic_optim.load_state_dict(state["critic_optim"])
+        self.epoch, self.env_steps, self.history = state["epoch"], state["env_steps"], state["history"]
+
+
+def write_summary(trainer: Trainer) -> None:
+    path = trainer.out / "summary.json"
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps({"config": dataclasses.asdict(trainer.config), "history": trainer.history}, indent=1))
+    tmp.replace(path)

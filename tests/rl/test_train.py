@@ -1,0 +1,65 @@
+"""Trainer: a short run stays finite and lowers the critic loss; checkpoints round-trip; bad input is refused."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+import torch
+
+from jacta_rl.cli import main
+from jacta_rl.train import TrainConfig, Trainer
+
+TINY = dict(epochs=1, cycles=3, rollouts=2, updates=10, batch_size=64, eval_episodes=2, device="cpu")
+
+
+def test_short_run_is_finite_and_lowers_the_critic_loss(tmp_path: Path) -> None:
+    # γ = 0 makes the TD target the reward itself, so the critic loss on a fixed batch must fall
+    # (with bootstrapping the moving target networks can raise it early in training)
+    trainer = Trainer("box_push", TrainConfig(**{**TINY, "gamma": 0.0}), tmp_path)
+    episodes = trainer.collect(0, 0.0).reshape(-1)
+    trainer.normalizer.update(torch.cat((episodes["observation"], episodes["goal"]), -1))
+    trainer.buffer.extend(episodes)
+    fixed = trainer.buffer.sample()
+    before = float(trainer.loss(fixed)["loss_value"].detach())
+    for _ in range(8):
+        trainer.update()
+    after = trainer.loss(fixed)
+    assert torch.isfinite(after["loss_value"]) and torch.isfinite(after["loss_actor"])
+    assert float(after["loss_value"].detach()) < before
+
+
+def test_checkpoint_round_trip_and_resume(tmp_path: Path) -> None:
+    trainer = Trainer("box_push", TrainConfig(**TINY), tmp_path / "a")
+    trainer.train(progress_bar=False)
+    assert (tmp_path / "a" / "metrics.csv").read_text().count("\n") == 2
+    restored = Trainer("box_push", TrainConfig(**TINY), tmp_path / "b")
+    restored.load(tmp_path / "a" / "checkpoint.pt")
+    batch = trainer.buffer.sample()[:8]
+    torch.testing.assert_close(restored.actor(batch.clone())["action"], trainer.actor(batch.clone())["action"])
+    torch.testing.assert_close(restored.normalizer.mean, trainer.normalizer.mean)
+    assert restored.epoch == 1 and restored.env_steps == trainer.env_steps
+    state = torch.load(tmp_path / "a" / "checkpoint.pt", weights_only=False)
+    assert state["task"]["robot_joints"] == ["pusher_x"] and state["task"]["action_time_step"] == pytest.approx(0.4)
+
+
+def test_bad_checkpoints_are_refused(tmp_path: Path) -> None:
+    trainer = Trainer("box_push", TrainConfig(**TINY), tmp_path / "a")
+    (tmp_path / "garbage.pt").write_bytes(b"not a checkpoint")
+    with pytest.raises(ValueError, match="cannot read checkpoint"):
+        trainer.load(tmp_path / "garbage.pt")
+    trainer.save(tmp_path / "a" / "checkpoint.pt")
+    other = Trainer("box_push_2d", TrainConfig(**TINY), tmp_path / "b")
+    with pytest.raises(ValueError, match="trained on task 'box_push'"):
+        other.load(tmp_path / "a" / "checkpoint.pt")
+
+
+def test_jacta_train_cli(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    args = [f"{k}={v}" for k, v in TINY.items()]
+    assert main(["task=box_push", *args, "quiet=true", f"out={tmp_path}"]) == 0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert len(summary["history"]) == 1
+    assert (tmp_path / "learning_curve.png").stat().st_size > 0
+    assert main(["task=box_push", "epochz=3"]) == 2
+    assert "epochz: unknown key" in capsys.readouterr().err
