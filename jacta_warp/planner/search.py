@@ -91,7 +91,12 @@ class Search:
         self.task = task = task.to(self.device)
         self.config = config
         t, s = config.n_trees, config.batch_per_tree
-        self.worlds_per_slot = worlds_per_node(task.nu, centred=False)
+        p_a = task.spec.planner.action_distribution
+        self.with_jacobians = bool(
+            task.spec.reachability_weight > 0 or p_a[A.PROXIMITY] > 0 or p_a[A.GOAL_DIRECTED] > 0
+        )
+        """Jacobians are simulated only if the reachability reward or a gradient-based action uses them."""
+        self.worlds_per_slot = worlds_per_node(task.nu, centred=False) if self.with_jacobians else 1
         self.sim = BatchedSim(task, t * s * self.worlds_per_slot, self.device, max_action_steps=config.k_max)
         self.goals = GoalSampler(task, t, config.goal_candidates, config.max_goal_penetration, self.device)
         self.generator = torch.Generator(self.device)
@@ -114,9 +119,9 @@ class Search:
         root = start_state(self.task, n_slots, self.device)
         zero = torch.zeros(n_slots, self.task.nu, device=self.device)
         one = torch.ones(n_slots, dtype=torch.int64, device=self.device)
-        states, actions, ks = expand_for_jacobian(root, zero, one, self.config.jacobian_eps)
+        states, actions, ks = self._expand(root, zero, one)
         result = self.sim.rollout(states, actions, ks, k_max=1)
-        jac = jacobian_from_rollout(self.task, result, self.task.nu, self.config.jacobian_eps).reshape(t, s)[:, :1]
+        jac = self._differences(result).reshape(t, s)[:, :1]
         base = root.reshape(t, s)[:, :1]
         nodes = self._new_nodes(base, jac, base["setpoint"], torch.zeros_like(jac["valid"], dtype=torch.int64) - 1)
         nodes["valid"] = torch.ones_like(nodes["valid"])
@@ -125,6 +130,22 @@ class Search:
         self._update_bests(nodes, index, mask)
         # every slot is idle: the first tick selects nodes for all of them
         self._launch(torch.ones(t, s, dtype=torch.bool, device=self.device))
+
+    def _expand(self, state: TensorDict, action: torch.Tensor, k: torch.Tensor):
+        """Worlds for nodes [N]: with their perturbation worlds when Jacobians are needed."""
+        if self.with_jacobians:
+            return expand_for_jacobian(state, action, k, self.config.jacobian_eps)
+        return state, action, k
+
+    def _differences(self, result: TensorDict) -> TensorDict:
+        """Per node [N]: end state, sensors, validity, and B / dsensor (zeros without Jacobians)."""
+        if self.with_jacobians:
+            return jacobian_from_rollout(self.task, result, self.task.nu, self.config.jacobian_eps)
+        n, nv, nu, ns = result.batch_size[0], self.task.nv, self.task.nu, self.task.n_sensors
+        out = result.select("qpos", "qvel", "sensor", "valid")
+        out["B"] = torch.zeros(n, 2 * nv, nu, device=self.device)
+        out["dsensor"] = torch.zeros(n, ns, nu, device=self.device)
+        return out
 
     def _new_nodes(self, base: TensorDict, jac: TensorDict, setpoint: torch.Tensor, parent: torch.Tensor) -> TensorDict:
         """Node entries [T, S] from end states (``jac`` of jacobian_from_rollout) and the slots' actions."""
@@ -172,7 +193,7 @@ class Search:
         self.sim.advance()
         done = self.sim.finished().view(t, s, p)[..., 0]
         end = self.sim.end_state()
-        jac = jacobian_from_rollout(self.task, end, self.task.nu, self.config.jacobian_eps).reshape(t, s)
+        jac = self._differences(end).reshape(t, s)
         nominal = end.reshape(t, s, p)[:, :, 0]
         nodes = self._new_nodes(nominal, jac, nominal["setpoint"], self.slot_node)
         index = self.tree.append(nodes, done)
@@ -234,9 +255,7 @@ class Search:
         self.slot_k = torch.where(idle, k, self.slot_k)
         self.slot_type = torch.where(idle, kind, self.slot_type)
         flat = node.select("qpos", "qvel", "act", "setpoint").reshape(t * s)
-        states, actions, ks = expand_for_jacobian(
-            flat, self.slot_action.reshape(t * s, -1), self.slot_k.reshape(-1), cfg.jacobian_eps
-        )
+        states, actions, ks = self._expand(flat, self.slot_action.reshape(t * s, -1), self.slot_k.reshape(-1))
         mask = idle.reshape(t * s, 1).expand(t * s, p).reshape(-1)
         self.sim.start(states, actions, ks, mask)
         self.chains_on_goal += fresh.sum(dim=1)

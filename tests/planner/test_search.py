@@ -119,3 +119,27 @@ def test_goal_switching_rescores_the_tree() -> None:
     )["reward"]
     # nodes added since the last switch were scored for the current goal, older ones were rescored
     torch.testing.assert_close(data["reward"][used], expected[used], atol=1e-4, rtol=1e-4)
+
+
+def test_no_jacobian_worlds_when_no_reward_or_action_needs_them(tmp_path: Path, monkeypatch) -> None:
+    import shutil
+
+    import yaml
+
+    from jacta_warp.task import load_task
+
+    folder = tmp_path / "box_push_random"
+    shutil.copytree(cached_task("box_push").folder, folder)
+    spec = yaml.safe_load((folder / "task.yaml").read_text())
+    spec["reachability_weight"] = 0.0
+    spec["planner"]["action_distribution"] = [1.0, 1.0, 0.0, 0.0]  # random and continuation only
+    (folder / "task.yaml").write_text(yaml.safe_dump(spec))
+    monkeypatch.setenv("JACTA_ENVS", str(tmp_path))
+    task = load_task("box_push_random")
+    search = Search(task, load_planner_config({"device": "cpu", "n_trees": 2, "batch_per_tree": 4, "capacity": 200}))
+    assert not search.with_jacobians and search.sim.nworld == 8
+    for _ in range(6):
+        search.tick()
+    assert (search.tree.count > 1).all()
+    assert (search.tree.data["reward_reachability"] == 0).all()
+    assert set(search.tree.data["action_type"][search.tree.in_use()].tolist()) <= {0, 1}
