@@ -9,6 +9,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
+from jacta_warp.files import save_figure
+
 
 def plot_learning_curve(history: list[dict], path: Path, title: str = "") -> None:
     if not history:
@@ -21,8 +23,4 @@ def plot_learning_curve(history: list[dict], path: Path, title: str = "") -> Non
     ax.grid(alpha=0.3)
     ax.set_title(title)
     fig.tight_layout()
-    path = Path(path)
-    tmp = path.with_name(path.stem + ".tmp.png")
-    fig.savefig(tmp, dpi=120)
-    plt.close(fig)
-    tmp.replace(path)
+    save_figure(fig, path)

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import csv
 import dataclasses
-import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -30,6 +29,7 @@ from jacta_rl.buffers import TRANSITION_KEYS, DemoSchedule, demo_episodes, her_r
 from jacta_rl.env import JactaEnv
 from jacta_rl.loss import make_ddpg_loss
 from jacta_rl.networks import make_actor_critic
+from jacta_warp.files import write_json
 from jacta_warp.planner.demos import load_demos
 from jacta_warp.sim import resolve_device
 from jacta_warp.task import Task, load_task
@@ -255,7 +255,4 @@ class Trainer:
 
 
 def write_summary(trainer: Trainer) -> None:
-    path = trainer.out / "summary.json"
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps({"config": dataclasses.asdict(trainer.config), "history": trainer.history}, indent=1))
-    tmp.replace(path)
+    write_json(trainer.out / "summary.json", {"config": dataclasses.asdict(trainer.config), "history": trainer.history})

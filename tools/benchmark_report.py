@@ -14,6 +14,8 @@ import argparse
 import json
 from pathlib import Path
 
+from jacta_warp.files import write_text
+
 
 def load(path: str | None) -> dict | None:
     return json.loads(Path(path).read_text()) if path else None
@@ -109,10 +111,7 @@ def main() -> None:
         sim_table(gpu, cpu, lines)
     if "jacobian" in gpu_jac["sections"]:
         jacobian_table(gpu_jac, cpu, lines)
-    out = Path(args.out)
-    tmp = out.with_suffix(".tmp")
-    tmp.write_text("\n".join(lines) + "\n")
-    tmp.replace(out)
+    write_text(Path(args.out), "\n".join(lines) + "\n")
     print("\n".join(lines))
 
 

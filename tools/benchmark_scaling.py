@@ -21,7 +21,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import datetime as dt
-import json
 import os
 import platform
 import statistics
@@ -41,6 +40,7 @@ import warp as wp
 from tensordict import TensorDict
 from tqdm import tqdm
 
+from jacta_warp.files import save_figure, write_json
 from jacta_warp.jacobian import expand_for_jacobian, jacobian_from_rollout, worlds_per_node
 from jacta_warp.planner.config import PlannerConfig
 from jacta_warp.planner.search import Search
@@ -124,27 +124,16 @@ def bench_sim_size(task: Task, nworld: int, device: torch.device, repeats: int, 
     rollout_s = median_seconds(lambda: sim.rollout(state, action, 1, k_max=1), device, repeats, warmup)
 
     # Raw physics ceiling: the same number of mjw.step calls on the same worlds, one captured graph.
-    with wp.ScopedDevice(str(device)):
-        sim.set_state(state)
-        stream = wp.Stream(str(device)) if device.type == "cuda" else None
-        with wp.ScopedStream(stream) if stream else contextlib.nullcontext():
-            with wp.ScopedCapture(stream=stream) as capture:
-                for _ in range(n_phys):
-                    mjw.step(sim.model, sim.data)
-        graph = capture.graph
-
-        def raw() -> None:
-            wp.capture_launch(graph, stream=stream)
-
-        raw_s = median_seconds(raw, device, repeats, warmup)
+    sim.set_state(state)
+    raw_rate = raw_step_rate(sim, n_phys, device, repeats)
     return {
         "task": task.name,
         "nworld": nworld,
         "physics_steps_per_action": n_phys,
         "rollout_action_steps_per_s": nworld / rollout_s,
         "rollout_physics_steps_per_s": nworld * n_phys / rollout_s,
-        "raw_physics_steps_per_s": nworld * n_phys / raw_s,
-        "rollout_over_raw": raw_s / rollout_s,
+        "raw_physics_steps_per_s": raw_rate,
+        "rollout_over_raw": nworld * n_phys / rollout_s / raw_rate,
         "memory_bytes_per_world": memory / nworld if device.type == "cuda" else None,
         "nconmax": sim.nconmax,
         "njmax": sim.njmax,
@@ -424,16 +413,7 @@ def plot(results: dict, path: Path) -> None:
         ax.legend(fontsize=7)
     fig.suptitle(f"{results['device_name']} - {results['date']}")
     fig.tight_layout()
-    tmp = path.with_suffix(".tmp.png")
-    fig.savefig(tmp, dpi=120)
-    plt.close(fig)
-    tmp.replace(path)
-
-
-def write_json(data: dict, path: Path) -> None:
-    tmp = path.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(data, indent=1))
-    tmp.replace(path)
+    save_figure(fig, path)
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -501,7 +481,7 @@ def main(argv: list[str] | None = None) -> dict:
         for task in tqdm(tasks, desc="plain MuJoCo", unit="task"):
             baseline.append(bench_mujoco_baseline(task, args.baseline_batch, args.baseline_threads, repeats))
         results["sections"]["sim"] = {"rows": rows, "mujoco_baseline": baseline}
-        write_json(results, out_dir / f"{stem}.json")
+        write_json(out_dir / f"{stem}.json", results)
     if "jacobian" in sections:
         rows = []
         jobs = [(t, n, c) for t in tasks for c in (False, True) for n in nodes]
@@ -510,7 +490,7 @@ def main(argv: list[str] | None = None) -> dict:
         reference = [bench_reference_jacobian(t, 16, repeats) for t in tasks]
         errors = [approximation_error(t) for t in tasks]
         results["sections"]["jacobian"] = {"rows": rows, "reference": reference, "approximation_error": errors}
-        write_json(results, out_dir / f"{stem}.json")
+        write_json(out_dir / f"{stem}.json", results)
 
     if "planner" in sections:
         slot_counts = (
@@ -524,14 +504,14 @@ def main(argv: list[str] | None = None) -> dict:
             rows.append(bench_planner(task, n, device, ticks=args.planner_ticks, warmup=3))
         reference = [bench_reference_search(t) for t in tasks]
         results["sections"]["planner"] = {"rows": rows, "reference": reference}
-        write_json(results, out_dir / f"{stem}.json")
+        write_json(out_dir / f"{stem}.json", results)
     if "solution" in sections:
         per_tree = args.solution_batch or (512 if gpu else 8)
         results["sections"]["solution"] = [
             time_to_solution(t, device, 5, per_tree, args.solution_seconds) for t in tqdm(tasks, desc="solution")
         ]
-        write_json(results, out_dir / f"{stem}.json")
-    write_json(results, out_dir / f"{stem}.json")
+        write_json(out_dir / f"{stem}.json", results)
+    write_json(out_dir / f"{stem}.json", results)
     plot(results, out_dir / f"{stem}.png")
     print_summary(results)
     print(f"wrote {out_dir / stem}.json and .png")

@@ -13,7 +13,6 @@ progress.png, summary.json and best_path.gif.
 from __future__ import annotations
 
 import datetime as dt
-import json
 import sys
 import time
 from pathlib import Path
@@ -21,6 +20,7 @@ from pathlib import Path
 import torch
 
 from jacta_warp.config import ConfigError
+from jacta_warp.files import write_json
 from jacta_warp.planner.config import config_dict, load_planner_config, parse_overrides
 from jacta_warp.planner.demos import DemoTarget, extract_demos, save_demos
 from jacta_warp.planner.plots import plot_progress
@@ -128,9 +128,7 @@ def run(argv: list[str]) -> dict:
         except RuntimeError as err:
             summary["render"] = f"not rendered: {err}"
             print(f"jacta-plan: best path not rendered: {err}", file=sys.stderr)
-    tmp = run_dir / "summary.json.tmp"
-    tmp.write_text(json.dumps(summary, indent=1))
-    tmp.replace(run_dir / "summary.json")
+    write_json(run_dir / "summary.json", summary)
     print(
         f"jacta-plan: {task.name}: progress median {summary['median_progress']:.3f} "
         f"(trees {', '.join(f'{p:.3f}' for p in progress)}), {sum(nodes)} nodes in {search.seconds:.1f} s "

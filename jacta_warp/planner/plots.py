@@ -10,6 +10,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from jacta_warp.files import save_figure
+
 
 def plot_progress(history: list, path: Path, title: str = "") -> None:
     """``history`` entries are (tick, seconds, nodes per tree, progress per tree)."""
@@ -28,8 +30,4 @@ def plot_progress(history: list, path: Path, title: str = "") -> None:
     ax.legend(loc="lower right")
     ax.set_title(title)
     fig.tight_layout()
-    path = Path(path)
-    tmp = path.with_name(path.stem + ".tmp.png")
-    fig.savefig(tmp, dpi=120)
-    plt.close(fig)
-    tmp.replace(path)
+    save_figure(fig, path)

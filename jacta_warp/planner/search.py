@@ -147,20 +147,24 @@ class Search:
         out["dsensor"] = torch.zeros(n, ns, nu, device=self.device)
         return out
 
-    def _new_nodes(self, base: TensorDict, jac: TensorDict, setpoint: torch.Tensor, parent: torch.Tensor) -> TensorDict:
-        """Node entries [T, S] from end states (``jac`` of jacobian_from_rollout) and the slots' actions."""
-        shape = parent.shape
-        rewards = node_rewards(
+    def score(self, qpos, qvel, sensor, jacobian) -> dict[str, torch.Tensor]:
+        """Reward terms of nodes [T, S] (any S) for each tree's current goal."""
+        return node_rewards(
             self.task,
-            jac["qpos"],
-            jac["qvel"],
-            jac["sensor"],
-            jac["B"],
+            qpos,
+            qvel,
+            sensor,
+            jacobian,
             self.goal_qpos[:, None],
             self.goal_qvel[:, None],
             mu=self.config.reachability_regularization,
             m_min=self.config.reachability_min,
         )
+
+    def _new_nodes(self, base: TensorDict, jac: TensorDict, setpoint: torch.Tensor, parent: torch.Tensor) -> TensorDict:
+        """Node entries [T, S] from end states (``jac`` of jacobian_from_rollout) and the slots' actions."""
+        shape = parent.shape
+        rewards = self.score(jac["qpos"], jac["qvel"], jac["sensor"], jac["B"])
         task_goal_qpos, task_goal_qvel = self.goals.task_goal()
         task_distance = weighted_distance(
             self.task, jac["qpos"], jac["qvel"], task_goal_qpos[:, None], task_goal_qvel[:, None]
@@ -329,17 +333,7 @@ class Search:
     def _rescore(self, trees: torch.Tensor) -> None:
         """Recompute every node's reward in the selected trees [T] bool for their new goal."""
         data = self.tree.data
-        rewards = node_rewards(
-            self.task,
-            data["qpos"],
-            data["qvel"],
-            data["sensor"],
-            data["jacobian"],
-            self.goal_qpos[:, None],
-            self.goal_qvel[:, None],
-            mu=self.config.reachability_regularization,
-            m_min=self.config.reachability_min,
-        )
+        rewards = self.score(data["qpos"], data["qvel"], data["sensor"], data["jacobian"])
         for key, value in rewards.items():
             data[key] = torch.where(trees[:, None], value, data[key])
         best = self.tree.selectable_rewards().max(dim=1)

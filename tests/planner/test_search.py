@@ -9,7 +9,6 @@ import torch
 from conftest import cached_task
 
 from jacta_warp.planner.config import load_planner_config
-from jacta_warp.planner.rewards import node_rewards
 from jacta_warp.planner.search import Search
 
 
@@ -106,17 +105,7 @@ def test_goal_switching_rescores_the_tree() -> None:
     task_goal, _ = search.goals.task_goal()
     assert not torch.allclose(search.goal_qpos, task_goal)
     data, used = search.tree.data, search.tree.in_use()
-    expected = node_rewards(
-        search.task,
-        data["qpos"],
-        data["qvel"],
-        data["sensor"],
-        data["jacobian"],
-        search.goal_qpos[:, None],
-        search.goal_qvel[:, None],
-        mu=search.config.reachability_regularization,
-        m_min=search.config.reachability_min,
-    )["reward"]
+    expected = search.score(data["qpos"], data["qvel"], data["sensor"], data["jacobian"])["reward"]
     # nodes added since the last switch were scored for the current goal, older ones were rescored
     torch.testing.assert_close(data["reward"][used], expected[used], atol=1e-4, rtol=1e-4)
 
