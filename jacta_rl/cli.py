@@ -1,8 +1,9 @@
 """``jacta-train task=<name> [key=value ...]``: DDPG with planner demonstrations.
 
-Keys are those of ``TrainConfig`` (jacta_rl/train.py) plus ``out=<dir>`` (default
-runs/train/<task>_<UTC time>), ``resume=<checkpoint.pt>`` and ``quiet=<bool>``. The run folder
-gets checkpoint.pt, metrics.csv, summary.json and learning_curve.png.
+Defaults come from ``configs/train.yaml``; keys are those of ``TrainConfig`` (jacta_rl/train.py)
+plus ``out=<dir>`` (default runs/train/<task>_<UTC time>), ``resume=<checkpoint.pt>`` and
+``quiet=<bool>``. The run folder gets checkpoint.pt, metrics.csv, summary.json and
+learning_curve.png.
 """
 
 from __future__ import annotations
@@ -13,8 +14,8 @@ from pathlib import Path
 
 from jacta_rl.plots import plot_learning_curve
 from jacta_rl.train import TrainConfig, Trainer, write_summary
-from jacta_warp.config import ConfigError, parse
-from jacta_warp.planner.config import parse_overrides
+from jacta_warp.config import ConfigError, parse, read_yaml_mapping
+from jacta_warp.planner.config import CONFIGS_DIR, parse_overrides
 
 
 def run(argv: list[str]) -> Trainer:
@@ -25,7 +26,9 @@ def run(argv: list[str]) -> Trainer:
     out = overrides.pop("out", None)
     resume = overrides.pop("resume", None)
     quiet = bool(overrides.pop("quiet", False))
-    config = parse(TrainConfig, overrides, "command line")
+    path = CONFIGS_DIR / "train.yaml"
+    defaults = read_yaml_mapping(path) if path.is_file() else {}
+    config = parse(TrainConfig, {**defaults, **overrides}, f"{path} + command line")
     stamp = dt.datetime.now(dt.UTC).strftime("%Y%m%d_%H%M%S")
     trainer = Trainer(str(task), config, Path(out or f"runs/train/{task}_{stamp}"))
     if resume:

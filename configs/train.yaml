@@ -1,0 +1,19 @@
+# jacta-train defaults (jacta_rl/train.py documents every key; paper Table 3). Override at the CLI:
+#   jacta-train task=box_push demos=runs/plan/bp/demos demo_ratio=0.25 device=cuda
+cycles: 50
+rollouts: 2
+updates: 40
+batch_size: 256
+actor_lr: 0.001
+critic_lr: 0.001
+tau: 0.05
+gamma: 0.98
+random_action_probability: 0.3
+noise_std: 0.2
+eval_episodes: 10
+demo_strategy: fixed
+demo_ratio: 0.25
+her_fraction: 0.0
+goal_bias: 1.0
+device: auto
+seed: 0
