@@ -25,12 +25,12 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from torchrl.modules import AdditiveGaussianModule, EGreedyModule
 from torchrl.objectives import SoftUpdate
 
-from jacta_rl.buffers import TRANSITION_KEYS, DemoSchedule, demo_episodes, her_relabel
+from jacta_rl.buffers import TRANSITION_KEYS, DemoSchedule, her_relabel
+from jacta_rl.collectors import PlannerCollector
 from jacta_rl.env import JactaEnv
 from jacta_rl.loss import make_ddpg_loss
 from jacta_rl.networks import make_actor_critic
 from jacta_warp.files import write_json
-from jacta_warp.planner.demos import load_demos
 from jacta_warp.sim import resolve_device
 from jacta_warp.task import Task, load_task
 
@@ -125,7 +125,9 @@ class Trainer:
         )
         self.schedule = DemoSchedule(config.demo_strategy if config.demos else "none", config.demo_ratio)
         self.demos = (
-            demo_episodes(load_demos(Path(config.demos)).to(self.device), task.horizon) if config.demos else None
+            iter(PlannerCollector(config.demos, task.horizon, config.rollouts, seed=config.seed, device=self.device))
+            if config.demos
+            else None
         )
         self.generator = torch.Generator(self.device).manual_seed(config.seed)
         self.epoch = 0
@@ -139,8 +141,7 @@ class Trainer:
         n_demo = self.schedule.demo_count(n, self.epoch, success_rate, cycle) if self.demos is not None else 0
         episodes = []
         if n_demo:
-            pick = torch.randint(0, self.demos.batch_size[0], (n_demo,), generator=self.generator, device=self.device)
-            episodes.append(self.demos[pick])
+            episodes.append(next(self.demos)[:n_demo])
         if n - n_demo:
             with set_exploration_type(ExplorationType.RANDOM), torch.no_grad():
                 online = self.env.rollout(horizon, self.explore, break_when_any_done=False, auto_reset=True)

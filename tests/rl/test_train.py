@@ -63,3 +63,18 @@ def test_jacta_train_cli(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     assert (tmp_path / "learning_curve.png").stat().st_size > 0
     assert main(["task=box_push", "epochz=3"]) == 2
     assert "epochz: unknown key" in capsys.readouterr().err
+
+
+def test_demo_episodes_enter_the_buffer_at_the_scheduled_ratio(tmp_path: Path) -> None:
+    from test_collectors import box_push_demos
+
+    from jacta_warp.planner.demos import save_demos
+
+    _, demos = box_push_demos()
+    save_demos(demos, tmp_path / "demos")
+    config = TrainConfig(**{**TINY, "demos": str(tmp_path / "demos"), "demo_ratio": 0.5})
+    trainer = Trainer("box_push", config, tmp_path / "run")
+    batch = trainer.collect(cycle=0, success_rate=0.0)
+    assert batch.batch_size[0] == 2
+    assert batch["next", "reward"][0].max() == 0.0, "the first episode is a demonstration that reaches the goal"
+    assert trainer.env_steps == trainer.task.horizon, "only one online episode was simulated"
