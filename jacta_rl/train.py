@@ -5,7 +5,7 @@ Training runs epochs x cycles; each cycle adds ``rollouts`` episodes to one repl
 the exploring policy, then makes ``updates`` DDPG updates on minibatches drawn from the whole
 buffer. Each epoch ends with ``eval_episodes`` noiseless episodes; training stops early at success
 rate 1.0. Every epoch writes ``checkpoint.pt`` (write then rename), a CSV row and TensorBoard
-scalars; the end writes ``learning_curve.png``.
+scalars (``tensorboard/``); ``jacta-train`` ends with ``learning_curve.png``.
 """
 
 from __future__ import annotations
@@ -133,6 +133,7 @@ class Trainer:
         self.epoch = 0
         self.env_steps = 0
         self.history: list[dict] = []
+        self._writer = None
 
     # ------------------------------------------------------------------------- pieces
     def collect(self, cycle: int, success_rate: float) -> TensorDict:
@@ -208,6 +209,15 @@ class Trainer:
         return self.history
 
     def _log(self, row: dict) -> None:
+        """One CSV row and TensorBoard scalars (``<out>/tensorboard``) per epoch."""
+        if self._writer is None:
+            from torch.utils.tensorboard import SummaryWriter
+
+            self._writer = SummaryWriter(str(self.out / "tensorboard"))
+        for key, value in row.items():
+            if key != "epoch":
+                self._writer.add_scalar(key, value, global_step=row["env_steps"])
+        self._writer.flush()
         path = self.out / "metrics.csv"
         new = not path.exists()
         with path.open("a", newline="") as f:

@@ -34,6 +34,7 @@ def test_checkpoint_round_trip_and_resume(tmp_path: Path) -> None:
     trainer = Trainer("box_push", TrainConfig(**TINY), tmp_path / "a")
     trainer.train(progress_bar=False)
     assert (tmp_path / "a" / "metrics.csv").read_text().count("\n") == 2
+    assert list((tmp_path / "a" / "tensorboard").glob("events.out.tfevents.*"))
     restored = Trainer("box_push", TrainConfig(**TINY), tmp_path / "b")
     restored.load(tmp_path / "a" / "checkpoint.pt")
     batch = trainer.buffer.sample()[:8]
