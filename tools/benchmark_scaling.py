@@ -9,6 +9,11 @@ Sections (``--sections``, comma separated):
             to the reference's node-by-node one-step ``mjd_transitionFD`` + Σ AᵏB approximation on the
             CPU, and that approximation's error against the exact float64 Jacobian.
 
+  planner   node expansions/s of the batched search versus n_trees x batch_per_tree, the efficiency
+            (physics steps/s inside the planner / raw mjw.step at the same worlds), and the per-node rate
+            of the reference's sequential loop on plain MuJoCo; ``solution``: time to 0.95 progress.
+  env       JactaEnv frames/s versus num_envs, with the ratio to raw mjw.step.
+
 Every timing is a median over ``--repeats`` synchronised runs after ``--warmup`` runs. Results go to
 ``<out>/scaling_<device>_<date>.json`` (device, date, versions, command) and a PNG plot beside it.
 
@@ -347,6 +352,38 @@ def time_to_solution(task: Task, device: torch.device, n_trees: int, per_tree: i
     }
 
 
+# ----------------------------------------------------------------------------- env section
+def bench_env(task: Task, num_envs: int, device: torch.device, steps: int, warmup: int) -> dict:
+    """JactaEnv frames/s (one frame = one 0.4 s env step of one world) with random actions, vs raw mjw.step."""
+    from jacta_rl.env import JactaEnv
+
+    env = JactaEnv(task, num_envs=num_envs, device=device)
+    td = env.reset()
+
+    def run(n: int) -> None:
+        nonlocal td
+        for _ in range(n):
+            td["action"] = env.action_spec.rand()
+            td = env.step_and_maybe_reset(td)[1]
+
+    run(warmup)
+    synchronize(device)
+    start = time.perf_counter()
+    run(steps)
+    synchronize(device)
+    seconds = time.perf_counter() - start
+    n_phys = task.physics_steps_per_action
+    raw = raw_step_rate(env.sim, n_phys, device)
+    return {
+        "task": task.name,
+        "num_envs": num_envs,
+        "frames_per_s": num_envs * steps / seconds,
+        "physics_steps_per_s": num_envs * steps * n_phys / seconds,
+        "raw_physics_steps_per_s": raw,
+        "ratio_to_raw": num_envs * steps * n_phys / seconds / raw,
+    }
+
+
 # ----------------------------------------------------------------------------- driver
 def versions() -> dict:
     return {
@@ -425,6 +462,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--jacobian-nodes", default=None, help="comma-separated node counts (default per device)")
     parser.add_argument("--planner-slots", default=None, help="comma-separated n_trees x batch_per_tree totals")
     parser.add_argument("--planner-ticks", type=int, default=20, help="timed ticks per planner configuration")
+    parser.add_argument("--env-steps", type=int, default=20, help="timed JactaEnv steps per configuration")
     parser.add_argument("--solution-batch", type=int, default=None, help="chains per tree for time to solution")
     parser.add_argument("--solution-seconds", type=float, default=60.0, help="search budget per task, s")
     parser.add_argument("--baseline-threads", type=int, default=os.cpu_count(), help="threads of plain MuJoCo")
@@ -442,9 +480,9 @@ def main(argv: list[str] | None = None) -> dict:
     wp.init()
     device = resolve_device(args.device)
     sections = [s.strip() for s in args.sections.split(",") if s.strip()]
-    unknown = set(sections) - {"sim", "jacobian", "planner", "solution"}
+    unknown = set(sections) - {"sim", "jacobian", "planner", "solution", "env"}
     if unknown:
-        raise SystemExit(f"unknown sections {sorted(unknown)}; available: sim, jacobian, planner, solution")
+        raise SystemExit(f"unknown sections {sorted(unknown)}; available: sim, jacobian, planner, solution, env")
     tasks = [load_task(name.strip()) for name in args.tasks.split(",") if name.strip()]
     gpu = device.type == "cuda"
     nworlds = [int(x) for x in args.nworlds.split(",")] if args.nworlds else (GPU_NWORLDS if gpu else CPU_NWORLDS)
@@ -505,6 +543,13 @@ def main(argv: list[str] | None = None) -> dict:
         reference = [bench_reference_search(t) for t in tasks]
         results["sections"]["planner"] = {"rows": rows, "reference": reference}
         write_json(out_dir / f"{stem}.json", results)
+    if "env" in sections:
+        rows = [
+            bench_env(t, n, device, steps=args.env_steps, warmup=3)
+            for t, n in tqdm([(t, n) for t in tasks for n in nworlds], desc="env", unit="config")
+        ]
+        results["sections"]["env"] = {"rows": rows}
+        write_json(out_dir / f"{stem}.json", results)
     if "solution" in sections:
         per_tree = args.solution_batch or (512 if gpu else 8)
         results["sections"]["solution"] = [
@@ -543,6 +588,11 @@ def print_summary(results: dict) -> None:
             )
         for r in planner["reference"]:
             print(f"reference sequential search {r['task']:<14} {r['node_expansions_per_s']:.3g} nodes/s (1 thread)")
+    for r in results["sections"].get("env", {}).get("rows", []):
+        print(
+            f"env {r['task']:<14} num_envs={r['num_envs']:<7} {r['frames_per_s']:.3g} frames/s "
+            f"({r['ratio_to_raw']:.2f} of raw mjw.step)"
+        )
     for r in results["sections"].get("solution", []):
         median, setup = r["median_seconds_to_solution"], r["setup_seconds_including_jit"]
         print(f"time to solution {r['task']:<14} median {median} s (setup incl. JIT {setup:.1f} s)")
