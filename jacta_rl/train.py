@@ -25,8 +25,8 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from torchrl.modules import AdditiveGaussianModule, EGreedyModule
 from torchrl.objectives import SoftUpdate
 
-from jacta_rl.buffers import TRANSITION_KEYS, DemoSchedule, her_relabel
-from jacta_rl.collectors import PlannerCollector
+from jacta_rl.buffers import DemoSchedule, her_relabel
+from jacta_rl.collectors import MixingCollector, PlannerCollector
 from jacta_rl.env import JactaEnv
 from jacta_rl.loss import make_ddpg_loss
 from jacta_rl.networks import make_actor_critic
@@ -123,12 +123,14 @@ class Trainer:
         self.buffer = ReplayBuffer(
             storage=LazyTensorStorage(config.buffer_size, device=self.device), batch_size=config.batch_size
         )
-        self.schedule = DemoSchedule(config.demo_strategy if config.demos else "none", config.demo_ratio)
-        self.demos = (
-            iter(PlannerCollector(config.demos, task.horizon, config.rollouts, seed=config.seed, device=self.device))
+        schedule = DemoSchedule(config.demo_strategy if config.demos else "none", config.demo_ratio)
+        planner = (
+            PlannerCollector(config.demos, task.horizon, config.rollouts, seed=config.seed, device=self.device)
             if config.demos
             else None
         )
+        self.mixer = MixingCollector(self._online_episodes(), planner, schedule, config.rollouts, task.horizon)
+        self._batches = iter(self.mixer)
         self.generator = torch.Generator(self.device).manual_seed(config.seed)
         self.epoch = 0
         self.env_steps = 0
@@ -136,19 +138,18 @@ class Trainer:
         self._writer = None
 
     # ------------------------------------------------------------------------- pieces
-    def collect(self, cycle: int, success_rate: float) -> TensorDict:
-        """One cycle's episodes [rollouts, horizon]: demonstrations first, then online ones."""
-        horizon, n = self.task.horizon, self.config.rollouts
-        n_demo = self.schedule.demo_count(n, self.epoch, success_rate, cycle) if self.demos is not None else 0
-        episodes = []
-        if n_demo:
-            episodes.append(next(self.demos)[:n_demo])
-        if n - n_demo:
+    def _online_episodes(self):
+        """Endless exploring-policy episodes [rollouts, horizon] of the env."""
+        while True:
             with set_exploration_type(ExplorationType.RANDOM), torch.no_grad():
-                online = self.env.rollout(horizon, self.explore, break_when_any_done=False, auto_reset=True)
-            self.env_steps += (n - n_demo) * horizon
-            episodes.append(online[: n - n_demo].select(*TRANSITION_KEYS))
-        batch = torch.cat(episodes) if len(episodes) > 1 else episodes[0]
+                episodes = self.env.rollout(self.task.horizon, self.explore, break_when_any_done=False, auto_reset=True)
+            yield episodes  # outside the with: a suspended generator must not keep grad mode off
+
+    def collect(self, success_rate: float) -> TensorDict:
+        """One cycle's episodes [rollouts, horizon] from the mixing collector (demonstrations first)."""
+        self.mixer.set_progress(self.epoch, success_rate)
+        batch = next(self._batches)
+        self.env_steps += (self.config.rollouts - self.mixer.last_demo_count) * self.task.horizon
         if self.config.her_fraction > 0:
             batch = her_relabel(batch, self.task, self.config.her_fraction, self.generator)
         return batch
@@ -186,8 +187,8 @@ class Trainer:
         while self.epoch < epochs and success < 1.0:
             start = time.perf_counter()
             losses = {"loss_actor": 0.0, "loss_value": 0.0}
-            for cycle in range(self.config.cycles):
-                episodes = self.collect(cycle, success).reshape(-1)
+            for _ in range(self.config.cycles):
+                episodes = self.collect(success).reshape(-1)
                 self.normalizer.update(torch.cat((episodes["observation"], episodes["goal"]), -1))
                 self.buffer.extend(episodes)
                 losses = self.update()

@@ -53,3 +53,27 @@ def test_planner_collector_state_dict_reproduces_the_stream() -> None:
     b = PlannerCollector(demos, task.horizon, episodes_per_batch=2, seed=0)
     b.load_state_dict(state)
     torch.testing.assert_close(next(iter(b))["observation"], expected["observation"])
+
+
+def test_mixing_collector_with_torchrl_collector_follows_the_schedule() -> None:
+    from torchrl.collectors import Collector
+
+    from jacta_rl.buffers import DemoSchedule
+    from jacta_rl.collectors import MixingCollector
+
+    task, demos = box_push_demos()
+    env = JactaEnv(task, num_envs=4, device="cpu")
+    online = Collector(env, None, frames_per_batch=4 * task.horizon, total_frames=-1)
+    planner = PlannerCollector(demos, task.horizon, episodes_per_batch=4)
+    mixer = MixingCollector(online, planner, DemoSchedule("fixed", 0.5), 4, task.horizon, total_batches=3)
+    batches = list(mixer)
+    assert len(batches) == 3
+    for batch in batches:
+        assert batch.batch_size == torch.Size([4, task.horizon])
+        assert set(batch.keys(True, True)) == set(TRANSITION_KEYS)
+        assert (batch["next", "reward"][:2].amax(dim=(1, 2)) == 0.0).all(), "two demonstrations first"
+    initial = MixingCollector(online, planner, DemoSchedule("initial"), 4, task.horizon, total_batches=1)
+    initial.set_progress(epoch=1, success_rate=0.0)
+    next(iter(initial))
+    assert initial.last_demo_count == 0
+    mixer.shutdown()

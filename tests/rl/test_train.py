@@ -18,7 +18,7 @@ def test_short_run_is_finite_and_lowers_the_critic_loss(tmp_path: Path) -> None:
     # γ = 0 makes the TD target the reward itself, so the critic loss on a fixed batch must fall
     # (with bootstrapping the moving target networks can raise it early in training)
     trainer = Trainer("box_push", TrainConfig(**{**TINY, "gamma": 0.0}), tmp_path)
-    episodes = trainer.collect(0, 0.0).reshape(-1)
+    episodes = trainer.collect(0.0).reshape(-1)
     trainer.normalizer.update(torch.cat((episodes["observation"], episodes["goal"]), -1))
     trainer.buffer.extend(episodes)
     fixed = trainer.buffer.sample()
@@ -75,7 +75,7 @@ def test_demo_episodes_enter_the_buffer_at_the_scheduled_ratio(tmp_path: Path) -
     save_demos(demos, tmp_path / "demos")
     config = TrainConfig(**{**TINY, "demos": str(tmp_path / "demos"), "demo_ratio": 0.5})
     trainer = Trainer("box_push", config, tmp_path / "run")
-    batch = trainer.collect(cycle=0, success_rate=0.0)
+    batch = trainer.collect(success_rate=0.0)
     assert batch.batch_size[0] == 2
     assert batch["next", "reward"][0].max() == 0.0, "the first episode is a demonstration that reaches the goal"
     assert trainer.env_steps == trainer.task.horizon, "only one online episode was simulated"
