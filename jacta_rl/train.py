@@ -19,7 +19,7 @@ from typing import Literal
 
 import torch
 from tensordict import TensorDict
-from tensordict.nn import TensorDictSequential
+from tensordict.nn import TensorDictModule, TensorDictSequential
 from torchrl.data import LazyTensorStorage, ReplayBuffer
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 from torchrl.modules import AdditiveGaussianModule, EGreedyModule
@@ -29,7 +29,8 @@ from jacta_rl.buffers import DemoSchedule, her_relabel
 from jacta_rl.collectors import MixingCollector, PlannerCollector
 from jacta_rl.env import JactaEnv
 from jacta_rl.loss import make_ddpg_loss
-from jacta_rl.networks import make_actor_critic
+from jacta_rl.networks import Actor, make_actor_critic
+from jacta_rl.pretrain import BetterOfTwo, pretrain
 from jacta_warp.files import write_json
 from jacta_warp.sim import resolve_device
 from jacta_warp.task import Task, load_task
@@ -68,6 +69,9 @@ class TrainConfig:
     """Fraction of transitions relabelled with future goals (0.5 or 0.8 for the HER baselines)."""
     goal_bias: float = 1.0
     """Probability that an episode uses the task goal (else a sampled goal)."""
+    imitation_steps: int = 0
+    """> 0: the imitation baseline, pre-training π_IL and the critic on successful demos for this many
+    updates, then acting with the better of π and π_IL under the critic (needs ``demos``)."""
     device: str = "auto"
     seed: int = 0
 
@@ -100,6 +104,7 @@ class Trainer:
         self.out.mkdir(parents=True, exist_ok=True)
         self.device = resolve_device(config.device)
         torch.manual_seed(config.seed)
+        self.generator = torch.Generator(self.device).manual_seed(config.seed)
         task = self.task
         self.env = JactaEnv(task, config.rollouts, self.device, goal_bias=config.goal_bias, seed=config.seed)
         self.eval_env = JactaEnv(
@@ -114,30 +119,62 @@ class Trainer:
         self.updater = SoftUpdate(self.loss, tau=config.tau)
         self.actor_optim = torch.optim.Adam(self.loss.actor_network_params.values(True, True), lr=config.actor_lr)
         self.critic_optim = torch.optim.Adam(self.loss.value_network_params.values(True, True), lr=config.critic_lr)
-        spec = self.env.action_spec
-        self.explore = TensorDictSequential(
-            self.actor,
-            AdditiveGaussianModule(spec, sigma_init=config.noise_std, sigma_end=config.noise_std, device=self.device),
-            EGreedyModule(spec, config.random_action_probability, config.random_action_probability, device=self.device),
-        )
-        self.buffer = ReplayBuffer(
-            storage=LazyTensorStorage(config.buffer_size, device=self.device), batch_size=config.batch_size
-        )
         schedule = DemoSchedule(config.demo_strategy if config.demos else "none", config.demo_ratio)
         planner = (
             PlannerCollector(config.demos, task.horizon, config.rollouts, seed=config.seed, device=self.device)
             if config.demos
             else None
         )
+        self.actor_il = self._pretrain(planner) if config.imitation_steps > 0 else None
+        self.acting = self.actor
+        if self.actor_il is not None:
+            self.updater.init_()  # target networks start from the pre-trained critic
+            self.acting = TensorDictModule(
+                BetterOfTwo(self.actor.module, self.actor_il, self.critic.module),
+                in_keys=["observation", "goal"],
+                out_keys=["action"],
+            )
+        spec = self.env.action_spec
+        self.explore = TensorDictSequential(
+            self.acting,
+            AdditiveGaussianModule(spec, sigma_init=config.noise_std, sigma_end=config.noise_std, device=self.device),
+            EGreedyModule(spec, config.random_action_probability, config.random_action_probability, device=self.device),
+        )
+        self.buffer = ReplayBuffer(
+            storage=LazyTensorStorage(config.buffer_size, device=self.device), batch_size=config.batch_size
+        )
         self.mixer = MixingCollector(self._online_episodes(), planner, schedule, config.rollouts, task.horizon)
         self._batches = iter(self.mixer)
-        self.generator = torch.Generator(self.device).manual_seed(config.seed)
         self.epoch = 0
         self.env_steps = 0
         self.history: list[dict] = []
         self._writer = None
 
     # ------------------------------------------------------------------------- pieces
+    def _pretrain(self, planner: PlannerCollector | None) -> Actor:
+        """π_IL and the critic fitted to the demonstrations that reach their goal (Appendix B)."""
+        if planner is None:
+            raise ValueError("imitation_steps > 0 needs demos=<folder of planner demonstrations>")
+        episodes = planner.episodes
+        episodes = episodes[episodes["next", "success"].flatten(1).any(1)]
+        if episodes.batch_size[0] == 0:
+            raise ValueError(f"no demonstration in {self.config.demos} reaches its goal")
+        flat = episodes.reshape(-1)
+        self.normalizer.update(torch.cat((flat["observation"], flat["goal"]), -1))
+        actor_il = Actor(self.task.nq + self.task.nv, self.task.nu).to(self.device)
+        actor_il.normalizer = self.normalizer  # one set of input statistics for all networks
+        pretrain(
+            actor_il,
+            self.critic.module,
+            episodes,
+            self.config.gamma,
+            self.config.imitation_steps,
+            self.config.batch_size,
+            self.config.actor_lr,
+            self.generator,
+        )
+        return actor_il
+
     def _online_episodes(self):
         """Endless exploring-policy episodes [rollouts, horizon] of the env."""
         while True:
@@ -174,7 +211,7 @@ class Trainer:
     def evaluate(self) -> float:
         """Success rate of noiseless episodes: success at the episode's last step."""
         with set_exploration_type(ExplorationType.DETERMINISTIC):
-            rollout = self.eval_env.rollout(self.task.horizon, self.actor, break_when_any_done=False)
+            rollout = self.eval_env.rollout(self.task.horizon, self.acting, break_when_any_done=False)
         return float(rollout["next", "success"][:, -1].float().mean())
 
     # ------------------------------------------------------------------------- loop
@@ -234,6 +271,7 @@ class Trainer:
             "version": CHECKPOINT_VERSION,
             "actor": self.actor.state_dict(),
             "critic": self.critic.state_dict(),
+            "actor_il": self.actor_il.state_dict() if self.actor_il is not None else None,
             "target": self.loss.state_dict(),
             "actor_optim": self.actor_optim.state_dict(),
             "critic_optim": self.critic_optim.state_dict(),
@@ -260,6 +298,8 @@ class Trainer:
             raise ValueError(f"{path} was trained on task {state['task']['task']!r}, not {self.task.name!r}")
         self.actor.load_state_dict(state["actor"])
         self.critic.load_state_dict(state["critic"])
+        if self.actor_il is not None and state.get("actor_il") is not None:
+            self.actor_il.load_state_dict(state["actor_il"])
         self.loss.load_state_dict(state["target"])
         self.actor_optim.load_state_dict(state["actor_optim"])
         self.critic_optim.load_state_dict(state["critic_optim"])

@@ -79,3 +79,21 @@ def test_demo_episodes_enter_the_buffer_at_the_scheduled_ratio(tmp_path: Path) -
     assert batch.batch_size[0] == 2
     assert batch["next", "reward"][0].max() == 0.0, "the first episode is a demonstration that reaches the goal"
     assert trainer.env_steps == trainer.task.horizon, "only one online episode was simulated"
+
+
+def test_imitation_baseline_pretrains_and_acts_with_the_better_policy(tmp_path: Path) -> None:
+    from test_collectors import box_push_demos
+
+    from jacta_rl.pretrain import BetterOfTwo
+    from jacta_warp.planner.demos import save_demos
+
+    _, demos = box_push_demos()
+    save_demos(demos, tmp_path / "demos")
+    config = TrainConfig(**{**TINY, "demos": str(tmp_path / "demos"), "imitation_steps": 50})
+    trainer = Trainer("box_push", config, tmp_path / "run")
+    assert isinstance(trainer.acting.module, BetterOfTwo)
+    trainer.train(progress_bar=False)
+    state = torch.load(tmp_path / "run" / "checkpoint.pt", weights_only=False)
+    assert state["actor_il"] is not None
+    with pytest.raises(ValueError, match="needs demos"):
+        Trainer("box_push", TrainConfig(**{**TINY, "imitation_steps": 5}), tmp_path / "other")
