@@ -27,7 +27,6 @@ from __future__ import annotations
 from collections.abc import Iterator
 from contextlib import contextmanager
 
-import mujoco
 import mujoco_warp as mjw
 import torch
 import warp as wp
@@ -240,14 +239,11 @@ class BatchedSim:
         with wp.ScopedDevice(self._wp_device):
             self.model = mjw.put_model(mjm)
             self.model.opt.warn_overflow = 0  # overflow is reported per world through `valid`
-            mjd = mujoco.MjData(mjm)
-            mujoco.mj_forward(mjm, mjd)
             self.data = mjw.make_data(mjm, nworld=nworld, nconmax=nconmax, njmax=njmax)
             self.nconmax = self.data.naconmax // nworld
             self.njmax = self.data.njmax
-            self._stream = wp.get_stream(self._wp_device) if self.device.type == "cuda" else None
-            if self._stream is not None:
-                self._stream = wp.Stream(self._wp_device)
+            # a stream of its own: graphs cannot be captured on the legacy default stream
+            self._stream = wp.Stream(self._wp_device) if self.device.type == "cuda" else None
         d = self.data
         nu, nq, nv, na = task.nu, task.nq, task.nv, mjm.na
         ns, kcap = task.n_sensors, max_action_steps
