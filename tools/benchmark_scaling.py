@@ -8,14 +8,14 @@ Sections (``--sections``, comma separated):
   jacobian  exact action-step Jacobians/s (N·(1+nu) perturbation worlds in one rollout) versus N, next
             to the reference's node-by-node one-step ``mjd_transitionFD`` + Σ AᵏB approximation on the
             CPU, and that approximation's error against the exact float64 Jacobian.
-
   planner   node expansions/s of the batched search versus n_trees x batch_per_tree, the efficiency
             (physics steps/s inside the planner / raw mjw.step at the same worlds), and the per-node rate
             of the reference's sequential loop on plain MuJoCo; ``solution``: time to 0.95 progress.
   env       JactaEnv frames/s versus num_envs, with the ratio to raw mjw.step.
 
 Every timing is a median over ``--repeats`` synchronised runs after ``--warmup`` runs. Results go to
-``<out>/scaling_<device>_<date>.json`` (device, date, versions, command) and a PNG plot beside it.
+``<out>/scaling_<tag>_<date>.json`` (device, date, versions, command; the tag defaults to the
+device type) and a PNG plot of the sim, jacobian and planner sections beside it.
 
     python tools/benchmark_scaling.py --device cpu --quick          # minutes on a laptop CPU
     python tools/benchmark_scaling.py --device cuda                 # 1 .. 65536 worlds on a GPU
