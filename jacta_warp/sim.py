@@ -518,14 +518,6 @@ class BatchedSim:
             raise ValueError(f"k must lie in [1, {self.max_action_steps}], got [{k_min}, {k_max}]")
         return k, k_max
 
-    def sensor_distances(self) -> torch.Tensor:
-        """[nworld, n_sensors] proximity distances (m) of the worlds' current qpos."""
-        with self._on_sim_stream(), wp.ScopedDevice(self._wp_device):
-            mjw.kinematics(self.model, self.data)
-            sites = self.task.sensor_sites.to(self.device)
-            gap = self._site_xpos[:, sites[:, 0]] - self._site_xpos[:, sites[:, 1]]
-            return torch.linalg.vector_norm(gap, dim=-1)
-
     def _load(self, state: TensorDict, action: torch.Tensor, k: torch.Tensor, mask: torch.Tensor | None) -> None:
         t = wp.to_torch
 

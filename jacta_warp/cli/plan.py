@@ -34,9 +34,9 @@ SOLUTION_PROGRESS = 0.95
 
 def demo_targets(search: Search) -> list[DemoTarget]:
     """Root -> best node per tree, plus (demo_mode per_goal) root -> closest node of every past goal."""
-    goal_qpos, goal_qvel = search.goals.task_goal()
+    goal_qpos, goal_qvel = search.task_goal_qpos.cpu(), search.task_goal_qvel.cpu()
     best = search.best_task_node.cpu().tolist()
-    targets = [DemoTarget(t, n, goal_qpos[t].cpu(), goal_qvel[t].cpu()) for t, n in enumerate(best) if n > 0]
+    targets = [DemoTarget(t, n, goal_qpos[t], goal_qvel[t]) for t, n in enumerate(best) if n > 0]
     if search.config.demo_mode == "per_goal":
         for entry in search.goal_log:
             if entry["node"] > 0:

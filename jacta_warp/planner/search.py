@@ -68,7 +68,7 @@ class Search:
         """Per goal switch: the goal and the node closest to it when it was replaced (demo_mode per_goal)."""
         self.beta = torch.full((t,), config.beta_max, device=dev)
         self.n_e = torch.ones(t, device=dev)
-        self.goal_qpos, self.goal_qvel = self.goals.task_goal()
+        self.goal_qpos, self.goal_qvel = self.task_goal_qpos.clone(), self.task_goal_qvel.clone()
         self.goals_used = torch.zeros(t, dtype=torch.int64, device=dev)
         self.chains_on_goal = torch.zeros(t, dtype=torch.int64, device=dev)
         self.best_reward = torch.full((t,), -torch.inf, device=dev)
@@ -98,15 +98,21 @@ class Search:
         """Jacobians are simulated only if the reachability reward or a gradient-based action uses them."""
         self.worlds_per_slot = worlds_per_node(task.nu, centred=False) if self.with_jacobians else 1
         self.sim = BatchedSim(task, t * s * self.worlds_per_slot, self.device, max_action_steps=config.k_max)
-        self.goals = GoalSampler(task, t, config.goal_candidates, config.max_goal_penetration, self.device)
+        # goals only change (and need sampling with a collision check) when b_g < 1 or per-goal demos are kept
+        sampled = config.goal_bias < 1.0 or config.demo_mode == "per_goal"
+        self.goals = (
+            GoalSampler(task, t, config.goal_candidates, config.max_goal_penetration, self.device) if sampled else None
+        )
+        self.task_goal_qpos = task.goal_qpos.expand(t, -1).clone()
+        """[T, nq] the task goal per tree (progress is measured against it)."""
+        self.task_goal_qvel = task.goal_qvel.expand(t, -1).clone()
         self.generator = torch.Generator(self.device)
         self._alpha_max = task.action_magnitude.to(self.device)
         self._p_a = torch.tensor(task.spec.planner.action_distribution, device=self.device)
         self._q = task.distance_weights.to(self.device)
         root = start_state(task, 1, self.device)
-        goal_qpos, goal_qvel = self.goals.task_goal()
         self.start_distance = float(
-            weighted_distance(task, root["qpos"], root["qvel"], goal_qpos[:1], goal_qvel[:1])[0]
+            weighted_distance(task, root["qpos"], root["qvel"], self.task_goal_qpos[:1], self.task_goal_qvel[:1])[0]
         )
         if self.start_distance <= 0:
             raise ValueError(f"task {task.name}: the start state already is the goal (distance 0)")
@@ -165,9 +171,8 @@ class Search:
         """Node entries [T, S] from end states (``jac`` of jacobian_from_rollout) and the slots' actions."""
         shape = parent.shape
         rewards = self.score(jac["qpos"], jac["qvel"], jac["sensor"], jac["B"])
-        task_goal_qpos, task_goal_qvel = self.goals.task_goal()
         task_distance = weighted_distance(
-            self.task, jac["qpos"], jac["qvel"], task_goal_qpos[:, None], task_goal_qvel[:, None]
+            self.task, jac["qpos"], jac["qvel"], self.task_goal_qpos[:, None], self.task_goal_qvel[:, None]
         )
         parent_depth = self.tree.data["depth"].gather(1, parent.clamp_min(0))
         fields = {
@@ -295,9 +300,9 @@ class Search:
     def _switch_goals(self) -> None:
         """After n_i chains on a goal, sample the tree's next one (the task goal after n_g goals)."""
         cfg = self.config
-        switch = self.chains_on_goal >= cfg.iterations_per_goal
-        if cfg.goal_bias >= 1.0 and cfg.demo_mode == "best":
+        if self.goals is None:
             return  # every goal is the task goal: nothing changes
+        switch = self.chains_on_goal >= cfg.iterations_per_goal
         switch_host = switch.cpu()
         if not bool(switch_host.any()):
             return
@@ -313,10 +318,9 @@ class Search:
                     }
                 )
         new_qpos, new_qvel = self.goals.sample(cfg.goal_bias, self.generator)
-        task_qpos, task_qvel = self.goals.task_goal()
         exhausted = (self.goals_used + 1 >= cfg.n_goals)[:, None]
-        new_qpos = torch.where(exhausted, task_qpos, new_qpos)
-        new_qvel = torch.where(exhausted, task_qvel, new_qvel)
+        new_qpos = torch.where(exhausted, self.task_goal_qpos, new_qpos)
+        new_qvel = torch.where(exhausted, self.task_goal_qvel, new_qvel)
         self.goal_qpos = torch.where(switch[:, None], new_qpos, self.goal_qpos)
         self.goal_qvel = torch.where(switch[:, None], new_qvel, self.goal_qvel)
         self.goals_used = torch.where(switch, self.goals_used + 1, self.goals_used)

@@ -18,7 +18,7 @@ def test_demos_replay_the_tree_and_step_like_the_base_control(tmp_path) -> None:
     search = Search(task, config)
     for _ in range(20):
         search.tick()
-    goal_qpos, goal_qvel = search.goals.task_goal()
+    goal_qpos, goal_qvel = search.task_goal_qpos, search.task_goal_qvel
     deepest = (search.tree.data["depth"] * search.tree.in_use()).argmax(dim=1).tolist()
     targets = [DemoTarget(t, n, goal_qpos[t], goal_qvel[t]) for t, n in enumerate(deepest)] + demo_targets(search)
     demos, replay_error = extract_demos(task, search.tree, targets, task.spec.success_threshold)

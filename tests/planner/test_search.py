@@ -102,7 +102,7 @@ def test_goal_switching_rescores_the_tree() -> None:
         search.tick()
     assert (search.goals_used > 0).all()
     assert search.goal_log, "replaced goals are logged with their closest node"
-    task_goal, _ = search.goals.task_goal()
+    task_goal = search.task_goal_qpos
     assert not torch.allclose(search.goal_qpos, task_goal)
     data, used = search.tree.data, search.tree.in_use()
     expected = search.score(data["qpos"], data["qvel"], data["sensor"], data["jacobian"])["reward"]
