@@ -7,6 +7,7 @@ batch_size: 256
 actor_lr: 0.001
 critic_lr: 0.001
 tau: 0.05
+action_l2: 1.0
 gamma: 0.98
 random_action_probability: 0.3
 noise_std: 0.2

@@ -3,10 +3,16 @@
 With rewards in {-1, 0} and horizon T the return lies in [-(1 - γ^T) / (1 - γ), 0]; clipping the
 target there keeps value estimates from diverging (the paper's "clip the value function's objective
 to the minimum value possible for the rollout horizon").
+
+The actor loss carries the quadratic action penalty of the HER implementation the paper follows
+(Andrychowicz et al. 2017, ``action_l2 = 1``): -Q(s, π(s), g) + λ mean(π(s)²). Without it a flat
+critic (every state at the clipped floor, as before the first successes) drives the tanh outputs
+into saturation, and the policy then pushes at full command regardless of the goal.
 """
 
 from __future__ import annotations
 
+from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModule
 from torchrl.objectives import DDPGLoss
 from torchrl.objectives.value import TD0Estimator
@@ -28,9 +34,28 @@ class ClippedTD0Estimator(TD0Estimator):
         return super().value_estimate(tensordict, *args, **kwargs).clamp(self.low, self.high)
 
 
-def make_ddpg_loss(actor: TensorDictModule, critic: TensorDictModule, gamma: float, horizon: int) -> DDPGLoss:
-    """DDPGLoss with target networks and the clipped TD(0) target."""
-    loss = DDPGLoss(actor, critic, delay_actor=True, delay_value=True)
+class PenalisedDDPGLoss(DDPGLoss):
+    """DDPGLoss whose actor loss adds ``action_l2`` x mean squared action of the current policy."""
+
+    def __init__(self, *args, action_l2: float = 0.0, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.action_l2 = action_l2
+
+    def loss_actor(self, tensordict: TensorDictBase):
+        loss, metadata = super().loss_actor(tensordict)
+        if self.action_l2 > 0:
+            inputs = tensordict.select(*self.actor_in_keys).detach()
+            with self.actor_network_params.to_module(self.actor_network):
+                action = self.actor_network(inputs).get(self.actor_network.out_keys[0])
+            loss = loss + self.action_l2 * action.pow(2).mean()
+        return loss, metadata
+
+
+def make_ddpg_loss(
+    actor: TensorDictModule, critic: TensorDictModule, gamma: float, horizon: int, action_l2: float = 1.0
+) -> DDPGLoss:
+    """DDPGLoss with target networks, the clipped TD(0) target and the action penalty ``action_l2``."""
+    loss = PenalisedDDPGLoss(actor, critic, delay_actor=True, delay_value=True, action_l2=action_l2)
     low, high = value_bounds(gamma, horizon)
     estimator = ClippedTD0Estimator(low=low, high=high, gamma=gamma, value_network=loss.actor_critic)
     estimator.set_keys(

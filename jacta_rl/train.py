@@ -55,6 +55,9 @@ class TrainConfig:
     actor_lr: float = 1e-3
     critic_lr: float = 1e-3
     tau: float = 0.05
+    """Polyak factor of the target networks, applied once per cycle after its updates (Alg. 3)."""
+    action_l2: float = 1.0
+    """Weight of the actor's squared-action penalty (the HER implementation the paper follows)."""
     gamma: float = 0.98
     random_action_probability: float = 0.3
     """η: chance of a uniformly random action during rollouts."""
@@ -115,7 +118,7 @@ class Trainer:
         self.actor.to(self.device)
         self.critic.to(self.device)
         self.normalizer = self.actor.module.normalizer
-        self.loss = make_ddpg_loss(self.actor, self.critic, config.gamma, task.horizon)
+        self.loss = make_ddpg_loss(self.actor, self.critic, config.gamma, task.horizon, config.action_l2)
         self.updater = SoftUpdate(self.loss, tau=config.tau)
         self.actor_optim = torch.optim.Adam(self.loss.actor_network_params.values(True, True), lr=config.actor_lr)
         self.critic_optim = torch.optim.Adam(self.loss.value_network_params.values(True, True), lr=config.critic_lr)
@@ -192,7 +195,8 @@ class Trainer:
         return batch
 
     def update(self) -> dict[str, float]:
-        """``updates`` DDPG steps on minibatches from the whole buffer; mean losses."""
+        """``updates`` DDPG steps on minibatches from the whole buffer, then one Polyak step of the
+        target networks (Alg. 3); mean losses."""
         totals = {"loss_actor": 0.0, "loss_value": 0.0}
         for _ in range(self.config.updates):
             sample = self.buffer.sample().to(self.device)
@@ -202,9 +206,9 @@ class Trainer:
             (losses["loss_actor"] + losses["loss_value"]).backward()
             self.actor_optim.step()
             self.critic_optim.step()
-            self.updater.step()
             totals["loss_actor"] += float(losses["loss_actor"].detach())
             totals["loss_value"] += float(losses["loss_value"].detach())
+        self.updater.step()
         return {k: v / self.config.updates for k, v in totals.items()}
 
     @torch.no_grad()

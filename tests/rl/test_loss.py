@@ -55,3 +55,30 @@ def test_value_bounds_and_clipped_target() -> None:
     out = loss(td)
     assert (out["target_value"] <= 0.0).all(), "target clipped to the highest possible return"
     assert torch.isfinite(out["loss_actor"]) and torch.isfinite(out["loss_value"])
+
+
+def test_action_penalty_adds_mean_squared_action() -> None:
+    torch.manual_seed(0)
+    actor, critic = make_actor_critic(4, 2)
+    n = 32
+    td = TensorDict(
+        {
+            "observation": torch.randn(n, 4),
+            "goal": torch.randn(n, 4),
+            "action": torch.zeros(n, 2),
+            "next": {
+                "observation": torch.randn(n, 4),
+                "goal": torch.randn(n, 4),
+                "reward": -torch.ones(n, 1),
+                "done": torch.zeros(n, 1, dtype=torch.bool),
+                "terminated": torch.zeros(n, 1, dtype=torch.bool),
+            },
+        },
+        [n],
+    )
+    plain = make_ddpg_loss(actor, critic, gamma=0.98, horizon=75, action_l2=0.0)(td.clone())["loss_actor"]
+    penalised = make_ddpg_loss(actor, critic, gamma=0.98, horizon=75, action_l2=2.0)(td.clone())["loss_actor"]
+    with torch.no_grad():
+        squared = actor(td.select("observation", "goal").clone())["action"].pow(2).mean()
+    assert squared > 0
+    torch.testing.assert_close(penalised - plain, 2.0 * squared, rtol=1e-5, atol=1e-6)
