@@ -16,6 +16,7 @@ from jacta_rl.plots import plot_learning_curve
 from jacta_rl.train import TrainConfig, Trainer, write_summary
 from jacta_warp.config import ConfigError, parse, read_yaml_mapping
 from jacta_warp.planner.config import CONFIGS_DIR, parse_overrides
+from jacta_warp.sim import warp_quietly
 
 
 def run(argv: list[str]) -> Trainer:
@@ -26,6 +27,7 @@ def run(argv: list[str]) -> Trainer:
     out = overrides.pop("out", None)
     resume = overrides.pop("resume", None)
     quiet = bool(overrides.pop("quiet", False))
+    warp_quietly()
     path = CONFIGS_DIR / "train.yaml"
     defaults = read_yaml_mapping(path) if path.is_file() else {}
     config = parse(TrainConfig, {**defaults, **overrides}, f"{path} + command line")

@@ -171,6 +171,11 @@ def _record_base_step(
             end_sensor_out[world, s] = steps_sensor_out[world, j, s]
 
 
+def warp_quietly() -> None:
+    """Silence warp's banner and per-module load messages (for the command-line tools)."""
+    wp.config.quiet = True
+
+
 def resolve_device(device: str | torch.device | None) -> torch.device:
     """``None`` or ``"auto"`` -> cuda if available, else cpu."""
     if device is None or device == "auto":

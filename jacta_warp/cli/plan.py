@@ -26,6 +26,7 @@ from jacta_warp.planner.demos import DemoTarget, extract_demos, save_demos
 from jacta_warp.planner.plots import plot_progress
 from jacta_warp.planner.search import Search
 from jacta_warp.render import render_gif_subprocess
+from jacta_warp.sim import warp_quietly
 from jacta_warp.task import load_task
 
 SOLUTION_PROGRESS = 0.95
@@ -74,11 +75,13 @@ def run(argv: list[str]) -> dict:
     render = bool(overrides.pop("render", True))
     quiet = bool(overrides.pop("quiet", False))
     config = load_planner_config(overrides)
+    warp_quietly()
     task = load_task(str(task_name))
     stamp = dt.datetime.now(dt.UTC).strftime("%Y%m%d_%H%M%S")
     run_dir = Path(out or f"runs/plan/{task_name}_{stamp}")
     run_dir.mkdir(parents=True, exist_ok=True)
 
+    print(f"jacta-plan: {task.name}: building {config.n_trees} trees (a model's first run compiles kernels, ~1 min)")
     setup_start = time.perf_counter()
     search = Search.load(Path(resume) / "search", task, config) if resume else Search(task, config)
     setup_seconds = time.perf_counter() - setup_start
