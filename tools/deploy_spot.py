@@ -9,9 +9,10 @@ One loop serves both: every ``1 / rate_hz`` s it reads the joint states, at ever
 first-order hold from the last setpoint to ``clamp(q_measured + a α_max, ctrl range)``, and sends
 the hold's reference at this tick: ``setpoint + min(c / n, 1) (target - setpoint)`` for the c-th
 tick (c = 1..n) of the n = rate_hz · action_time_step ticks of the action, exactly the sampling
-of ``jacta_warp.sim``'s ``_foh_reference``. Velocity commands are zero and the gains are the MJCF
-position actuators' (kp, kv), so the robot's servo law k_q_p (q* - q) + k_qd_p (0 - q̇) is the
-twin's actuator law.
+of ``jacta_warp.sim``'s ``_foh_reference``. Velocity commands are zero, the gains are the MJCF
+position actuators' (kp, kv) and the feed-forward load is the model's gravity compensation
+(``gravcomp`` bodies) at the setpoint, so the robot's servo law k_q_p (q* - q) + k_qd_p (0 - q̇) +
+load is the twin's actuator law.
 
 Robot path (``--execute``): authenticate (BOSDYN_CLIENT_USERNAME / BOSDYN_CLIENT_PASSWORD, else a
 prompt), time sync, refuse when E-stopped or no E-stop endpoint is registered, take the body lease
@@ -21,9 +22,11 @@ joint control and stream ``JointControlStreamRequest``s (positions, zero velocit
 stops the robot). ``--mode arm-trajectory`` drives arm-only tasks with one ``ArmJointMoveCommand``
 per action instead (no joint-control licence needed).
 
-Safety: targets clamped to the model's joint ranges (less a margin); each message's position
-change limited to ``max_joint_speed / rate_hz``; gains ramped in over ``gain_ramp_s`` while the
-feed-forward load blends from the load measured at activation to zero; a watchdog stops the stream
+Safety: commands clamped to the model's joint ranges (less a margin), policy targets to the ctrl
+ranges as in simulation; each message's position change limited to ``max_joint_speed / rate_hz``;
+gains ramped in over ``gain_ramp_s`` while the feed-forward load blends from the load measured at
+activation to the model's; the arm then moves to the task's start pose at ``move_speed``; a
+watchdog (checked every tick) stops the stream
 and brings the robot to a safe state (sit, safe power off, lease returned) on stale or non-finite
 joint or object state, a non-finite action, an E-stop, a closed stream or Ctrl-C; the tool refuses
 to start when the checkpoint's metadata disagrees with the task files or its joints are not the
@@ -31,7 +34,7 @@ robot's.
 
 Joints are matched by name: the checkpoint's ``robot_joints`` are Spot's SDK joint names
 (``fl.hx`` .. ``hr.kn``, ``arm0.sh0`` .. ``arm0.f1x``), prefixed ``<robot>/`` in multi-robot tasks;
-each ``--hostname PREFIX=HOST`` serves the joints of that prefix. Joints of the robot that the
+each ``--hostname PREFIX=HOST[:PORT]`` serves the joints of that prefix. Joints of the robot that the
 policy does not drive are held at their activation pose with the SDK example's gains and their
 activation load as feed-forward.
 """
@@ -126,12 +129,17 @@ class Robot:
 
     prefix: str
     hostname: str
+    port: int | None = None
+    """gRPC port (None: ``--port``)."""
 
 
 def parse_hostname(value: str) -> Robot:
-    """``HOST`` or ``PREFIX=HOST`` (PREFIX without its trailing slash, e.g. ``spot1=192.168.80.3``)."""
-    prefix, _, host = value.rpartition("=")
-    return Robot(f"{prefix}/" if prefix else "", host)
+    """``[PREFIX=]HOST[:PORT]``, PREFIX without its trailing slash (e.g. ``spot1=192.168.80.3``)."""
+    prefix, _, address = value.rpartition("=")
+    host, colon, port = address.rpartition(":")
+    if not colon:
+        host, port = address, ""
+    return Robot(f"{prefix}/" if prefix else "", host, int(port) if port else None)
 
 
 # ----------------------------------------------------------------------------- task and joints
@@ -415,29 +423,32 @@ class Twin:
 
 
 class TwinLink:
-    """The dry run's robot: the twin carries the policy joints; the record is the stream it would send."""
+    """One robot of the dry run: its joints live in the twin (which the loop steps); the record is the
+    stream this robot would be sent (policy joints only)."""
 
-    def __init__(self, twin: Twin, dep: Deployment, safety: Safety):
+    def __init__(self, twin: Twin, dep: Deployment, safety: Safety, index: int):
         self.twin, self.dep, self.safety = twin, dep, safety
+        self.joints = dep.joints_of(index)
         self.record: list[dict] = []
 
     def state(self) -> JointState:
         q, v = self.twin.policy_joint_state()
         position = np.full(len(SPOT_JOINTS), np.nan)
         velocity = np.full(len(SPOT_JOINTS), np.nan)
-        position[self.dep.sdk_index], velocity[self.dep.sdk_index] = q, v
+        sdk = self.dep.sdk_index[self.joints]
+        position[sdk], velocity[sdk] = q[self.joints], v[self.joints]
         return JointState(position, velocity, np.zeros(len(SPOT_JOINTS)), time.perf_counter())
 
     def send(self, setpoint: Setpoint, joints: np.ndarray, tick: int) -> None:
-        self.twin.step(setpoint.positions)
+        s = setpoint.gain_scale
         self.record.append(
             {
                 "tick": tick,
                 "phase": setpoint.phase,
-                "position": setpoint.positions.tolist(),
-                "load_at_full_gain": setpoint.load.tolist(),
-                "k_q_p": (setpoint.gain_scale * self.dep.kp).tolist(),
-                "k_qd_p": (setpoint.gain_scale * self.dep.kv).tolist(),
+                "position": setpoint.positions[joints].tolist(),
+                "load_at_full_gain": setpoint.load[joints].tolist(),
+                "k_q_p": (s * self.dep.kp[joints]).tolist(),
+                "k_qd_p": (s * self.dep.kv[joints]).tolist(),
                 "end_time_ahead_s": self.safety.command_horizon_s,
                 "velocity_safety_limit": self.safety.velocity_limit,
             }
@@ -611,7 +622,7 @@ class SpotLink:
         sdk.register_service_client(RobotCommandStreamingClient)
         sdk.register_service_client(RobotStateStreamingClient)
         self.robot = sdk.create_robot(self.spec.hostname)
-        self.robot.update_secure_channel_port(c.port)
+        self.robot.update_secure_channel_port(self.spec.port or c.port)
         self.robot.authenticate(c.username, c.password, timeout=c.timeout_s)
         self.robot.time_sync.wait_for_sync(timeout_sec=c.timeout_s)
         self._log(f"connected to {self.robot.get_id().serial_number}, time synced")
@@ -844,6 +855,10 @@ class SpotLink:
 
 
 # ----------------------------------------------------------------------------- the loop
+def _p99(x: np.ndarray) -> float:
+    return float(np.quantile(x, 0.99))
+
+
 class Stop(Exception):
     """The watchdog stops the run; the message says why."""
 
@@ -908,7 +923,10 @@ def run(
         return q, qd
 
     def object_state() -> ObjectState:
-        state = objects.objects()
+        try:
+            state = objects.objects()
+        except DeployError as err:
+            raise Stop(str(err)) from err
         age = time.perf_counter() - state.received
         if age > safety.object_timeout_s:
             raise Stop(f"object pose is {age * 1e3:.0f} ms old" if math.isfinite(age) else "no object pose yet")
@@ -959,7 +977,7 @@ def run(
         rate_hz=schedule.rate,
         goal_distance_ratio=ratio,
         success=ratio is not None and ratio <= dep.task.spec.success_threshold,
-        tick_lateness_ms={"mean": 1e3 * late.mean(), "p99": 1e3 * np.quantile(late, 0.99), "max": 1e3 * late.max()},
+        tick_lateness_ms={k: 1e3 * float(f(late)) for k, f in (("mean", np.mean), ("p99", _p99), ("max", np.max))},
         overruns=int((late > period).sum()),
         policy_ms={"mean": 1e3 * float(np.mean(policy_s or [0.0])), "max": 1e3 * float(np.max(policy_s or [0.0]))},
         clamped_messages=schedule.clamped,
@@ -984,7 +1002,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         action="append",
         type=parse_hostname,
         default=[],
-        help="robot address; PREFIX=HOST per robot of a multi-robot task (needed with --execute)",
+        help="robot address [PREFIX=]HOST[:PORT]; one per robot prefix of a multi-robot task (needed with --execute)",
     )
     p.add_argument("--rate-hz", type=float, default=100.0, help="command stream rate, Hz")
     p.add_argument(
@@ -1035,9 +1053,14 @@ def main(argv: list[str] | None = None) -> dict:
                 link.take_over()
             summary = run(dep, schedule, links, objects, safety, [twin] if twin is not None else [])
         else:
-            links.append(TwinLink(twin, dep, safety))
-            summary = run(dep, schedule, links, objects, safety, [])
-            write_json(out / "stream.json", {"joints": policy.metadata["robot_joints"], "messages": links[0].record})
+            links += [TwinLink(twin, dep, safety, i) for i in range(len(dep.robots))]
+            summary = run(dep, schedule, links, objects, safety, [twin])
+            names = policy.metadata["robot_joints"]
+            stream = {
+                prefix or "spot": {"joints": [names[j] for j in link.joints], "messages": link.record}
+                for prefix, link in zip(dep.robots, links, strict=True)
+            }
+            write_json(out / "stream.json", stream)
     finally:
         for link in links:
             if isinstance(link, SpotLink):

@@ -73,7 +73,14 @@ SERVICES = {
 
 
 def make_certificates(folder: Path) -> tuple[Path, bytes, bytes]:
-    """A CA and a server certificate for ``*.spot.robot`` signed by it: (ca.pem path, key PEM, cert PEM)."""
+    """A CA and a server certificate for ``*.spot.robot`` signed by it: (ca.pem path, key PEM, cert PEM).
+
+    Written to ``folder`` (ca.pem, server.key, server.pem) and reused from there when present, so
+    fakes sharing a folder share one CA."""
+    folder.mkdir(parents=True, exist_ok=True)
+    ca_path, key_path, cert_path = folder / "ca.pem", folder / "server.key", folder / "server.pem"
+    if ca_path.is_file() and key_path.is_file() and cert_path.is_file():
+        return ca_path, key_path.read_bytes(), cert_path.read_bytes()
     from cryptography import x509
     from cryptography.hazmat.primitives import hashes, serialization
     from cryptography.hazmat.primitives.asymmetric import ec
@@ -107,13 +114,14 @@ def make_certificates(folder: Path) -> tuple[Path, bytes, bytes]:
         .add_extension(x509.SubjectAlternativeName([x509.DNSName("*.spot.robot")]), critical=False)
         .sign(ca_key, hashes.SHA256())
     )
-    folder.mkdir(parents=True, exist_ok=True)
-    ca_path = folder / "ca.pem"
-    ca_path.write_bytes(ca.public_bytes(serialization.Encoding.PEM))
     key_pem = key.private_bytes(
         serialization.Encoding.PEM, serialization.PrivateFormat.PKCS8, serialization.NoEncryption()
     )
-    return ca_path, key_pem, cert.public_bytes(serialization.Encoding.PEM)
+    cert_pem = cert.public_bytes(serialization.Encoding.PEM)
+    key_path.write_bytes(key_pem)
+    cert_path.write_bytes(cert_pem)
+    ca_path.write_bytes(ca.public_bytes(serialization.Encoding.PEM))
+    return ca_path, key_pem, cert_pem
 
 
 @dataclass

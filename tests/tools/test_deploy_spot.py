@@ -134,7 +134,8 @@ def test_dry_run_drives_the_twin_and_reports_the_stream(run_dir: Path, tmp_path:
     summary = deploy_spot.main(["--checkpoint", str(run_dir), "--out", str(tmp_path), *FAST])
     assert summary["completed"] and summary["mode"] == "dry_run" and summary["actions"] == 2
     assert summary["goal_distance_ratio"] is not None and isinstance(summary["success"], bool)
-    stream = json.loads((tmp_path / "stream.json").read_text())
+    stream = json.loads((tmp_path / "stream.json").read_text())["spot"]
+    assert stream["joints"] == list(load_task(TASK).spec.robot_joints)
     messages = stream["messages"]
     assert len(messages) == summary["planned_ticks"] == summary["ticks"]
     kp = np.array(messages[-1]["k_q_p"])
@@ -152,8 +153,8 @@ def test_watchdog_stops_on_non_finite_policy_output(run_dir: Path):
     dep = deploy_spot.prepare(policy, None, safety)
     schedule = deploy_spot.Schedule(dep, 100.0, safety, n_actions=2)
     twin = deploy_spot.Twin(dep, 100.0)
-    link = deploy_spot.TwinLink(twin, dep, safety)
-    summary = deploy_spot.run(dep, schedule, [link], twin, safety, [])
+    link = deploy_spot.TwinLink(twin, dep, safety, 0)
+    summary = deploy_spot.run(dep, schedule, [link], twin, safety, [twin])
     assert summary["stop_reason"] == "non-finite policy output" and not summary["completed"]
     assert summary["ticks"] == schedule.policy_start + 1
 
@@ -182,7 +183,7 @@ def test_udp_object_source_and_its_staleness(run_dir: Path):
     empty = deploy_spot.UdpObjects(dep, "udp://127.0.0.1:0")
     try:
         schedule = deploy_spot.Schedule(dep, 100.0, deploy_spot.Safety(gain_ramp_s=0.05), n_actions=1)
-        summary = deploy_spot.run(dep, schedule, [deploy_spot.TwinLink(twin, dep, safety)], empty, safety, [])
+        summary = deploy_spot.run(dep, schedule, [deploy_spot.TwinLink(twin, dep, safety, 0)], empty, safety, [twin])
     finally:
         empty.close()
     assert summary["stop_reason"] == "no object pose yet"
@@ -329,3 +330,41 @@ def test_arm_trajectory_mode_without_joint_control(run_dir: Path, fake: fake_spo
         assert trajectory.maximum_velocity.value == 3.0
         assert move.synchronized_command.gripper_command.HasField("claw_gripper_command")
     assert fake.events()[-1] == "lease returned"
+
+
+def test_two_robots_one_policy_and_an_estop_of_one_stops_both(tmp_path: Path, monkeypatch: pytest.MonkeyPatch):
+    """spot_stool_lift: joints ``spot1/...`` go to the first robot, ``spot2/...`` to the second."""
+    monkeypatch.setenv("BOSDYN_CLIENT_USERNAME", "user")
+    monkeypatch.setenv("BOSDYN_CLIENT_PASSWORD", "password")
+    task = load_task("spot_stool_lift")
+    out = tmp_path / "run"
+    Trainer(task, TrainConfig(epochs=0, device="cpu", rollouts=1, eval_episodes=1), out).save(out / "checkpoint.pt")
+    dry = deploy_spot.main(["--checkpoint", str(out), "--out", str(tmp_path / "dry"), *FAST])
+    stream = json.loads((tmp_path / "dry" / "stream.json").read_text())
+    assert sorted(stream) == ["spot1/", "spot2/"] and all(len(v["joints"]) == 7 for v in stream.values())
+    assert dry["planned_ticks"] == 20 + 1 + 2 * 40 + 40  # ramp, (empty) move, two actions, hold
+    robots = [fake_spot.FakeSpot(tmp_path / "certs").start() for _ in range(2)]  # one CA signs both
+    for i, robot in enumerate(robots):
+        pose = fake_spot.STAND.copy()
+        pose[12:19] = task.start_qpos.numpy()[7 * i : 7 * i + 7]
+        robot.set_pose(pose)
+    result: dict = {}
+    args = ["--checkpoint", str(out), "--execute", "--out", str(tmp_path / "deploy"), *FAST, "--actions", "20"]
+    args += ["--robot-cert", str(robots[0].ca_path)]
+    args += ["--hostname", f"spot1=127.0.0.1:{robots[0].port}", "--hostname", f"spot2=127.0.0.1:{robots[1].port}"]
+    thread = threading.Thread(target=lambda: result.update(summary=deploy_spot.main(args)))
+    try:
+        thread.start()
+        wait_for_messages(robots[0], 40)
+        wait_for_messages(robots[1], 40)
+        robots[1].estop()
+        thread.join(timeout=30)
+    finally:
+        for robot in robots:
+            robot.shutdown()
+    summary = result["summary"]
+    assert not summary["completed"] and summary["stopped_at"] - robots[1].event_time("estop") < STOP_BOUND_S
+    for i, robot in enumerate(robots):
+        assert robot.events()[-2:] == ["lease returned", "shutdown"]
+        arm = np.array(robot.state.messages[5].request.joint_command.position)[12:19]
+        np.testing.assert_allclose(arm, task.start_qpos.numpy()[7 * i : 7 * i + 7], atol=0.03)
