@@ -25,12 +25,12 @@ per action instead (no joint-control licence needed).
 Safety: commands clamped to the model's joint ranges (less a margin), policy targets to the ctrl
 ranges as in simulation; each message's position change limited to ``max_joint_speed / rate_hz``;
 gains ramped in over ``gain_ramp_s`` while the feed-forward load blends from the load measured at
-activation to the model's; the arm then moves to the task's start pose at ``move_speed``; a
-watchdog (checked every tick) stops the stream
-and brings the robot to a safe state (sit, safe power off, lease returned) on stale or non-finite
-joint or object state, a non-finite action, an E-stop, a closed stream or Ctrl-C; the tool refuses
-to start when the checkpoint's metadata disagrees with the task files or its joints are not the
-robot's.
+activation to the model's; the joints then move to the task's start pose at ``move_speed``. A
+watchdog, checked every tick, stops the stream and brings the robot to a safe state (sit, safe
+power off, lease returned) on stale or non-finite joint or object state, a non-finite action, a
+loop more than ``command_horizon_s`` behind (the robot has stopped itself by then), an E-stop, a
+closed stream or Ctrl-C. The tool refuses to start when the checkpoint's metadata disagrees with
+the task files or its joints are not the robot's.
 
 Joints are matched by name: the checkpoint's ``robot_joints`` are Spot's SDK joint names
 (``fl.hx`` .. ``hr.kn``, ``arm0.sh0`` .. ``arm0.f1x``), prefixed ``<robot>/`` in multi-robot tasks;
@@ -218,7 +218,8 @@ def prepare(policy: Policy, robots: list[str] | None, safety: Safety) -> Deploym
             raise DeployError(
                 f"checkpoint {policy.path}: {key} {meta[key]!r} differs from task {task.name!r}: {value!r}"
             )
-    for key, value in (("action_magnitude", task.action_magnitude), ("ctrl_lower", task.ctrl_lower)):
+    for key in ("action_magnitude", "ctrl_lower", "ctrl_upper"):
+        value = getattr(task, key)
         if not np.allclose(meta[key], value.numpy(), atol=1e-6):
             raise DeployError(f"checkpoint {policy.path}: {key} {meta[key]} differs from task {task.name!r}")
     prefixes, sdk = [], []
@@ -230,12 +231,10 @@ def prepare(policy: Policy, robots: list[str] | None, safety: Safety) -> Deploym
         sdk.append(SPOT_JOINTS.index(joint))
     known = list(dict.fromkeys(prefixes))
     robots = known if robots is None else robots
-    unserved = sorted(set(known) - set(robots))
-    unknown = sorted(set(robots) - set(known))
-    if unserved or unknown:
+    if sorted(robots) != sorted(known):
         raise DeployError(
-            f"task {task.name!r} drives robots {known} (joint prefixes); got robots {robots}: "
-            f"{'no --hostname for ' + str(unserved) if unserved else ''}{' unknown ' + str(unknown) if unknown else ''}"
+            f"task {task.name!r} drives robots {known} (by joint prefix) but --hostname names {robots}; "
+            "give one --hostname [PREFIX=]HOST per robot"
         )
     acts = task.actuators.numpy()
     kp = m.actuator_gainprm[acts, 0].astype(np.float64)
@@ -602,6 +601,7 @@ class SpotLink:
         self._threads: list[threading.Thread] = []
         self._keepalive = None
         self._stream_thread: threading.Thread | None = None
+        self._state_call = None
         self._sent = 0
         self.stream_closed_at: float | None = None
         """time.time() when this link ended its command stream."""
@@ -684,7 +684,8 @@ class SpotLink:
 
         client = self.robot.ensure_client(RobotStateStreamingClient.default_service_name)
         try:
-            for message in client.get_robot_state_stream():
+            self._state_call = client.get_robot_state_stream()
+            for message in self._state_call:
                 js = message.joint_states
                 state = JointState(np.array(js.position), np.array(js.velocity), np.array(js.load), time.perf_counter())
                 if state.position.size != self.n_joints or not np.isfinite(state.position).all():
@@ -848,6 +849,8 @@ class SpotLink:
             if self._keepalive is not None:
                 self._keepalive.shutdown()
                 self._log("lease returned")
+            if self._state_call is not None:
+                self._state_call.cancel()
             for thread in self._threads:
                 thread.join(timeout=1.0)
             if robot is not None and robot._time_sync_thread is not None:
@@ -956,6 +959,9 @@ def run(
                 schedule.start_action(q, action)
                 policy_s.append(time.perf_counter() - started)
             setpoint = schedule.setpoint(tick)
+            behind = time.perf_counter() - deadline
+            if behind > safety.command_horizon_s:  # the robot has stopped itself: do not resume
+                raise Stop(f"control loop stalled for {behind * 1e3:.0f} ms")
             for i, link in enumerate(links):
                 link.send(setpoint, dep.joints_of(i), tick)
             for twin in followers:

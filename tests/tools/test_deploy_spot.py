@@ -368,3 +368,26 @@ def test_two_robots_one_policy_and_an_estop_of_one_stops_both(tmp_path: Path, mo
         assert robot.events()[-2:] == ["lease returned", "shutdown"]
         arm = np.array(robot.state.messages[5].request.joint_command.position)[12:19]
         np.testing.assert_allclose(arm, task.start_qpos.numpy()[7 * i : 7 * i + 7], atol=0.03)
+
+
+def test_a_stalled_loop_lets_the_robot_stop_and_is_not_resumed(
+    run_dir: Path, fake: fake_spot.FakeSpot, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+):
+    start_action = deploy_spot.Schedule.start_action
+    calls = []
+
+    def stalling(self, q, action):
+        calls.append(time.time())
+        if len(calls) == 2:
+            time.sleep(0.3)  # the loop stalls at the second action
+        start_action(self, q, action)
+
+    monkeypatch.setattr(deploy_spot.Schedule, "start_action", stalling)
+    summary = execute(run_dir, fake, tmp_path)
+    assert summary["stop_reason"].startswith("control loop stalled")
+    before = [m for m in fake.state.messages if m.received < calls[1]]
+    assert len(before) == len(fake.state.messages)  # nothing is sent after the stall
+    expired = fake.event_time("expired")
+    last = before[-1].request.joint_command.end_time.ToNanoseconds() * 1e-9 - fake.skew
+    assert last < expired < last + 0.02  # the robot froze its joints at the last end_time
+    assert fake.events()[-1] == "lease returned"
