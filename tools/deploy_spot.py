@@ -895,12 +895,15 @@ def run(
     links: list[Link],
     objects: Twin | UdpObjects,
     safety: Safety,
-    followers: list[Twin],
+    twin: Twin | None,
+    twin_is_robot: bool,
 ) -> dict:
     """The control loop at ``schedule.rate`` Hz until the schedule ends or the watchdog stops it.
 
-    ``followers``: twins stepped with the setpoints besides the links (the object source ``sim``
-    while executing on the robot). Returns the run's summary (no link is closed here).
+    ``twin`` is stepped every tick: with every setpoint when it is the robot (dry run), else (the
+    object source ``sim`` beside a real robot) holding the task's start pose until the policy's
+    first action, since the robot's ramp and move start from its own pose. Returns the run's
+    summary (no link is closed here).
     """
     goal = torch.cat((dep.task.goal_qpos, dep.task.goal_qvel))
     period = 1.0 / schedule.rate
@@ -964,8 +967,9 @@ def run(
                 raise Stop(f"control loop stalled for {behind * 1e3:.0f} ms")
             for i, link in enumerate(links):
                 link.send(setpoint, dep.joints_of(i), tick)
-            for twin in followers:
-                twin.step(setpoint.positions)
+            if twin is not None:
+                following = twin_is_robot or setpoint.phase in ("policy", "hold")
+                twin.step(setpoint.positions if following else schedule.start)
         q, qd = measured()
         obs = observation(dep, q, qd, object_state())
     except Stop as stop:
@@ -1057,10 +1061,10 @@ def main(argv: list[str] | None = None) -> dict:
                 links[-1].connect()
             for link in links:
                 link.take_over()
-            summary = run(dep, schedule, links, objects, safety, [twin] if twin is not None else [])
+            summary = run(dep, schedule, links, objects, safety, twin, twin_is_robot=False)
         else:
             links += [TwinLink(twin, dep, safety, i) for i in range(len(dep.robots))]
-            summary = run(dep, schedule, links, objects, safety, [twin])
+            summary = run(dep, schedule, links, objects, safety, twin, twin_is_robot=True)
             names = policy.metadata["robot_joints"]
             stream = {
                 prefix or "spot": {"joints": [names[j] for j in link.joints], "messages": link.record}

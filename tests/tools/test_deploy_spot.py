@@ -154,7 +154,7 @@ def test_watchdog_stops_on_non_finite_policy_output(run_dir: Path):
     schedule = deploy_spot.Schedule(dep, 100.0, safety, n_actions=2)
     twin = deploy_spot.Twin(dep, 100.0)
     link = deploy_spot.TwinLink(twin, dep, safety, 0)
-    summary = deploy_spot.run(dep, schedule, [link], twin, safety, [twin])
+    summary = deploy_spot.run(dep, schedule, [link], twin, safety, twin, twin_is_robot=True)
     assert summary["stop_reason"] == "non-finite policy output" and not summary["completed"]
     assert summary["ticks"] == schedule.policy_start + 1
 
@@ -183,7 +183,8 @@ def test_udp_object_source_and_its_staleness(run_dir: Path):
     empty = deploy_spot.UdpObjects(dep, "udp://127.0.0.1:0")
     try:
         schedule = deploy_spot.Schedule(dep, 100.0, deploy_spot.Safety(gain_ramp_s=0.05), n_actions=1)
-        summary = deploy_spot.run(dep, schedule, [deploy_spot.TwinLink(twin, dep, safety, 0)], empty, safety, [twin])
+        link = deploy_spot.TwinLink(twin, dep, safety, 0)
+        summary = deploy_spot.run(dep, schedule, [link], empty, safety, twin, twin_is_robot=True)
     finally:
         empty.close()
     assert summary["stop_reason"] == "no object pose yet"
