@@ -1,61 +1,21 @@
 <!--
   planar_hand: planar in-hand manipulation (Jacta paper, Appendix C "Evaluation systems", "Planar hand").
   A fixed wrist (palm) above the floor carries two two-link fingers (capsules, hinge joints about y, so
-  they move in the x-z plane). The unactuated box on the floor has slide x, slide z and hinge y joints
-  (x, z, theta). Task: lift the box (~0.1 m) and rotate it (0.6 rad).
+  they move in the x-z plane); the hand is in hand.xml, shared with the baseline variants. The
+  unactuated box on the floor has slide x, slide z and hinge y joints (x, z, theta). Task: lift the box
+  (~0.1 m) and rotate it (0.6 rad).
   Dimensions from Table tab:timings (state 14, observation 28, action 4); task weights from
   Table tab:task_parameters (see task.yaml). Finger joints: positive angle = flex towards the box
   (left finger axis -y, right finger axis +y). Box joint values: world x, world z of the box centre, angle.
   Contacts: fingers/palm touch box and floor, never each other; box touches floor.
 -->
 <mujoco model="planar_hand">
-  <compiler angle="radian"/>
-  <option timestep="0.005" integrator="implicitfast"/>
-
-  <default>
-    <geom condim="3"/>
-    <default class="finger">
-      <joint type="hinge" damping="0.05" armature="0.002" limited="true"/>
-      <geom type="capsule" size="0.012" friction="1 0.005 0.0001" contype="2" conaffinity="1"
-            rgba="0.3 0.5 0.9 1"/>
-    </default>
-    <default class="proximal">
-      <position kp="5" kv="0.3" ctrllimited="true" ctrlrange="-1.0 1.2"/>
-    </default>
-    <default class="distal">
-      <position kp="3" kv="0.17" ctrllimited="true" ctrlrange="-0.3 2.2"/>
-    </default>
-  </default>
+  <include file="hand.xml"/>
 
   <worldbody>
     <light pos="0 -1 1.5" dir="0 1 -1"/>
     <geom name="floor" type="plane" size="1 1 0.1" friction="0.5 0.005 0.0001" contype="1" conaffinity="2"
           rgba="0.8 0.8 0.8 1"/>
-
-    <body name="palm" pos="0 0 0.3">
-      <geom name="palm_geom" type="box" size="0.09 0.03 0.015" friction="1 0.005 0.0001"
-            contype="2" conaffinity="1" rgba="0.4 0.4 0.5 1"/>
-
-      <body name="left_proximal" pos="-0.07 0 -0.015" gravcomp="1">
-        <joint name="left_proximal" class="finger" axis="0 -1 0" range="-1.0 1.2"/>
-        <geom name="left_proximal_geom" class="finger" fromto="0 0 0 0 0 -0.12"/>
-        <body name="left_distal" pos="0 0 -0.12" gravcomp="1">
-          <joint name="left_distal" class="finger" axis="0 -1 0" range="-0.3 2.2"/>
-          <geom name="left_distal_geom" class="finger" fromto="0 0 0 0 0 -0.12"/>
-          <site name="left_tip" pos="0 0 -0.12" size="0.005"/>
-        </body>
-      </body>
-
-      <body name="right_proximal" pos="0.07 0 -0.015" gravcomp="1">
-        <joint name="right_proximal" class="finger" axis="0 1 0" range="-1.0 1.2"/>
-        <geom name="right_proximal_geom" class="finger" fromto="0 0 0 0 0 -0.12"/>
-        <body name="right_distal" pos="0 0 -0.12" gravcomp="1">
-          <joint name="right_distal" class="finger" axis="0 1 0" range="-0.3 2.2"/>
-          <geom name="right_distal_geom" class="finger" fromto="0 0 0 0 0 -0.12"/>
-          <site name="right_tip" pos="0 0 -0.12" size="0.005"/>
-        </body>
-      </body>
-    </body>
 
     <body name="box" pos="0 0 0.04">
       <joint name="box_x" type="slide" axis="1 0 0" ref="0" damping="0.01"/>
@@ -68,11 +28,4 @@
       <site name="box_center" pos="0 0 0" size="0.005"/>
     </body>
   </worldbody>
-
-  <actuator>
-    <position name="left_proximal" joint="left_proximal" class="proximal"/>
-    <position name="left_distal" joint="left_distal" class="distal"/>
-    <position name="right_proximal" joint="right_proximal" class="proximal"/>
-    <position name="right_distal" joint="right_distal" class="distal"/>
-  </actuator>
 </mujoco>

@@ -1,0 +1,47 @@
+# planar_hand_rotate_180: reorient the box by 180 degrees (needs a regrasp).
+# Planar-hand baseline task of the Jacta paper, Appendix C.2.2 ("Baseline comparison").
+# Parameters are the planar-hand row of Table tab:task_parameters (the paper gives none of its own).
+# qpos order: left_proximal, left_distal, right_proximal, right_distal, box_x, box_z, box_theta.
+# Finger angles: positive = flex towards the box. Box: world x, world z of centre (m), angle (rad).
+model: scene.xml
+robot_joints: [left_proximal, left_distal, right_proximal, right_distal]
+object_joints: [box_x, box_z, box_theta]
+start:
+  qpos: [0.0, 0.0, 0.0, 0.0, 0.0, 0.04, 0.0]
+  qvel: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+goal:
+  qpos: [0.0, 0.0, 0.0, 0.0, 0.0, 0.04, 3.1416]   # box on the floor at x = 0, turned by pi; finger pose irrelevant
+  qvel: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+state_bounds:
+  qpos_lower: [-1.0, -0.3, -1.0, -0.3, -0.12, 0.04, -0.5]
+  qpos_upper: [1.2, 2.2, 1.2, 2.2, 0.12, 0.18, 3.6]
+  qvel_lower: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+  qvel_upper: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+distance_weights:
+  robot_position: [0.0, 0.0, 0.0, 0.0]
+  robot_velocity: [0.0, 0.0, 0.0, 0.0]
+  object_position: [1.0, 1.0, 1.5708]
+  object_velocity: [0.1, 0.1, 0.1]
+proximity:
+  sensors:
+    - {robot_site: left_tip, object_site: box_left}
+    - {robot_site: right_tip, object_site: box_right}
+  weight: 0.01
+reachability_weight: 0.01
+action:
+  time_step: 0.4
+  control_substeps: 1
+  magnitude: [0.4, 0.4, 0.4, 0.4]
+horizon: 80
+planner:
+  action_distribution: [1.0, 1.0, 2.0, 2.0]
+learning:
+  epochs: 150
+sanity:
+  max_abs_qpos: 100.0
+  max_abs_qvel: 1000.0
+# Per-world contact / constraint-row capacity. Measured peaks over 10 s of random actions (32 worlds, and
+# 16 worlds with the box against the shelf or on it for the throw scene): 10 contacts, 40 rows.
+capacity:
+  nconmax: 24
+  njmax: 96

@@ -1,0 +1,152 @@
+"""The Allegro hand task and the planar-hand baseline variants: dimensions, stability, goals."""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+import torch
+from conftest import cached_sim, cached_task
+
+from jacta_warp.state import qpos_difference
+
+VARIANTS = ["planar_hand_rotate_90", "planar_hand_rotate_180", "planar_hand_throw"]
+HAND_TASKS = ["allegro_hand", *VARIANTS]
+# (observation dim = 2 (nq + nv), action dim): Table tab:timings (the variants are planar hands).
+DIMENSIONS = {"allegro_hand": (98, 18), **dict.fromkeys(VARIANTS, (28, 4))}
+BOX_HALF = 0.04
+"""Half side of the planar hands' box, m."""
+
+
+@pytest.mark.parametrize("name", HAND_TASKS)
+def test_task_dimensions_and_actuation(name: str) -> None:
+    task = cached_task(name)
+    m = task.mj_model
+    observation, action = DIMENSIONS[name]
+    assert 2 * (task.nq + task.nv) == observation
+    assert task.nu == action
+    assert task.physics_steps_per_action * task.timestep == pytest.approx(0.4)
+    assert m.nmesh == 0, "primitives only"
+    assert (task.distance_weights[task.robot_dofs] == 0).all()
+    assert (task.distance_weights[task.nv + task.robot_dofs] == 0).all()
+    assert torch.allclose(task.distance_weights[task.nv + task.object_dofs], torch.tensor(0.1))
+    assert task.spec.capacity is not None
+    for a in task.actuators.tolist():
+        kp, kv = m.actuator_gainprm[a, 0], -m.actuator_biasprm[a, 2]
+        assert kp > 0 and kv > 0 and m.actuator_biasprm[a, 1] == -kp, "a <position> actuator with kp and kv"
+        assert m.actuator_ctrllimited[a]
+    assert (m.dof_damping[task.robot_dofs.numpy()] > 0).all()
+
+
+def test_allegro_parameters_follow_the_paper() -> None:
+    task = cached_task("allegro_hand")
+    spec = task.spec
+    assert (task.nq, task.nv) == (25, 24)
+    weights = task.distance_weights[task.object_dofs]
+    assert weights.tolist() == [100.0, 100.0, 100.0, 1.0, 1.0, 10.0]
+    assert spec.horizon == 50 and spec.learning.epochs == 300
+    assert spec.planner.action_distribution == [1.0, 3.0, 2.0, 2.0]
+    assert spec.proximity.weight == spec.reachability_weight == 0.01
+    assert [s.robot_site for s in spec.proximity.sensors] == ["index_tip", "middle_tip", "ring_tip", "thumb_tip"]
+    assert {s.object_site for s in spec.proximity.sensors} == {"cube_center"}
+    m = task.mj_model
+    cube = m.geom("cube")
+    assert cube.type[0] == mujoco.mjtGeom.mjGEOM_BOX and np.allclose(cube.size, 0.03), "a 6 cm cube"
+    assert sum(int(m.jnt_type[j]) == mujoco.mjtJoint.mjJNT_HINGE for j in range(m.njnt)) == 18
+
+
+def test_allegro_goal_turns_the_cube_by_pi_about_z() -> None:
+    task = cached_task("allegro_hand")
+    obj_q, obj_d = task.object_qpos, task.object_dofs
+    assert torch.allclose(task.goal_qpos[obj_q[:3]], task.start_qpos[obj_q[:3]])
+    diff = qpos_difference(task.layout, task.goal_qpos, task.start_qpos)
+    assert torch.allclose(diff[obj_d[3:]].abs(), torch.tensor([0.0, 0.0, math.pi]), atol=1e-6)
+
+
+def test_allegro_start_is_at_rest() -> None:
+    """Holding the start pose for one action step leaves the cube where it is."""
+    task, sim = cached_task("allegro_hand"), cached_sim("allegro_hand", 2)
+    out = sim.rollout(sim.default_state(), torch.zeros(2, task.nu), 1)
+    assert out["valid"].all()
+    moved = qpos_difference(task.layout, out["qpos"], task.start_qpos.expand(2, -1))[:, task.object_dofs]
+    assert moved[:, :3].abs().max() < 2e-3 and moved[:, 3:].abs().max() < 0.02
+
+
+@pytest.mark.parametrize("name", HAND_TASKS)
+def test_random_rollout_stays_valid(name: str) -> None:
+    """2 s of random relative commands (k = 1..3 base steps) at the task's capacity: no invalid world."""
+    task, sim = cached_task(name), cached_sim(name, 16)
+    state = sim.default_state()
+    for _ in range(3):
+        action = (torch.rand(16, task.nu) * 2 - 1) * task.action_magnitude
+        k = torch.randint(1, 4, (16,), dtype=torch.int32)
+        out = sim.rollout(state, action, k)
+        assert out["valid"].all(), f"{int((~out['valid']).sum())} worlds invalid (overflow or blow-up)"
+        assert torch.isfinite(out["qpos"]).all() and torch.isfinite(out["qvel"]).all()
+        state = out.select("qpos", "qvel", "act", "setpoint")
+
+
+@pytest.mark.parametrize(
+    ("name", "angle"), [("planar_hand_rotate_90", math.pi / 2), ("planar_hand_rotate_180", math.pi)]
+)
+def test_rotate_goal_is_the_box_turned_on_the_floor(name: str, angle: float) -> None:
+    task = cached_task(name)
+    box_x, box_z, box_theta = task.goal_qpos[task.object_qpos].tolist()
+    assert box_theta == pytest.approx(angle, abs=1e-4)
+    assert (box_x, box_z) == pytest.approx((0.0, BOX_HALF))
+    assert torch.equal(task.start_qpos, cached_task("planar_hand").start_qpos)
+
+
+@pytest.mark.parametrize("name", VARIANTS)
+def test_variants_use_the_planar_hand(name: str) -> None:
+    """Hand and box (bodies, joints, geoms, actuators) compile exactly as in planar_hand."""
+    ref, m = cached_task("planar_hand").mj_model, cached_task(name).mj_model
+    assert (m.nbody, m.njnt, m.nu) == (ref.nbody, ref.njnt, ref.nu)
+    for field in ("body_pos", "body_quat", "body_mass", "jnt_axis", "jnt_range", "dof_damping", "dof_armature"):
+        assert np.array_equal(getattr(m, field), getattr(ref, field)), field
+    for field in ("actuator_gainprm", "actuator_biasprm", "actuator_ctrlrange"):
+        assert np.array_equal(getattr(m, field), getattr(ref, field)), field
+    for g in range(ref.ngeom):
+        geom = m.geom(ref.geom(g).name)
+        assert np.array_equal(geom.size, ref.geom_size[g]) and np.array_equal(geom.friction, ref.geom_friction[g])
+
+
+def _shelf(m: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
+    shelf = m.geom("shelf")
+    return shelf.pos.copy(), shelf.size.copy()
+
+
+def test_throw_goal_rests_on_the_shelf() -> None:
+    task = cached_task("planar_hand_throw")
+    m = task.mj_model
+    (sx, _, sz), (hx, _, hz) = _shelf(m)
+    box_x, box_z, box_theta = task.goal_qpos[task.object_qpos].tolist()
+    assert box_z == pytest.approx(sz + hz + BOX_HALF), "box bottom on the shelf top"
+    assert abs(box_x - sx) <= hx - BOX_HALF and box_theta == 0.0, "flat and wholly on the shelf"
+    # one second from the goal state: the box stays put and nothing penetrates
+    d = mujoco.MjData(m)
+    d.qpos[:] = task.goal_qpos.double().numpy()
+    d.ctrl[:] = d.qpos[task.robot_qpos.numpy()]
+    mujoco.mj_forward(m, d)
+    assert all(c.dist > -1e-3 for c in d.contact[: d.ncon])
+    for _ in range(round(1.0 / m.opt.timestep)):
+        mujoco.mj_step(m, d)
+    assert np.abs(d.qpos[task.object_qpos.numpy()] - task.goal_qpos[task.object_qpos].numpy()).max() < 2e-3
+
+
+def test_throw_shelf_is_beyond_a_pinch() -> None:
+    """A box pinched between the fingertips cannot have its centre over the shelf: it must fly there."""
+    task = cached_task("planar_hand_throw")
+    m = task.mj_model
+    d = mujoco.MjData(m)
+    left_max_x = -np.inf
+    for proximal in np.linspace(*m.jnt_range[0], 23):
+        for distal in np.linspace(*m.jnt_range[1], 26):
+            d.qpos[:2] = proximal, distal
+            mujoco.mj_kinematics(m, d)
+            left_max_x = max(left_max_x, d.site("left_tip").xpos[0])
+    tip_radius = m.geom("left_distal_geom").size[0]
+    (sx, _, _), (hx, _, _) = _shelf(m)
+    assert left_max_x + tip_radius + BOX_HALF < sx - hx
