@@ -9,6 +9,7 @@ critic_lr: 0.001
 tau: 0.05
 action_l2: 1.0
 gamma: 0.98
+absorbing_success: true
 random_action_probability: 0.3
 noise_std: 0.2
 eval_episodes: 10

@@ -36,6 +36,9 @@ from jacta_warp.sim import resolve_device
 from jacta_warp.task import Task, load_task
 
 CHECKPOINT_VERSION = 1
+ABSORBING_KEY = "absorbing"
+"""Per-transition flag (under "next") that stops bootstrapping: terminated, or success when
+``absorbing_success``."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -59,6 +62,10 @@ class TrainConfig:
     action_l2: float = 1.0
     """Weight of the actor's squared-action penalty (the HER implementation the paper follows)."""
     gamma: float = 0.98
+    absorbing_success: bool = True
+    """Bootstrap no value past a successful transition (target = r = 0 there), i.e. treat the goal as a
+    state the policy can hold. The paper's Q* bootstraps through it; with a fixed-start task whose demos
+    end at the goal that leaves the reward signal to generalisation (see docs/learning.md)."""
     random_action_probability: float = 0.3
     """η: chance of a uniformly random action during rollouts."""
     noise_std: float = 0.2
@@ -119,6 +126,7 @@ class Trainer:
         self.critic.to(self.device)
         self.normalizer = self.actor.module.normalizer
         self.loss = make_ddpg_loss(self.actor, self.critic, config.gamma, task.horizon, config.action_l2)
+        self.loss.set_keys(terminated=ABSORBING_KEY)
         self.updater = SoftUpdate(self.loss, tau=config.tau)
         self.actor_optim = torch.optim.Adam(self.loss.actor_network_params.values(True, True), lr=config.actor_lr)
         self.critic_optim = torch.optim.Adam(self.loss.value_network_params.values(True, True), lr=config.critic_lr)
@@ -192,6 +200,10 @@ class Trainer:
         self.env_steps += (self.config.rollouts - self.mixer.last_demo_count) * self.task.horizon
         if self.config.her_fraction > 0:
             batch = her_relabel(batch, self.task, self.config.her_fraction, self.generator)
+        absorbing = batch["next", "terminated"]
+        if self.config.absorbing_success:
+            absorbing = absorbing | batch["next", "success"]
+        batch["next", ABSORBING_KEY] = absorbing
         return batch
 
     def update(self) -> dict[str, float]:

@@ -30,6 +30,25 @@ def test_short_run_is_finite_and_lowers_the_critic_loss(tmp_path: Path) -> None:
     assert float(after["loss_value"].detach()) < before
 
 
+@pytest.mark.parametrize("absorbing", [True, False])
+def test_success_stops_bootstrapping_only_when_absorbing(tmp_path: Path, absorbing: bool) -> None:
+    trainer = Trainer("box_push", TrainConfig(**{**TINY, "absorbing_success": absorbing}), tmp_path)
+    batch = trainer.collect(0.0).reshape(-1)[:8]
+    expected = batch["next", "terminated"] | (batch["next", "success"] if absorbing else False)
+    assert torch.equal(batch["next", "absorbing"], expected)
+    batch["next", "success"][:4] = True  # pretend the first four transitions reached the goal
+    batch["next", "absorbing"] = batch["next", "terminated"] | (batch["next", "success"] if absorbing else False)
+    batch["next", "reward"] = torch.where(batch["next", "success"], 0.0, -1.0)
+    with torch.no_grad():
+        trainer.critic.module.mlp[-1].bias.fill_(-10.0)  # a pessimistic critic: bootstrapping shows
+        target = trainer.loss.value_estimator.value_estimate(batch.clone())
+    if absorbing:
+        assert torch.equal(target[:4], torch.zeros_like(target[:4]))
+    else:
+        assert (target[:4] < -1.0).all()
+    assert (target[4:] < -1.0).all()
+
+
 def test_checkpoint_round_trip_and_resume(tmp_path: Path) -> None:
     trainer = Trainer("box_push", TrainConfig(**TINY), tmp_path / "a")
     trainer.train(progress_bar=False)
