@@ -58,8 +58,9 @@ learning:
 sanity:
   max_abs_qpos: 100.0
   max_abs_qvel: 1000.0
-# Per-world contact / constraint-row capacity. Measured peaks over 10 s of random actions (16 worlds, and
-# 32 worlds half of them squeezing the cube with every joint flexing): 10 contacts, 40 rows.
+# Per-world contact / constraint-row capacity, about twice the measured peaks (CPU, 32 worlds, 10 s each):
+# random relative actions 10 contacts / 40 rows; random absolute targets (tools/measure_capacity.py
+# "targets") 13 / 52.
 capacity:
-  nconmax: 24
+  nconmax: 32
   njmax: 128

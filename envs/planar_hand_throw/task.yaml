@@ -40,8 +40,9 @@ learning:
 sanity:
   max_abs_qpos: 100.0
   max_abs_qvel: 1000.0
-# Per-world contact / constraint-row capacity. Measured peaks over 10 s of random actions (32 worlds, and
-# 16 worlds with the box against the shelf or on it for the throw scene): 10 contacts, 40 rows.
+# Per-world contact / constraint-row capacity, more than twice the measured peaks (CPU, 10 s each): random
+# relative actions 8 contacts / 33 rows (32 worlds); random absolute targets (tools/measure_capacity.py
+# "targets") and the box started against or on the shelf 10 / 40.
 capacity:
   nconmax: 24
   njmax: 96
