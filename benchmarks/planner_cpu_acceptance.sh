@@ -1,14 +1,16 @@
 #!/bin/bash
 # Planner acceptance on the CPU: 5 independent trees per task (the "5 seeds"), budgets per task.
+# TASKS="planar_hand_rotate_90 planar_hand_throw" MAX_SECONDS=900 bash benchmarks/planner_cpu_acceptance.sh
 # Writes runs/acceptance/<task>/ and copies summary.json, progress.png, best_path.gif to
 # benchmarks/results/planner_cpu/<task>/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-declare -A NODES=([box_push]=2000 [box_push_2d]=4000 [planar_hand]=6000 [floating_hand]=6000)
+declare -A NODES=([box_push]=2000 [box_push_2d]=4000 [planar_hand]=6000 [floating_hand]=6000
+  [planar_hand_rotate_90]=3000 [planar_hand_rotate_180]=6000 [planar_hand_throw]=6000)
 for task in ${TASKS:-box_push box_push_2d planar_hand floating_hand}; do
   out=runs/acceptance/$task
   .venv/bin/jacta-plan task=$task device=cpu n_trees=5 batch_per_tree=8 max_nodes=${NODES[$task]} \
-    capacity=${NODES[$task]} max_seconds=1800 seed=1 quiet=true out=$out
+    capacity=${NODES[$task]} max_seconds=${MAX_SECONDS:-1800} seed=1 quiet=true out=$out
   mkdir -p benchmarks/results/planner_cpu/$task
   cp $out/summary.json $out/progress.png benchmarks/results/planner_cpu/$task/
   [ -f $out/best_path.gif ] && cp $out/best_path.gif benchmarks/results/planner_cpu/$task/ || true
