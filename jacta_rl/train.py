@@ -31,6 +31,7 @@ from jacta_rl.env import JactaEnv
 from jacta_rl.loss import make_ddpg_loss
 from jacta_rl.networks import Actor, make_actor_critic
 from jacta_rl.pretrain import BetterOfTwo, pretrain
+from jacta_warp import distributed
 from jacta_warp.files import write_json
 from jacta_warp.sim import resolve_device
 from jacta_warp.task import Task, load_task
@@ -111,12 +112,14 @@ class Trainer:
         self.task = load_task(task) if isinstance(task, str) else task
         self.config = config
         self.out = Path(out)
-        self.out.mkdir(parents=True, exist_ok=True)
-        self.device = resolve_device(config.device)
-        torch.manual_seed(config.seed)
-        self.generator = torch.Generator(self.device).manual_seed(config.seed)
+        if distributed.is_main():  # under torchrun only rank 0 writes
+            self.out.mkdir(parents=True, exist_ok=True)
+        self.device = resolve_device(distributed.local_device(config.device))
+        seed = distributed.rank_seed(config.seed)  # each rank its own episodes; rank 0: config.seed
+        torch.manual_seed(seed)
+        self.generator = torch.Generator(self.device).manual_seed(seed)
         task = self.task
-        self.env = JactaEnv(task, config.rollouts, self.device, goal_bias=config.goal_bias, seed=config.seed)
+        self.env = JactaEnv(task, config.rollouts, self.device, goal_bias=config.goal_bias, seed=seed)
         self.eval_env = JactaEnv(
             task, config.eval_episodes, self.device, goal_bias=config.goal_bias, seed=config.seed + 1
         )
@@ -132,7 +135,7 @@ class Trainer:
         self.critic_optim = torch.optim.Adam(self.loss.value_network_params.values(True, True), lr=config.critic_lr)
         schedule = DemoSchedule(config.demo_strategy if config.demos else "none", config.demo_ratio)
         planner = (
-            PlannerCollector(config.demos, task.horizon, config.rollouts, seed=config.seed, device=self.device)
+            PlannerCollector(config.demos, task.horizon, config.rollouts, seed=seed, device=self.device)
             if config.demos
             else None
         )
@@ -160,6 +163,7 @@ class Trainer:
         self.env_steps = 0
         self.history: list[dict] = []
         self._writer = None
+        distributed.broadcast_modules(self.loss, self.actor_il)  # every rank starts from rank 0's networks
 
     # ------------------------------------------------------------------------- pieces
     def _pretrain(self, planner: PlannerCollector | None) -> Actor:
@@ -197,7 +201,7 @@ class Trainer:
         """One cycle's episodes [rollouts, horizon] from the mixing collector (demonstrations first)."""
         self.mixer.set_progress(self.epoch, success_rate)
         batch = next(self._batches)
-        self.env_steps += (self.config.rollouts - self.mixer.last_demo_count) * self.task.horizon
+        self.env_steps += distributed.all_sum((self.config.rollouts - self.mixer.last_demo_count) * self.task.horizon)
         if self.config.her_fraction > 0:
             batch = her_relabel(batch, self.task, self.config.her_fraction, self.generator)
         absorbing = batch["next", "terminated"]
@@ -216,6 +220,7 @@ class Trainer:
             self.actor_optim.zero_grad()
             self.critic_optim.zero_grad()
             (losses["loss_actor"] + losses["loss_value"]).backward()
+            distributed.average_gradients(self.loss.parameters())  # data-parallel under torchrun
             self.actor_optim.step()
             self.critic_optim.step()
             totals["loss_actor"] += float(losses["loss_actor"].detach())
@@ -242,10 +247,12 @@ class Trainer:
             losses = {"loss_actor": 0.0, "loss_value": 0.0}
             for _ in range(self.config.cycles):
                 episodes = self.collect(success).reshape(-1)
-                self.normalizer.update(torch.cat((episodes["observation"], episodes["goal"]), -1))
+                self.normalizer.update(
+                    distributed.all_gather_cat(torch.cat((episodes["observation"], episodes["goal"]), -1))
+                )
                 self.buffer.extend(episodes)
                 losses = self.update()
-            success = self.evaluate()
+            success = distributed.broadcast_object(self.evaluate() if distributed.is_main() else None)
             self.epoch += 1
             row = {
                 "epoch": self.epoch,
@@ -255,8 +262,9 @@ class Trainer:
                 "seconds": time.perf_counter() - start,
             }
             self.history.append(row)
-            self._log(row)
-            self.save(self.out / "checkpoint.pt")
+            if distributed.is_main():
+                self._log(row)
+                self.save(self.out / "checkpoint.pt")
             bar.update(1)
             bar.set_postfix(success=f"{success:.2f}", critic=f"{losses['loss_value']:.3f}")
         bar.close()

@@ -12,6 +12,9 @@ Sections (``--sections``, comma separated):
             (physics steps/s inside the planner / raw mjw.step at the same worlds), and the per-node rate
             of the reference's sequential loop on plain MuJoCo; ``solution``: time to 0.95 progress.
   env       JactaEnv frames/s versus num_envs, with the ratio to raw mjw.step.
+  multi-gpu node expansions/s of the search versus the number of processes (1 .. all GPUs, one per
+            GPU as ``torchrun`` runs jacta-plan), each running ``--multi-gpu-slots`` chains (weak
+            scaling: a fixed load per GPU), all measured in this run; on the CPU, processes on the CPU.
 
 Every timing is a median over ``--repeats`` synchronised runs after ``--warmup`` runs. Results go to
 ``<out>/scaling_<tag>_<date>.json`` (device, date, versions, command; the tag defaults to the
@@ -19,6 +22,7 @@ device type) and a PNG plot of the sim, jacobian and planner sections beside it.
 
     python tools/benchmark_scaling.py --device cpu --quick          # minutes on a laptop CPU
     python tools/benchmark_scaling.py --device cuda                 # 1 .. 65536 worlds on a GPU
+    python tools/benchmark_scaling.py --device cuda --sections multi-gpu --tasks planar_hand
 """
 
 from __future__ import annotations
@@ -28,6 +32,7 @@ import contextlib
 import datetime as dt
 import os
 import platform
+import socket
 import statistics
 import sys
 import time
@@ -40,11 +45,13 @@ import mujoco_warp as mjw
 import numpy as np
 import tensordict
 import torch
+import torch.multiprocessing as mp
 import torchrl
 import warp as wp
 from tensordict import TensorDict
 from tqdm import tqdm
 
+from jacta_warp import distributed
 from jacta_warp.files import save_figure, write_json
 from jacta_warp.jacobian import expand_for_jacobian, jacobian_from_rollout, worlds_per_node
 from jacta_warp.planner.config import PlannerConfig
@@ -64,6 +71,9 @@ GPU_JACOBIAN_NODES = [1, 16, 256, 1024, 4096, 16384]
 CPU_JACOBIAN_NODES = [1, 4, 16]
 GPU_PLANNER_SLOTS = [8, 64, 512, 2048, 8192]
 CPU_PLANNER_SLOTS = [8, 32]
+GPU_MULTI_SLOTS = 4096
+"""Chains per GPU in the multi-gpu section (8 trees x 512), where one GPU's planner rate saturates."""
+CPU_MULTI_SLOTS = 8
 
 
 def synchronize(device: torch.device) -> None:
@@ -352,6 +362,76 @@ def time_to_solution(task: Task, device: torch.device, n_trees: int, per_tree: i
     }
 
 
+# ----------------------------------------------------------------------------- multi-gpu section
+def _multi_gpu_rank(
+    rank: int, world: int, port: int, task_name: str, device: str, slots: int, ticks: int, warmup: int, queue
+) -> None:
+    """One process of ``bench_multi_gpu`` (started as torchrun would): its own search on cuda:rank."""
+    os.environ.update(MASTER_ADDR="127.0.0.1", MASTER_PORT=str(port), WORLD_SIZE=str(world), RANK=str(rank))
+    os.environ["LOCAL_RANK"] = str(rank)
+    wp.config.quiet = True
+    if device == "cpu":
+        torch.set_num_threads(1)
+    with distributed.process_group(device) as local:
+        task = load_task(task_name)
+        n_trees = min(8, slots)
+        per_tree = slots // n_trees
+        capacity = per_tree * (ticks + warmup) + 16
+        config = PlannerConfig(
+            n_trees=n_trees,
+            batch_per_tree=per_tree,
+            capacity=capacity,
+            max_nodes=capacity,
+            seed=rank * n_trees,  # as jacta-plan seeds a shard: seed + its first tree index
+            device=local,
+        )
+        search = Search(task, config)
+        dev = search.device
+        for _ in range(warmup):
+            search.tick()
+            search.status()
+        synchronize(dev)
+        distributed.barrier()
+        nodes_before = int(search.tree.count.sum())
+        start = time.perf_counter()
+        for _ in range(ticks):
+            search.tick()
+            search.status()
+        synchronize(dev)
+        own = time.perf_counter() - start
+        distributed.barrier()  # the slowest process ends the measurement
+        wall = time.perf_counter() - start
+        row = {"device": str(dev), "nodes": int(search.tree.count.sum()) - nodes_before, "seconds": own}
+        rows = distributed.gather_objects(row)
+        if rows is not None:
+            queue.put({"rows": rows, "wall_seconds": wall, "n_trees": n_trees, "batch_per_tree": per_tree})
+
+
+def bench_multi_gpu(task: Task, processes: int, device: torch.device, slots: int, ticks: int, warmup: int) -> dict:
+    """Node expansions/s of ``processes`` searches at once, one per GPU (or all on the CPU), each of
+    ``slots`` chains; total nodes over the wall time from a common start to the slowest one's end."""
+    ctx = mp.get_context("spawn")
+    queue = ctx.SimpleQueue()
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    args = (processes, port, task.name, device.type, slots, ticks, warmup, queue)
+    mp.start_processes(_multi_gpu_rank, args=args, nprocs=processes, join=True, start_method="spawn")
+    out = queue.get()
+    nodes = sum(r["nodes"] for r in out["rows"])
+    return {
+        "task": task.name,
+        "processes": processes,
+        "devices": [r["device"] for r in out["rows"]],
+        "slots_per_process": slots,
+        "n_trees_per_process": out["n_trees"],
+        "batch_per_tree": out["batch_per_tree"],
+        "ticks": ticks,
+        "node_expansions_per_s": nodes / out["wall_seconds"],
+        "per_process_node_expansions_per_s": [r["nodes"] / r["seconds"] for r in out["rows"]],
+    }
+
+
 # ----------------------------------------------------------------------------- env section
 def bench_env(task: Task, num_envs: int, device: torch.device, steps: int, warmup: int) -> dict:
     """JactaEnv frames/s (one frame = one 0.4 s env step of one world) with random actions, vs raw mjw.step."""
@@ -463,6 +543,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--planner-slots", default=None, help="comma-separated n_trees x batch_per_tree totals")
     parser.add_argument("--planner-ticks", type=int, default=20, help="timed ticks per planner configuration")
     parser.add_argument("--env-steps", type=int, default=20, help="timed JactaEnv steps per configuration")
+    parser.add_argument(
+        "--multi-gpu-processes", default=None, help="comma-separated process counts (default 1 .. all GPUs; CPU 1,2)"
+    )
+    parser.add_argument("--multi-gpu-slots", type=int, default=None, help="n_trees x batch_per_tree per process")
     parser.add_argument("--solution-batch", type=int, default=None, help="chains per tree for time to solution")
     parser.add_argument("--solution-seconds", type=float, default=60.0, help="search budget per task, s")
     parser.add_argument("--baseline-threads", type=int, default=os.cpu_count(), help="threads of plain MuJoCo")
@@ -480,9 +564,10 @@ def main(argv: list[str] | None = None) -> dict:
     wp.init()
     device = resolve_device(args.device)
     sections = [s.strip() for s in args.sections.split(",") if s.strip()]
-    unknown = set(sections) - {"sim", "jacobian", "planner", "solution", "env"}
+    available = ("sim", "jacobian", "planner", "solution", "env", "multi-gpu")
+    unknown = set(sections) - set(available)
     if unknown:
-        raise SystemExit(f"unknown sections {sorted(unknown)}; available: sim, jacobian, planner, solution, env")
+        raise SystemExit(f"unknown sections {sorted(unknown)}; available: {', '.join(available)}")
     tasks = [load_task(name.strip()) for name in args.tasks.split(",") if name.strip()]
     gpu = device.type == "cuda"
     nworlds = [int(x) for x in args.nworlds.split(",")] if args.nworlds else (GPU_NWORLDS if gpu else CPU_NWORLDS)
@@ -550,6 +635,23 @@ def main(argv: list[str] | None = None) -> dict:
         ]
         results["sections"]["env"] = {"rows": rows}
         write_json(out_dir / f"{stem}.json", results)
+    if "multi-gpu" in sections:
+        counts = (
+            [int(x) for x in args.multi_gpu_processes.split(",")]
+            if args.multi_gpu_processes
+            else (list(range(1, torch.cuda.device_count() + 1)) if gpu else [1, 2])
+        )
+        if gpu and max(counts) > torch.cuda.device_count():
+            raise SystemExit(f"--multi-gpu-processes {max(counts)} > {torch.cuda.device_count()} visible GPUs")
+        slots = args.multi_gpu_slots or (GPU_MULTI_SLOTS if gpu else CPU_MULTI_SLOTS)
+        rows = []
+        for task, n in tqdm([(t, n) for t in tasks for n in counts], desc="multi-gpu", unit="config"):
+            rows.append(bench_multi_gpu(task, n, device, slots, ticks=args.planner_ticks, warmup=3))
+        for r in rows:
+            one = next((b for b in rows if b["task"] == r["task"] and b["processes"] == 1), None)
+            r["speedup_over_1"] = r["node_expansions_per_s"] / one["node_expansions_per_s"] if one else None
+        results["sections"]["multi-gpu"] = {"scaling": "weak: the same chains per process", "rows": rows}
+        write_json(out_dir / f"{stem}.json", results)
     if "solution" in sections:
         per_tree = args.solution_batch or (512 if gpu else 8)
         results["sections"]["solution"] = [
@@ -592,6 +694,12 @@ def print_summary(results: dict) -> None:
         print(
             f"env {r['task']:<14} num_envs={r['num_envs']:<7} {r['frames_per_s']:.3g} frames/s "
             f"({r['ratio_to_raw']:.2f} of raw mjw.step)"
+        )
+    for r in results["sections"].get("multi-gpu", {}).get("rows", []):
+        speedup = r["speedup_over_1"]
+        print(
+            f"multi-gpu {r['task']:<14} processes={r['processes']:<3} slots/process={r['slots_per_process']:<6} "
+            f"{r['node_expansions_per_s']:.3g} nodes/s" + (f"  x{speedup:.2f} of 1 process" if speedup else "")
         )
     for r in results["sections"].get("solution", []):
         median, setup = r["median_seconds_to_solution"], r["setup_seconds_including_jit"]

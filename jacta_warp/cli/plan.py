@@ -8,26 +8,39 @@ Keys are those of ``PlannerConfig`` (configs/planner.yaml) plus:
 
 The run folder holds search/ (tree and state, memory-mapped), demos/ (TensorDict trajectories),
 progress.png, summary.json and best_path.gif.
+
+Under ``torchrun --nproc-per-node N`` (one host), rank r grows trees ``distributed.shard(n_trees)``
+(a contiguous block starting at tree index i_r) on cuda:LOCAL_RANK (or the CPU) as the search
+``n_trees=<its count> seed=<seed + i_r>``; with one process that is the search itself. The shards
+tick in lockstep and stop together, by the budgets and threshold applied to all trees as in one
+process. A shard is exactly (on the same device) that one-process search ticked as many times, so
+the N-process run has the distribution of a one-process search of ``n_trees`` trees, but not its
+trees (those depend on how many trees share one generator). Rank 0 gathers the shards and writes
+the one run folder (search/rank_<r>/ per shard; demos, summary and plot of all trees); other ranks
+write nothing.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import datetime as dt
+import shutil
 import sys
 import time
 from pathlib import Path
 
 import torch
 
+from jacta_warp import distributed
 from jacta_warp.config import ConfigError
 from jacta_warp.files import write_json
-from jacta_warp.planner.config import config_dict, load_planner_config, parse_overrides
-from jacta_warp.planner.demos import DemoTarget, extract_demos, save_demos
+from jacta_warp.planner.config import PlannerConfig, config_dict, load_planner_config, parse_overrides
+from jacta_warp.planner.demos import DemoTarget, concat_demos, extract_demos, save_demos
 from jacta_warp.planner.plots import plot_progress
 from jacta_warp.planner.search import Search
 from jacta_warp.render import render_gif_subprocess
 from jacta_warp.sim import warp_quietly
-from jacta_warp.task import load_task
+from jacta_warp.task import Task, load_task
 
 SOLUTION_PROGRESS = 0.95
 """Progress at which a tree counts as having a solution (1 - the success threshold ε of Eq. 1)."""
@@ -65,7 +78,28 @@ def time_to_solution(history: list, threshold: float) -> list[dict | None]:
     return out
 
 
-def run(argv: list[str]) -> dict:
+def merge_histories(histories: list[list]) -> list[tuple[int, float, list[int], list[float]]]:
+    """Shard histories (tick, seconds, nodes, progress per tree; shards tick together) as one over all
+    trees, with the largest search time of each tick."""
+    return [
+        (rows[0][0], max(r[1] for r in rows), [n for r in rows for n in r[2]], [p for r in rows for p in r[3]])
+        for rows in zip(*histories, strict=True)
+    ]
+
+
+def resume_folder(resume: Path) -> Path:
+    """This rank's saved search in run folder ``resume`` (``search/``, or ``search/rank_<r>/`` of a run of
+    several processes); the run must have had as many processes as this one."""
+    saved = len(list((resume / "search").glob("rank_*"))) or 1
+    if saved != distributed.world_size():
+        raise ValueError(
+            f"{resume} was planned by {saved} process(es): continue it with as many (torchrun --nproc-per-node {saved})"
+        )
+    return resume / "search" if saved == 1 else resume / "search" / f"rank_{distributed.rank()}"
+
+
+def run(argv: list[str]) -> dict | None:
+    """One planning run; returns the summary on rank 0 (None on other ranks, which write nothing)."""
     overrides = parse_overrides(argv)
     task_name = overrides.pop("task", None)
     if not task_name:
@@ -77,65 +111,149 @@ def run(argv: list[str]) -> dict:
     config = load_planner_config(overrides)
     warp_quietly()
     task = load_task(str(task_name))
-    stamp = dt.datetime.now(dt.UTC).strftime("%Y%m%d_%H%M%S")
-    run_dir = Path(out or f"runs/plan/{task_name}_{stamp}")
-    run_dir.mkdir(parents=True, exist_ok=True)
+    # rank 0 waits for the slowest shard: its whole time budget, plus demo extraction
+    timeout = dt.timedelta(seconds=config.max_seconds) + distributed.DEFAULT_TIMEOUT
+    with distributed.process_group(config.device, timeout) as device:
+        return plan(task, config, device, argv, out, resume, render, quiet)
 
-    print(f"jacta-plan: {task.name}: building {config.n_trees} trees (a model's first run compiles kernels, ~1 min)")
+
+def plan(
+    task: Task,
+    config: PlannerConfig,
+    device: str,
+    argv: list[str],
+    out: str | None,
+    resume: str | None,
+    render: bool,
+    quiet: bool,
+) -> dict | None:
+    """Rank r grows trees ``distributed.shard(n_trees)`` with seed ``seed + first tree index`` on
+    ``device``, extracts their demos, and sends everything to rank 0, which writes the run folder."""
+    world, main = distributed.world_size(), distributed.is_main()
+    trees = distributed.shard(config.n_trees)
+    local = dataclasses.replace(config, n_trees=len(trees), seed=config.seed + trees.start, device=device)
+    stamp = dt.datetime.now(dt.UTC).strftime("%Y%m%d_%H%M%S")
+    run_dir = Path(out or f"runs/plan/{task.name}_{stamp}")
+    if main:
+        run_dir.mkdir(parents=True, exist_ok=True)
+        on = f" on {world} processes" if world > 1 else ""
+        print(
+            f"jacta-plan: {task.name}: building {config.n_trees} trees{on} "
+            "(a model's first run compiles kernels, ~1 min)"
+        )
     setup_start = time.perf_counter()
-    search = Search.load(Path(resume) / "search", task, config) if resume else Search(task, config)
+    search = Search.load(resume_folder(Path(resume)), task, local) if resume else Search(task, local)
     setup_seconds = time.perf_counter() - setup_start
-    status = search.run(progress_bar=not quiet)
-    search.save(run_dir / "search")
+    status = search.run(progress_bar=main and not quiet, combine=distributed.all_max)  # all shards stop together
 
     targets = demo_targets(search)
-    demo_info: dict = {"count": 0}
+    n_best = int((search.best_task_node > 0).sum())  # demo_targets lists these first
+    demo_part = None
     if targets:
         demos, replay_error = extract_demos(task, search.tree, targets, task.spec.success_threshold, search.device)
-        save_demos(demos.cpu(), run_dir / "demos")
-        demo_info = {
-            "count": len(targets),
-            "steps": demos["mask"].sum(1).tolist(),
-            "max_replay_error": float(replay_error.max()),
-            "final_success": demos["next", "success"][..., 0].any(1).tolist(),
-        }
-    plot_progress(search.history, run_dir / "progress.png", title=f"{task.name} ({search.device})")
-    progress = status.progress.tolist()
-    nodes = status.nodes.tolist()
-    summary = {
-        "task": task.name,
+        demos = demos.cpu()
+        demo_part = (demos[:n_best], demos[n_best:], float(replay_error.max()))
+    best = int(status.progress.argmax())
+    best_path = search.tree.path(best, int(search.best_task_node[best]))
+    tensors, meta = search.snapshot()
+    shard = {
+        "trees": [trees.start, trees.stop],
+        "seed": local.seed,
         "device": str(search.device),
         "device_name": torch.cuda.get_device_name(search.device) if search.device.type == "cuda" else "cpu",
-        "date": dt.datetime.now(dt.UTC).isoformat(timespec="seconds"),
-        "command": "jacta-plan " + " ".join(argv),
-        "config": config_dict(config),
         "stop_reason": status.reason,
         "setup_seconds": setup_seconds,
         "search_seconds": search.seconds,
         "ticks": search.ticks,
+        "nodes": status.nodes.tolist(),
+        "progress": status.progress.tolist(),
+        "time_to_solution": time_to_solution(search.history, SOLUTION_PROGRESS),
+        "history": search.history,
+        "search": (tensors.cpu(), meta),
+        "demos": demo_part,
+        "best_path_qpos": search.tree.data["qpos"][best, best_path].cpu().numpy(),
+    }
+    shards = distributed.gather_objects(shard)
+    if not main:
+        return None
+    return write_run(task, config, argv, run_dir, render, shards)
+
+
+def write_run(
+    task: Task, config: PlannerConfig, argv: list[str], run_dir: Path, render: bool, shards: list[dict]
+) -> dict:
+    """Rank 0: the run folder of all shards (``plan``'s dicts in rank order); returns the summary."""
+    world = len(shards)
+    if world == 1:
+        Search.write(run_dir / "search", *shards[0]["search"])
+    else:  # search/rank_<r>/, one search folder per shard, renamed into place together
+        tmp = run_dir / "search.tmp"
+        shutil.rmtree(tmp, ignore_errors=True)
+        for rank, shard in enumerate(shards):
+            Search.write(tmp / f"rank_{rank}", *shard["search"])
+        shutil.rmtree(run_dir / "search", ignore_errors=True)
+        tmp.rename(run_dir / "search")
+
+    parts = [shard["demos"] for shard in shards if shard["demos"] is not None]
+    demo_info: dict = {"count": 0}
+    if parts:
+        # every tree's best-node demo first (tree order), then the per-goal ones, as one process orders them
+        demos = concat_demos([p[i] for i in (0, 1) for p in parts if p[i].batch_size[0] > 0])
+        save_demos(demos, run_dir / "demos")
+        demo_info = {
+            "count": demos.batch_size[0],
+            "steps": demos["mask"].sum(1).tolist(),
+            "max_replay_error": max(p[2] for p in parts),
+            "final_success": demos["next", "success"][..., 0].any(1).tolist(),
+        }
+    first = shards[0]
+    label = first["device"] if world == 1 else f"{world} x {torch.device(first['device']).type}"
+    plot_progress(
+        merge_histories([s["history"] for s in shards]), run_dir / "progress.png", title=f"{task.name} ({label})"
+    )
+    progress = [p for s in shards for p in s["progress"]]
+    nodes = [n for s in shards for n in s["nodes"]]
+    search_seconds = max(s["search_seconds"] for s in shards)
+    summary = {
+        "task": task.name,
+        "device": first["device"],
+        "device_name": first["device_name"],
+        "date": dt.datetime.now(dt.UTC).isoformat(timespec="seconds"),
+        "command": "jacta-plan " + " ".join(argv),
+        "config": config_dict(config),
+        "stop_reason": first["stop_reason"],  # the same on every rank
+        "setup_seconds": max(s["setup_seconds"] for s in shards),
+        "search_seconds": search_seconds,
+        "ticks": first["ticks"],
         "nodes": nodes,
-        "node_expansions_per_s": sum(nodes) / max(search.seconds, 1e-9),
+        "node_expansions_per_s": sum(nodes) / max(search_seconds, 1e-9),
         "progress": progress,
         "median_progress": float(torch.tensor(progress).median()),
-        "time_to_solution": time_to_solution(search.history, SOLUTION_PROGRESS),
+        "time_to_solution": [t for s in shards for t in s["time_to_solution"]],
         "solution_progress": SOLUTION_PROGRESS,
         "demos": demo_info,
     }
-    if render and targets:
-        best = int(status.progress.argmax())
-        path = search.tree.path(best, int(search.best_task_node[best]))
-        qpos = search.tree.data["qpos"][best, path].cpu().numpy()
+    if world > 1:
+        summary["world_size"] = world
+        keep = ("trees", "seed", "device", "device_name", "setup_seconds", "search_seconds")
+        summary["shards"] = [{key: s[key] for key in keep} for s in shards]
+    if render and parts:
+        best = int(torch.tensor(progress).argmax())
+        owner = next(s for s in shards if s["trees"][0] <= best < s["trees"][1])
         try:
-            backend = render_gif_subprocess(task, qpos, run_dir / "best_path.gif", fps=1.0 / task.action_time_step)
+            backend = render_gif_subprocess(
+                task, owner["best_path_qpos"], run_dir / "best_path.gif", fps=1.0 / task.action_time_step
+            )
             summary["render"] = f"best_path.gif ({backend})"
         except RuntimeError as err:
             summary["render"] = f"not rendered: {err}"
             print(f"jacta-plan: best path not rendered: {err}", file=sys.stderr)
     write_json(run_dir / "summary.json", summary)
+    on = f" on {world} processes" if world > 1 else ""
     print(
         f"jacta-plan: {task.name}: progress median {summary['median_progress']:.3f} "
-        f"(trees {', '.join(f'{p:.3f}' for p in progress)}), {sum(nodes)} nodes in {search.seconds:.1f} s "
-        f"(+{setup_seconds:.1f} s setup), stop: {status.reason}. Run folder: {run_dir}"
+        f"(trees {', '.join(f'{p:.3f}' for p in progress)}), {sum(nodes)} nodes in {search_seconds:.1f} s "
+        f"(+{summary['setup_seconds']:.1f} s setup){on}, stop: {summary['stop_reason']}. Run folder: {run_dir}"
     )
     return summary
 
@@ -144,7 +262,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         run(list(sys.argv[1:] if argv is None else argv))
     except (ConfigError, ValueError) as err:
-        print(f"jacta-plan: error: {err}", file=sys.stderr)
+        print(f"jacta-plan{distributed.launched_rank_label()}: error: {err}", file=sys.stderr)
         return 2
     return 0
 

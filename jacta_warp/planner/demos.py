@@ -25,7 +25,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import torch
-from tensordict import TensorDict
+from tensordict import TensorDict, pad
 
 from jacta_warp.planner.rewards import weighted_distance
 from jacta_warp.planner.tree import Tree
@@ -129,6 +129,13 @@ def extract_demos(
         batch_size=[n, t_max],
     )
     return demos, errors
+
+
+def concat_demos(parts: list[TensorDict]) -> TensorDict:
+    """Demos [n_i, T_i] of several extractions as one [sum n_i, max T_i], shorter ones padded with
+    zeros (``mask`` and every flag False there)."""
+    length = max(part.batch_size[1] for part in parts)
+    return torch.cat([pad(part, [0, 0, 0, length - part.batch_size[1]]) for part in parts], dim=0)
 
 
 def save_demos(demos: TensorDict, path: Path) -> None:

@@ -17,6 +17,7 @@ from __future__ import annotations
 import json
 import shutil
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -349,30 +350,46 @@ class Search:
         """[T] search progress 1 - d(best, s_task) / d(s_0, s_task) (paper Sec. 5 A)."""
         return 1.0 - self.best_task_distance / self.start_distance
 
-    def status(self) -> SearchStatus:
-        """One host sync: node counts, progress and whether a budget or the threshold is reached."""
+    def status(self, combine: Callable[[torch.Tensor], torch.Tensor] | None = None) -> SearchStatus:
+        """One host sync: node counts, progress and whether a budget or the threshold is reached.
+
+        ``combine`` maps this search's stop flags [3] float64 (a tree below the progress threshold,
+        a tree at its node budget, search seconds) to their maxima over several searches that stop
+        together (an all-reduce MAX over processes), so the budgets apply to all their trees at once.
+        """
         nodes, progress = self.tree.count.cpu(), self.progress().cpu()
         cfg = self.config
+        below = not bool((progress >= cfg.progress_threshold).all())
+        full = bool((nodes >= min(cfg.max_nodes, cfg.capacity)).any())
+        flags = torch.tensor([below, full, self.seconds], dtype=torch.float64)
+        if combine is not None:
+            flags = combine(flags)
         reason = ""
-        if bool((progress >= cfg.progress_threshold).all()):
+        if not flags[0]:
             reason = "progress threshold"
-        elif bool((nodes >= min(cfg.max_nodes, cfg.capacity)).any()):
+        elif flags[1]:
             reason = "node budget"
-        elif self.seconds >= cfg.max_seconds:
+        elif float(flags[2]) >= cfg.max_seconds:
             reason = "time budget"
         return SearchStatus(nodes=nodes, progress=progress, done=bool(reason), reason=reason)
 
-    def run(self, progress_bar: bool = True, callback=None) -> SearchStatus:
-        """Tick until a budget or the progress threshold is reached; returns the final status."""
+    def run(
+        self,
+        progress_bar: bool = True,
+        callback: Callable[[Search, SearchStatus], None] | None = None,
+        combine: Callable[[torch.Tensor], torch.Tensor] | None = None,
+    ) -> SearchStatus:
+        """Tick until a budget or the progress threshold is reached (``combine``: see ``status``);
+        returns the final status."""
         from tqdm import tqdm
 
-        status = self.status()
+        status = self.status(combine)
         bar = tqdm(total=self.config.max_nodes * self.config.n_trees, unit="node", disable=not progress_bar)
         bar.update(int(status.nodes.sum()))
         while not status.done:
             start = time.perf_counter()
             self.tick()
-            status = self.status()
+            status = self.status(combine)
             self.seconds += time.perf_counter() - start
             self.history.append((self.ticks, self.seconds, status.nodes.tolist(), status.progress.tolist()))
             bar.update(int(status.nodes.sum()) - bar.n)
@@ -383,17 +400,19 @@ class Search:
         return status
 
     # ------------------------------------------------------------------------- persistence
-    def save(self, path: Path) -> None:
-        """Tree, search state, random state and in-flight worlds, so ``load`` continues exactly."""
-        path = Path(path)
-        tmp = path.with_name(path.name + ".tmp")
-        shutil.rmtree(tmp, ignore_errors=True)
-        tmp.mkdir(parents=True)
-        self.tree.save(tmp / "tree")
+    def snapshot(self) -> tuple[TensorDict, dict]:
+        """What ``save`` writes: tensors (``tree``, ``state`` with the random state, ``sim`` in-flight
+        worlds) and JSON-able metadata; ``Search.write`` puts them on disk."""
         state = {name: getattr(self, name) for name in (*_TREE_STATE, *_SLOT_STATE)}
         state["generator"] = self.generator.get_state()
-        TensorDict(state, batch_size=[]).memmap(tmp / "state")
-        self.sim.snapshot().memmap(tmp / "sim")
+        tensors = TensorDict(
+            {
+                "tree": TensorDict({"nodes": self.tree.data, "count": self.tree.count}, batch_size=[]),
+                "state": TensorDict(state, batch_size=[]),
+                "sim": self.sim.snapshot(),
+            },
+            batch_size=[],
+        )
         meta = {
             "task": self.task.name,
             "config": config_dict(self.config),
@@ -402,9 +421,24 @@ class Search:
             "history": self.history,
             "goal_log": self.goal_log,
         }
+        return tensors, meta
+
+    @staticmethod
+    def write(path: Path, tensors: TensorDict, meta: dict) -> None:
+        """A ``snapshot`` as a search folder (temporary folder, then rename) that ``load`` reads."""
+        path = Path(path)
+        tmp = path.with_name(path.name + ".tmp")
+        shutil.rmtree(tmp, ignore_errors=True)
+        tmp.mkdir(parents=True)
+        for part in ("tree", "state", "sim"):
+            tensors[part].memmap(tmp / part)
         (tmp / "search.json").write_text(json.dumps(meta))
         shutil.rmtree(path, ignore_errors=True)
         tmp.rename(path)
+
+    def save(self, path: Path) -> None:
+        """Tree, search state, random state and in-flight worlds, so ``load`` continues exactly."""
+        Search.write(path, *self.snapshot())
 
     @staticmethod
     def load(path: Path, task: Task, config: PlannerConfig | None = None) -> Search:
