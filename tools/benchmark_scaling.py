@@ -65,6 +65,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
 TASKS = ["box_push", "box_push_2d", "planar_hand", "floating_hand"]
+ROBOT_TASKS = ["allegro_hand", "spot_box_grasp", "spot_ball_turn", "spot_stool_lift"]
 GPU_NWORLDS = [1, 16, 256, 1024, 4096, 16384, 32768, 65536]
 CPU_NWORLDS = [1, 4, 16, 64]
 GPU_JACOBIAN_NODES = [1, 16, 256, 1024, 4096, 16384]
@@ -488,7 +489,7 @@ def plot(results: dict, path: Path) -> None:
     if not sections:
         return
     fig, axes = plt.subplots(1, len(sections), figsize=(6.5 * len(sections), 4.5), squeeze=False)
-    colors = dict(zip(TASKS, plt.rcParams["axes.prop_cycle"].by_key()["color"], strict=False))
+    colors = dict(zip(TASKS + ROBOT_TASKS, plt.rcParams["axes.prop_cycle"].by_key()["color"], strict=False))
     for ax, section in zip(axes[0], sections, strict=True):
         data = results["sections"][section]
         for task in dict.fromkeys(r["task"] for r in data["rows"]):
@@ -536,7 +537,11 @@ def plot(results: dict, path: Path) -> None:
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--sections", default="sim,jacobian", help="comma-separated: sim, jacobian")
-    parser.add_argument("--tasks", default=",".join(TASKS), help="comma-separated task names")
+    parser.add_argument(
+        "--tasks",
+        default=",".join(TASKS),
+        help=f"comma-separated task names, or 'robot' ({', '.join(ROBOT_TASKS)}) or 'all' (both sets)",
+    )
     parser.add_argument("--device", default="auto", help="cpu, cuda or auto")
     parser.add_argument("--nworlds", default=None, help="comma-separated world counts (default per device)")
     parser.add_argument("--jacobian-nodes", default=None, help="comma-separated node counts (default per device)")
@@ -568,7 +573,9 @@ def main(argv: list[str] | None = None) -> dict:
     unknown = set(sections) - set(available)
     if unknown:
         raise SystemExit(f"unknown sections {sorted(unknown)}; available: {', '.join(available)}")
-    tasks = [load_task(name.strip()) for name in args.tasks.split(",") if name.strip()]
+    groups = {"robot": ROBOT_TASKS, "all": TASKS + ROBOT_TASKS}
+    names = [n for name in args.tasks.split(",") if name.strip() for n in groups.get(name.strip(), [name.strip()])]
+    tasks = [load_task(name) for name in names]
     gpu = device.type == "cuda"
     nworlds = [int(x) for x in args.nworlds.split(",")] if args.nworlds else (GPU_NWORLDS if gpu else CPU_NWORLDS)
     nodes = (
