@@ -1048,9 +1048,11 @@ def main(argv: list[str] | None = None) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     objects = twin if args.object_source == "sim" else UdpObjects(dep, args.object_source)
     links: list = []
-    previous = signal.getsignal(signal.SIGTERM)
+    stop_signals = (signal.SIGINT, signal.SIGTERM)
+    previous = {sig: signal.getsignal(sig) for sig in stop_signals}
     if threading.current_thread() is threading.main_thread():
-        signal.signal(signal.SIGTERM, signal.default_int_handler)  # SIGTERM stops like Ctrl-C
+        for sig in stop_signals:  # Ctrl-C and SIGTERM stop the loop even where the parent ignored SIGINT
+            signal.signal(sig, signal.default_int_handler)
     try:
         if args.execute:
             user, password = credentials()
@@ -1078,7 +1080,8 @@ def main(argv: list[str] | None = None) -> dict:
         if isinstance(objects, UdpObjects):
             objects.close()
         if threading.current_thread() is threading.main_thread():
-            signal.signal(signal.SIGTERM, previous)
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
     summary.update(
         mode=label,
         task=dep.task.name,
