@@ -2,7 +2,8 @@
 
     python tools/benchmark_report.py --gpu benchmarks/results/scaling_cuda_20261214.json \\
         --gpu-jacobian benchmarks/results/scaling_cuda_jacobian_20261214.json \\
-        --cpu benchmarks/results/scaling_cpu_20261214.json --out benchmarks/results/REPORT.md
+        --cpu benchmarks/results/scaling_cpu_20261214.json --planner benchmarks/results/planner_cpu \\
+        --out benchmarks/results/REPORT.md
 
 GPU figures and the CPU baseline come from different machines (the GPU host and the 2-core
 development machine); each JSON names its device, date and command, and the report repeats them.
@@ -91,11 +92,32 @@ def jacobian_table(gpu_jac: dict, cpu: dict | None, lines: list[str]) -> None:
     lines.append("")
 
 
+def planner_table(folder: Path, lines: list[str]) -> None:
+    """Search progress of every ``<folder>/<task>/summary.json`` (one jacta-plan run of 5 trees each)."""
+    lines += [
+        f"## Planner search progress ({folder})",
+        "",
+        "| task | device | trees | nodes per tree | search s | median progress | trees >= 0.95 | s to 0.95, per tree |",
+        "| --- | --- | ---: | ---: | ---: | ---: | ---: | --- |",
+    ]
+    for path in sorted(folder.glob("*/summary.json")):
+        run = json.loads(path.read_text())
+        reached = [t["seconds"] for t in run["time_to_solution"] if t is not None]
+        seconds = ", ".join("-" if r is None else f"{r['seconds']:.0f}" for r in run["time_to_solution"])
+        lines.append(
+            f"| {run['task']} | {run['device']} | {len(run['progress'])} | {max(run['nodes'])} | "
+            f"{run['search_seconds']:.0f} | {run['median_progress']:.3f} | {len(reached)} of {len(run['progress'])} | "
+            f"{seconds} |"
+        )
+    lines.append("")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--gpu", required=True, help="JSON with the sim section, from the GPU")
     parser.add_argument("--gpu-jacobian", help="JSON with the jacobian section, from the GPU (default: --gpu)")
     parser.add_argument("--cpu", help="JSON from the development CPU (plain-MuJoCo baseline)")
+    parser.add_argument("--planner", help="folder of jacta-plan run summaries (<task>/summary.json)")
     parser.add_argument("--out", required=True)
     args = parser.parse_args()
     gpu, cpu = load(args.gpu), load(args.cpu)
@@ -111,6 +133,8 @@ def main() -> None:
         sim_table(gpu, cpu, lines)
     if "jacobian" in gpu_jac["sections"]:
         jacobian_table(gpu_jac, cpu, lines)
+    if args.planner:
+        planner_table(Path(args.planner), lines)
     write_text(Path(args.out), "\n".join(lines) + "\n")
     print("\n".join(lines))
 
