@@ -174,6 +174,7 @@ def _record_base_step(
 def warp_quietly() -> None:
     """Silence warp's banner and per-module load messages (for the command-line tools)."""
     wp.config.quiet = True
+    wp.config.log_level = wp.LOG_WARNING
 
 
 def resolve_device(device: str | torch.device | None) -> torch.device:
