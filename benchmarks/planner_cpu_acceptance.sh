@@ -6,7 +6,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 declare -A NODES=([box_push]=2000 [box_push_2d]=4000 [planar_hand]=6000 [floating_hand]=6000
-  [planar_hand_rotate_90]=3000 [planar_hand_rotate_180]=6000 [planar_hand_throw]=6000)
+  [planar_hand_rotate_90]=3000 [planar_hand_rotate_180]=6000 [planar_hand_throw]=6000
+  [spot_box_grasp]=4000 [spot_ball_turn]=4000)
 for task in ${TASKS:-box_push box_push_2d planar_hand floating_hand}; do
   out=runs/acceptance/$task
   .venv/bin/jacta-plan task=$task device=cpu n_trees=5 batch_per_tree=8 max_nodes=${NODES[$task]} \
