@@ -10,6 +10,25 @@ from jacta_rl.loss import make_ddpg_loss, value_bounds
 from jacta_rl.networks import RunningNormalizer, make_actor_critic
 
 
+def random_transitions(n: int, action_dim: int) -> TensorDict:
+    """n transitions of a 4-dim state with zero actions and reward -1, never done."""
+    return TensorDict(
+        {
+            "observation": torch.randn(n, 4),
+            "goal": torch.randn(n, 4),
+            "action": torch.zeros(n, action_dim),
+            "next": {
+                "observation": torch.randn(n, 4),
+                "goal": torch.randn(n, 4),
+                "reward": -torch.ones(n, 1),
+                "done": torch.zeros(n, 1, dtype=torch.bool),
+                "terminated": torch.zeros(n, 1, dtype=torch.bool),
+            },
+        },
+        [n],
+    )
+
+
 def test_normalizer_matches_batch_statistics() -> None:
     norm = RunningNormalizer(3, eps=0.0)
     data = torch.randn(1000, 3) * torch.tensor([1.0, 2.0, 0.5]) + torch.tensor([3.0, -1.0, 0.0])
@@ -36,22 +55,7 @@ def test_value_bounds_and_clipped_target() -> None:
     with torch.no_grad():
         critic.module.mlp[-1].bias.fill_(1e3)  # a wildly optimistic critic
     loss = make_ddpg_loss(actor, critic, gamma=0.98, horizon=75)
-    n = 16
-    td = TensorDict(
-        {
-            "observation": torch.randn(n, 4),
-            "goal": torch.randn(n, 4),
-            "action": torch.zeros(n, 1),
-            "next": {
-                "observation": torch.randn(n, 4),
-                "goal": torch.randn(n, 4),
-                "reward": -torch.ones(n, 1),
-                "done": torch.zeros(n, 1, dtype=torch.bool),
-                "terminated": torch.zeros(n, 1, dtype=torch.bool),
-            },
-        },
-        [n],
-    )
+    td = random_transitions(16, action_dim=1)
     out = loss(td)
     assert (out["target_value"] <= 0.0).all(), "target clipped to the highest possible return"
     assert torch.isfinite(out["loss_actor"]) and torch.isfinite(out["loss_value"])
@@ -60,22 +64,7 @@ def test_value_bounds_and_clipped_target() -> None:
 def test_action_penalty_adds_mean_squared_action() -> None:
     torch.manual_seed(0)
     actor, critic = make_actor_critic(4, 2)
-    n = 32
-    td = TensorDict(
-        {
-            "observation": torch.randn(n, 4),
-            "goal": torch.randn(n, 4),
-            "action": torch.zeros(n, 2),
-            "next": {
-                "observation": torch.randn(n, 4),
-                "goal": torch.randn(n, 4),
-                "reward": -torch.ones(n, 1),
-                "done": torch.zeros(n, 1, dtype=torch.bool),
-                "terminated": torch.zeros(n, 1, dtype=torch.bool),
-            },
-        },
-        [n],
-    )
+    td = random_transitions(32, action_dim=2)
     plain = make_ddpg_loss(actor, critic, gamma=0.98, horizon=75, action_l2=0.0)(td.clone())["loss_actor"]
     penalised = make_ddpg_loss(actor, critic, gamma=0.98, horizon=75, action_l2=2.0)(td.clone())["loss_actor"]
     with torch.no_grad():
