@@ -291,10 +291,14 @@ def _header(fake: FakeSpot, request, response, code: int = header_pb2.CommonErro
     return response
 
 
-class _RobotId(robot_id_service_pb2_grpc.RobotIdServiceServicer):
+class _Service:
+    """A servicer of the fake robot: every one reads and changes the same ``FakeSpot``."""
+
     def __init__(self, fake: FakeSpot):
         self.fake = fake
 
+
+class _RobotId(_Service, robot_id_service_pb2_grpc.RobotIdServiceServicer):
     def GetRobotId(self, request, context):
         response = robot_id_pb2.RobotIdResponse()
         response.robot_id.serial_number = "fake-spot-0001"
@@ -303,10 +307,7 @@ class _RobotId(robot_id_service_pb2_grpc.RobotIdServiceServicer):
         return _header(self.fake, request, response)
 
 
-class _Auth(auth_service_pb2_grpc.AuthServiceServicer):
-    def __init__(self, fake: FakeSpot):
-        self.fake = fake
-
+class _Auth(_Service, auth_service_pb2_grpc.AuthServiceServicer):
     def GetAuthToken(self, request, context):
         response = auth_pb2.GetAuthTokenResponse()
         if request.username == self.fake.username and request.password == self.fake.password:
@@ -316,10 +317,7 @@ class _Auth(auth_service_pb2_grpc.AuthServiceServicer):
         return _header(self.fake, request, response)
 
 
-class _Directory(directory_service_pb2_grpc.DirectoryServiceServicer):
-    def __init__(self, fake: FakeSpot):
-        self.fake = fake
-
+class _Directory(_Service, directory_service_pb2_grpc.DirectoryServiceServicer):
     @staticmethod
     def _entry(name: str) -> directory_pb2.ServiceEntry:
         return directory_pb2.ServiceEntry(name=name, type=SERVICES[name], authority="api.spot.robot")
@@ -339,10 +337,7 @@ class _Directory(directory_service_pb2_grpc.DirectoryServiceServicer):
         return _header(self.fake, request, response)
 
 
-class _TimeSync(time_sync_service_pb2_grpc.TimeSyncServiceServicer):
-    def __init__(self, fake: FakeSpot):
-        self.fake = fake
-
+class _TimeSync(_Service, time_sync_service_pb2_grpc.TimeSyncServiceServicer):
     def TimeSyncUpdate(self, request, context):
         response = time_sync_pb2.TimeSyncUpdateResponse(clock_identifier="fake-clock")
         if request.HasField("previous_round_trip"):
@@ -354,10 +349,7 @@ class _TimeSync(time_sync_service_pb2_grpc.TimeSyncServiceServicer):
         return _header(self.fake, request, response)
 
 
-class _Lease(lease_service_pb2_grpc.LeaseServiceServicer):
-    def __init__(self, fake: FakeSpot):
-        self.fake = fake
-
+class _Lease(_Service, lease_service_pb2_grpc.LeaseServiceServicer):
     def _lease(self) -> lease_pb2.Lease:
         return lease_pb2.Lease(resource="body", epoch="fake-epoch", sequence=[1])
 
@@ -400,10 +392,7 @@ class _Lease(lease_service_pb2_grpc.LeaseServiceServicer):
         return _header(self.fake, request, lease_pb2.ListLeasesResponse())
 
 
-class _Estop(estop_service_pb2_grpc.EstopServiceServicer):
-    def __init__(self, fake: FakeSpot):
-        self.fake = fake
-
+class _Estop(_Service, estop_service_pb2_grpc.EstopServiceServicer):
     def GetEstopSystemStatus(self, request, context):
         response = estop_pb2.GetEstopSystemStatusResponse()
         with self.fake.lock:
@@ -417,10 +406,7 @@ class _Estop(estop_service_pb2_grpc.EstopServiceServicer):
         return _header(self.fake, request, response)
 
 
-class _Power(power_service_pb2_grpc.PowerServiceServicer):
-    def __init__(self, fake: FakeSpot):
-        self.fake = fake
-
+class _Power(_Service, power_service_pb2_grpc.PowerServiceServicer):
     def PowerCommand(self, request, context):
         response = power_pb2.PowerCommandResponse(power_command_id=1)
         with self.fake.lock:
@@ -439,10 +425,7 @@ class _Power(power_service_pb2_grpc.PowerServiceServicer):
         return _header(self.fake, request, response)
 
 
-class _RobotState(robot_state_service_pb2_grpc.RobotStateServiceServicer):
-    def __init__(self, fake: FakeSpot):
-        self.fake = fake
-
+class _RobotState(_Service, robot_state_service_pb2_grpc.RobotStateServiceServicer):
     def GetRobotState(self, request, context):
         response = robot_state_pb2.RobotStateResponse()
         q, qd = self.fake.joint_arrays()
@@ -458,10 +441,7 @@ class _RobotState(robot_state_service_pb2_grpc.RobotStateServiceServicer):
         return _header(self.fake, request, response)
 
 
-class _StateStream(robot_state_service_pb2_grpc.RobotStateStreamingServiceServicer):
-    def __init__(self, fake: FakeSpot):
-        self.fake = fake
-
+class _StateStream(_Service, robot_state_service_pb2_grpc.RobotStateStreamingServiceServicer):
     def GetRobotStateStream(self, request, context):
         period = 1.0 / self.fake.rate
         while context.is_active() and not self.fake._done.is_set():
@@ -479,9 +459,9 @@ class _StateStream(robot_state_service_pb2_grpc.RobotStateStreamingServiceServic
             time.sleep(period)
 
 
-class _RobotCommand(robot_command_service_pb2_grpc.RobotCommandServiceServicer):
+class _RobotCommand(_Service, robot_command_service_pb2_grpc.RobotCommandServiceServicer):
     def __init__(self, fake: FakeSpot):
-        self.fake = fake
+        super().__init__(fake)
         self.kinds: dict[int, str] = {}
 
     def RobotCommand(self, request, context):
@@ -548,11 +528,8 @@ class _RobotCommand(robot_command_service_pb2_grpc.RobotCommandServiceServicer):
         return _header(self.fake, request, response)
 
 
-class _CommandStream(robot_command_service_pb2_grpc.RobotCommandStreamingServiceServicer):
+class _CommandStream(_Service, robot_command_service_pb2_grpc.RobotCommandStreamingServiceServicer):
     """Validates each message as the robot does and applies it; ends the stream on an E-stop."""
-
-    def __init__(self, fake: FakeSpot):
-        self.fake = fake
 
     def JointControlStream(self, request_iterator, context):
         fake = self.fake
