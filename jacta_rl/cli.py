@@ -22,6 +22,7 @@ from pathlib import Path
 from jacta_rl.plots import plot_learning_curve
 from jacta_rl.train import TrainConfig, Trainer, write_summary
 from jacta_warp import distributed
+from jacta_warp.cli import run_cli
 from jacta_warp.config import ConfigError, parse, read_yaml_mapping
 from jacta_warp.planner.config import CONFIGS_DIR, parse_overrides
 from jacta_warp.sim import warp_quietly
@@ -58,12 +59,7 @@ def run(argv: list[str]) -> Trainer:
 
 
 def main(argv: list[str] | None = None) -> int:
-    try:
-        run(list(sys.argv[1:] if argv is None else argv))
-    except (ConfigError, ValueError) as err:
-        print(f"jacta-train{distributed.launched_rank_label()}: error: {err}", file=sys.stderr)
-        return 2
-    return 0
+    return run_cli("jacta-train", run, argv)
 
 
 if __name__ == "__main__":

@@ -32,6 +32,7 @@ from pathlib import Path
 import torch
 
 from jacta_warp import distributed
+from jacta_warp.cli import run_cli
 from jacta_warp.config import ConfigError
 from jacta_warp.files import write_json
 from jacta_warp.planner.config import PlannerConfig, config_dict, load_planner_config, parse_overrides
@@ -259,12 +260,7 @@ def write_run(
 
 
 def main(argv: list[str] | None = None) -> int:
-    try:
-        run(list(sys.argv[1:] if argv is None else argv))
-    except (ConfigError, ValueError) as err:
-        print(f"jacta-plan{distributed.launched_rank_label()}: error: {err}", file=sys.stderr)
-        return 2
-    return 0
+    return run_cli("jacta-plan", run, argv)
 
 
 if __name__ == "__main__":
