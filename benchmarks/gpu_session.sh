@@ -4,7 +4,8 @@
 # slow step cannot cost the results of the others; everything lands under $OUT.
 #   PHASE=check   pytest -m gpu (GPU against float64 MuJoCo), sim + jacobian sections, default tasks
 #   PHASE=robot   jacta-plan, 5 trees x 512 chains, on the four robot tasks and the planar-hand throw
-#   PHASE=scale   planner + solution + env sections (default tasks), sim/jacobian/planner (robot tasks)
+#   PHASE=scale   planner + solution + env sections (default tasks), sim/jacobian/planner (robot tasks),
+#                 the throw task, and seconds per jacta-train epoch
 set -uo pipefail
 export PYTHONUNBUFFERED=1 PYTHONPATH=$PWD:/tmp/site
 out=${OUT:-/tmp/jacta_out}
@@ -36,5 +37,8 @@ case "${PHASE:?set PHASE=check, robot or scale}" in
     timeout 200 bench --sections sim,jacobian,planner --tasks robot --nworlds 1024,8192 --jacobian-nodes 1024 \
       --planner-slots 2048 --planner-ticks 10 --repeats 3 --warmup 1 --tag cuda_robot 2>&1 | tail -n 25
     plan planar_hand_throw "${THROW_SECONDS:-60}"
+    # seconds per training epoch on the GPU (Table 3 settings); needs runs/plan/bp16/demos carried along
+    [ -d runs/plan/bp16/demos ] && timeout 180 python3 -m jacta_rl.cli task=box_push demos=runs/plan/bp16/demos \
+      epochs=3 device=cuda out="$out/train_cuda/box_push" 2>&1 | tail -n 3
     ;;
 esac
