@@ -21,8 +21,8 @@ plan() {  # plan <task> <max_seconds> [extra overrides]
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv | tee "$out/gpu.txt"
 case "${PHASE:?set PHASE=check, robot or scale}" in
   check)
-    timeout 240 python3 -m pytest -q -m gpu -p no:cacheprovider tests 2>&1 | tee "$out/gpu_tests.log" | tail -n 15
-    timeout 300 bench --sections sim,jacobian --nworlds 1,1024,8192,32768 --jacobian-nodes 16,1024,16384 \
+    timeout 280 python3 -m pytest -q -m gpu -p no:cacheprovider tests 2>&1 | tee "$out/gpu_tests.log" | tail -n 15
+    timeout 250 bench --sections sim,jacobian --nworlds 1,1024,8192,32768 --jacobian-nodes 16,1024,16384 \
       --repeats 3 --warmup 1 --tag cuda_check 2>&1 | tail -n 40
     ;;
   robot)
