@@ -26,7 +26,7 @@ case "${PHASE:?set PHASE=check, robot or scale}" in
       --repeats 3 --warmup 1 --tag cuda_check 2>&1 | tail -n 40
     ;;
   robot)
-    for task in spot_ball_turn spot_box_grasp allegro_hand spot_stool_lift; do
+    for task in ${ROBOT_TASKS:-spot_ball_turn spot_box_grasp allegro_hand spot_stool_lift}; do
       plan "$task" "${ROBOT_SECONDS:-40}"
     done
     ;;
