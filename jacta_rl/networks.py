@@ -3,6 +3,11 @@
 The normaliser lives inside the networks (not as an env transform) because the replay buffer mixes
 online transitions with planner demonstrations that never pass through the env: both must be
 normalised identically, and the statistics travel with the checkpoint.
+
+State and goal share one set of statistics (the goal is a state): with separate goal statistics a
+task's fixed goal has zero spread, so it carries no information, and states near it lie many
+standard deviations from where most data sits (a passive policy keeps the box at its start) and
+are clipped together with states far past the goal.
 """
 
 from __future__ import annotations
@@ -14,19 +19,30 @@ from torchrl.modules import MLP
 
 
 class RunningNormalizer(nn.Module):
-    """(x - mean) / std with statistics accumulated by ``update`` (Welford, batched); clipped to ±clip."""
+    """(x - mean) / std with statistics accumulated by ``update`` (Welford, batched); clipped to ±clip.
 
-    def __init__(self, size: int, eps: float = 1e-2, clip: float = 5.0):
+    Inputs are [..., groups * size]: ``groups`` blocks of the same ``size`` features (e.g. state and
+    goal), which share the statistics: ``update`` counts each block as one sample and ``forward``
+    normalises every block alike.
+    """
+
+    def __init__(self, size: int, eps: float = 1e-2, clip: float = 5.0, groups: int = 1):
         super().__init__()
-        self.eps, self.clip = eps, clip
+        self.eps, self.clip, self.groups = eps, clip, groups
         self.register_buffer("count", torch.zeros(()))
         self.register_buffer("mean", torch.zeros(size))
         self.register_buffer("m2", torch.zeros(size))
 
+    def _blocks(self, x: torch.Tensor) -> torch.Tensor:
+        size = self.mean.numel()
+        if x.shape[-1] != self.groups * size:
+            raise ValueError(f"expected {self.groups} x {size} features, got {x.shape[-1]}")
+        return x.reshape(*x.shape[:-1], self.groups, size)
+
     @torch.no_grad()
     def update(self, x: torch.Tensor) -> None:
-        """Add samples x [..., size] to the statistics."""
-        x = x.reshape(-1, self.mean.numel()).to(self.mean)
+        """Add samples x [..., groups * size] to the statistics."""
+        x = self._blocks(x).reshape(-1, self.mean.numel()).to(self.mean)
         n = x.shape[0]
         if n == 0:
             return
@@ -43,7 +59,8 @@ class RunningNormalizer(nn.Module):
         return torch.sqrt(var + self.eps**2)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return ((x - self.mean) / self.std).clamp(-self.clip, self.clip)
+        """x [..., groups * size] -> normalised and clipped, same shape."""
+        return ((self._blocks(x) - self.mean) / self.std).clamp(-self.clip, self.clip).flatten(-2)
 
 
 class Actor(nn.Module):
@@ -51,7 +68,7 @@ class Actor(nn.Module):
 
     def __init__(self, state_dim: int, action_dim: int, hidden: int = 256, depth: int = 4):
         super().__init__()
-        self.normalizer = RunningNormalizer(2 * state_dim)
+        self.normalizer = RunningNormalizer(state_dim, groups=2)  # state and goal share statistics
         self.mlp = MLP(in_features=2 * state_dim, out_features=action_dim, num_cells=[hidden] * depth)
 
     def forward(self, observation: torch.Tensor, goal: torch.Tensor) -> torch.Tensor:

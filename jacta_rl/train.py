@@ -36,7 +36,8 @@ from jacta_warp.files import write_json
 from jacta_warp.sim import resolve_device
 from jacta_warp.task import Task, load_task
 
-CHECKPOINT_VERSION = 1
+CHECKPOINT_VERSION = 2
+"""2: one set of normaliser statistics for state and goal (version 1 kept them apart)."""
 ABSORBING_KEY = "absorbing"
 """Per-transition flag (under "next") that stops bootstrapping: terminated, or success when
 ``absorbing_success``."""

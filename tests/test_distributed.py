@@ -133,7 +133,8 @@ def test_data_parallel_training_keeps_ranks_identical(tmp_path: Path) -> None:
         assert torch.equal(value, r1["state"][key]), key  # networks, targets and normaliser
     steps = 2 * 2 * 1 * r0["horizon"]  # ranks x cycles x rollouts x horizon
     assert r0["env_steps"] == r1["env_steps"] == steps
-    assert int(r0["state"]["actor_network_params.module.normalizer.count"]) == steps  # saw both ranks' data
+    # saw both ranks' data: a state and a goal per transition
+    assert int(r0["state"]["actor_network_params.module.normalizer.count"]) == 2 * steps
     checkpoint = torch.load(tmp_path / "run_0" / "checkpoint.pt", weights_only=False)
     for key, value in checkpoint["target"].items():
         assert torch.equal(value, r0["state"][key]), key

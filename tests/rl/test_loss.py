@@ -38,6 +38,20 @@ def test_normalizer_matches_batch_statistics() -> None:
     torch.testing.assert_close(norm.std, data.std(0, unbiased=False), atol=1e-4, rtol=0)
 
 
+def test_state_and_goal_share_normalizer_statistics() -> None:
+    """A fixed goal far from the visited states stays distinguishable from states past it."""
+    norm = RunningNormalizer(2, groups=2)
+    states = torch.stack((torch.full((900,), 0.5), torch.randn(900)), -1)  # box mostly at its start
+    goals = torch.tensor([1.5, 0.0]).expand(900, 2)
+    norm.update(torch.cat((states, goals), -1))
+    torch.testing.assert_close(norm.mean[0], torch.tensor(1.0))  # states and goals pooled
+    x = norm(torch.tensor([[1.5, 0.0, 1.5, 0.0], [2.5, 0.0, 1.5, 0.0]]))
+    torch.testing.assert_close(x[0, :2], x[0, 2:])  # a state equal to the goal normalises like it
+    assert x[1, 0] > x[0, 0] + 1.0  # past the goal is not clipped onto the goal
+    with pytest.raises(ValueError, match="2 x 2 features"):
+        norm(torch.zeros(1, 3))
+
+
 def test_actor_is_bounded_and_critic_scalar() -> None:
     actor, critic = make_actor_critic(state_dim=4, action_dim=2)
     td = TensorDict({"observation": 100 * torch.randn(8, 4), "goal": torch.randn(8, 4)}, [8])
