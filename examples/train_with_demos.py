@@ -24,7 +24,7 @@ from torchrl.objectives import SoftUpdate
 from jacta_rl.buffers import TRANSITION_KEYS
 from jacta_rl.collectors import PlannerCollector
 from jacta_rl.env import JactaEnv
-from jacta_rl.loss import make_ddpg_loss
+from jacta_rl.loss import make_ddpg_loss, sync_target_normalizer
 from jacta_rl.networks import make_actor_critic
 from jacta_warp import load_task
 
@@ -74,6 +74,7 @@ def main() -> None:
         batch = torch.cat((online_batch.select(*TRANSITION_KEYS), demo_batch)).reshape(-1)
         normalizer.update(torch.cat((batch["observation"], batch["goal"]), -1))
         buffer.extend(batch)
+        sync_target_normalizer(loss)  # target networks read inputs with the live statistics
         for _ in range(args.updates):
             losses = loss(buffer.sample())
             optimiser.zero_grad()

@@ -4,6 +4,10 @@ With rewards in {-1, 0} and horizon T the return lies in [-(1 - γ^T) / (1 - γ)
 target there keeps value estimates from diverging (the paper's "clip the value function's objective
 to the minimum value possible for the rollout horizon").
 
+The target networks normalise their inputs with the live statistics (``sync_target_normalizer``), as
+the HER implementation shares one normaliser between main and target networks: Polyak-averaged
+statistics lag the data, so the target critic would read next states in other coordinates.
+
 The actor loss carries the quadratic action penalty of the HER implementation the paper follows
 (Andrychowicz et al. 2017, ``action_l2 = 1``): -Q(s, π(s), g) + λ mean(π(s)²). Without it a flat
 critic (every state at the clipped floor, as before the first successes) drives the tanh outputs
@@ -12,6 +16,7 @@ into saturation, and the policy then pushes at full command regardless of the go
 
 from __future__ import annotations
 
+import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModule
 from torchrl.objectives import DDPGLoss
@@ -49,6 +54,19 @@ class PenalisedDDPGLoss(DDPGLoss):
                 action = self.actor_network(inputs).get(self.actor_network.out_keys[0])
             loss = loss + self.action_l2 * action.pow(2).mean()
         return loss, metadata
+
+
+@torch.no_grad()
+def sync_target_normalizer(loss: DDPGLoss) -> None:
+    """Copy the live normaliser statistics into the target networks' parameters (call before updates)."""
+    pairs = (
+        (loss.actor_network_params, loss.target_actor_network_params),
+        (loss.value_network_params, loss.target_value_network_params),
+    )
+    for live, target in pairs:
+        for key, value in target.items(include_nested=True, leaves_only=True):
+            if "normalizer" in key:
+                value.copy_(live.get(key))
 
 
 def make_ddpg_loss(

@@ -28,7 +28,7 @@ from torchrl.objectives import SoftUpdate
 from jacta_rl.buffers import DemoSchedule, her_relabel
 from jacta_rl.collectors import MixingCollector, PlannerCollector
 from jacta_rl.env import JactaEnv
-from jacta_rl.loss import make_ddpg_loss
+from jacta_rl.loss import make_ddpg_loss, sync_target_normalizer
 from jacta_rl.networks import Actor, make_actor_critic
 from jacta_rl.pretrain import BetterOfTwo, pretrain
 from jacta_warp import distributed
@@ -215,6 +215,7 @@ class Trainer:
         """``updates`` DDPG steps on minibatches from the whole buffer, then one Polyak step of the
         target networks (Alg. 3); mean losses."""
         totals = {"loss_actor": 0.0, "loss_value": 0.0}
+        sync_target_normalizer(self.loss)
         for _ in range(self.config.updates):
             sample = self.buffer.sample().to(self.device)
             losses = self.loss(sample)  # the actor loss sees detached critic parameters

@@ -6,7 +6,7 @@ import pytest
 import torch
 from tensordict import TensorDict
 
-from jacta_rl.loss import make_ddpg_loss, value_bounds
+from jacta_rl.loss import make_ddpg_loss, sync_target_normalizer, value_bounds
 from jacta_rl.networks import RunningNormalizer, make_actor_critic
 
 
@@ -85,3 +85,15 @@ def test_action_penalty_adds_mean_squared_action() -> None:
         squared = actor(td.select("observation", "goal").clone())["action"].pow(2).mean()
     assert squared > 0
     torch.testing.assert_close(penalised - plain, 2.0 * squared, rtol=1e-5, atol=1e-6)
+
+
+def test_target_networks_read_the_live_normalizer() -> None:
+    actor, critic = make_actor_critic(state_dim=4, action_dim=1, hidden=16, depth=1)
+    loss = make_ddpg_loss(actor, critic, gamma=0.98, horizon=10)
+    actor.module.normalizer.update(3.0 + torch.randn(64, 8))
+    target_mean = loss.target_value_network_params["module", "normalizer", "mean"]
+    assert not torch.allclose(target_mean, actor.module.normalizer.mean)  # targets are copies
+    sync_target_normalizer(loss)
+    for params in (loss.target_actor_network_params, loss.target_value_network_params):
+        for name in ("count", "mean", "m2"):
+            torch.testing.assert_close(params["module", "normalizer", name], getattr(actor.module.normalizer, name))
