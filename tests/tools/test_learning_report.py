@@ -1,0 +1,42 @@
+"""tools/learning_report.py: grouping seeds, steps to success, and bad run folders."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import learning_report
+import pytest
+import torch
+
+
+def fake_run(folder: Path, success: list[float], steps_per_epoch: int = 100) -> Path:
+    folder.mkdir(parents=True)
+    rows = ["epoch,env_steps,success_rate,loss_actor,loss_value,seconds"]
+    rows += [f"{i + 1},{(i + 1) * steps_per_epoch},{s},0.1,0.01,1.0" for i, s in enumerate(success)]
+    (folder / "metrics.csv").write_text("\n".join(rows) + "\n")
+    torch.save({"config": {"seed": 0}, "task": {"task": "box_push"}}, folder / "checkpoint.pt")
+    return folder
+
+
+def test_median_steps_to_success_per_label(tmp_path: Path) -> None:
+    a = fake_run(tmp_path / "a", [0.0, 0.5, 0.9, 1.0])  # 300 steps
+    b = fake_run(tmp_path / "b", [0.0, 1.0])  # 200 steps
+    c = fake_run(tmp_path / "c", [0.0, 0.0, 0.0])  # never
+    d = fake_run(tmp_path / "d", [0.0, 0.2])  # never
+    report = learning_report.main(
+        ["--run", f"demos={a}", "--run", f"demos={b}", "--run", f"demos={c}", "--run", f"ddpg={d}",
+         "--out", str(tmp_path / "out" / "curves")]
+    )  # fmt: skip
+    demos, ddpg = report["summary"]["demos"], report["summary"]["ddpg"]
+    assert (demos["runs"], demos["reached"], demos["median_env_steps_to_success"]) == (3, 2, 300.0)
+    assert (ddpg["reached"], ddpg["median_env_steps_to_success"]) == (0, None)
+    assert json.loads((tmp_path / "out" / "curves.json").read_text())["summary"] == report["summary"]
+    assert (tmp_path / "out" / "curves.png").stat().st_size > 0
+
+
+def test_rejects_a_folder_without_metrics(tmp_path: Path) -> None:
+    with pytest.raises(SystemExit, match=r"no metrics\.csv"):
+        learning_report.main(["--run", f"x={tmp_path}", "--out", str(tmp_path / "r")])
+    with pytest.raises(SystemExit, match="LABEL=DIR"):
+        learning_report.main(["--run", str(tmp_path), "--out", str(tmp_path / "r")])

@@ -1,0 +1,123 @@
+"""Learning curves of several jacta-train runs, grouped by label: one JSON and one PNG.
+
+Each ``--run LABEL=DIR`` names a jacta-train run folder (``metrics.csv`` and ``checkpoint.pt``); a
+label given several times groups seeds. The JSON keeps every run's config and per-epoch history and,
+per label, the median number of online environment steps to the first evaluation success rate of at
+least ``--success`` (``null`` where fewer than half the runs got there).
+
+    python tools/learning_report.py --run demos=runs/train/bp_demo_s0 --run demos=runs/train/bp_demo_s1 \\
+        --run ddpg=runs/train/bp_ddpg_s0 --title box_push --out benchmarks/results/learning/box_push
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import datetime as dt
+import sys
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+import torch
+
+from jacta_warp.files import save_figure, write_json
+
+
+def read_run(run_dir: Path) -> dict:
+    """Config and per-epoch history of one run folder."""
+    metrics = run_dir / "metrics.csv"
+    if not metrics.is_file():
+        raise SystemExit(f"{run_dir}: no metrics.csv (not a jacta-train run folder?)")
+    with metrics.open() as f:
+        history = [{k: float(v) for k, v in row.items()} for row in csv.DictReader(f)]
+    checkpoint = torch.load(run_dir / "checkpoint.pt", map_location="cpu", weights_only=False)
+    return {"dir": str(run_dir), "config": checkpoint["config"], "task": checkpoint["task"]["task"], "history": history}
+
+
+def steps_to_success(history: list[dict], threshold: float) -> float | None:
+    """Online env steps at the first epoch whose eval success rate reaches ``threshold``."""
+    return next((h["env_steps"] for h in history if h["success_rate"] >= threshold), None)
+
+
+def summarise(runs: list[dict], threshold: float) -> dict:
+    """Per label: runs, how many reached the threshold, and the median steps to it (None below half)."""
+    out = {}
+    for label in dict.fromkeys(r["label"] for r in runs):
+        steps = [steps_to_success(r["history"], threshold) for r in runs if r["label"] == label]
+        reached = sorted(s for s in steps if s is not None)
+        # the median over all runs exists only if at least half of them reached the threshold
+        median = float(np.median(reached + [np.inf] * (len(steps) - len(reached)))) if steps else None
+        out[label] = {
+            "runs": len(steps),
+            "reached": len(reached),
+            "median_env_steps_to_success": median if median is not None and np.isfinite(median) else None,
+            "final_success_rates": [r["history"][-1]["success_rate"] for r in runs if r["label"] == label],
+            "epochs": [len(r["history"]) for r in runs if r["label"] == label],
+        }
+    return out
+
+
+def plot(runs: list[dict], path: Path, title: str, threshold: float) -> None:
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    labels = list(dict.fromkeys(r["label"] for r in runs))
+    colours = dict(zip(labels, plt.rcParams["axes.prop_cycle"].by_key()["color"], strict=False))
+    for label in labels:
+        for i, r in enumerate(x for x in runs if x["label"] == label):
+            h = r["history"]
+            ax.plot(
+                [e["env_steps"] for e in h],
+                [e["success_rate"] for e in h],
+                color=colours[label],
+                alpha=0.8,
+                linewidth=1.2,
+                label=label if i == 0 else None,
+            )
+    ax.axhline(threshold, color="grey", linestyle=":", linewidth=1)
+    ax.set_xlabel("online environment steps")
+    ax.set_ylabel("eval success rate (10 noiseless episodes)")
+    ax.set_ylim(-0.02, 1.02)
+    ax.grid(alpha=0.3)
+    ax.legend()
+    ax.set_title(title)
+    fig.tight_layout()
+    save_figure(fig, path)
+
+
+def main(argv: list[str] | None = None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--run", action="append", required=True, help="LABEL=DIR of a jacta-train run")
+    parser.add_argument("--success", type=float, default=0.9, help="success rate that counts as solved")
+    parser.add_argument("--title", default="")
+    parser.add_argument("--out", required=True, help="output path without suffix (.json and .png are written)")
+    args = parser.parse_args(argv)
+    runs = []
+    for item in args.run:
+        label, sep, folder = item.partition("=")
+        if not sep or not label or not folder:
+            raise SystemExit(f"--run takes LABEL=DIR, got {item!r}")
+        runs.append({"label": label, **read_run(Path(folder))})
+    out = Path(args.out)
+    report = {
+        "date": dt.datetime.now(dt.UTC).isoformat(timespec="seconds"),
+        "command": " ".join(["learning_report.py", *(argv if argv is not None else sys.argv[1:])]),
+        "success_threshold": args.success,
+        "summary": summarise(runs, args.success),
+        "runs": runs,
+    }
+    out.parent.mkdir(parents=True, exist_ok=True)
+    write_json(out.with_suffix(".json"), report)
+    plot(runs, out.with_suffix(".png"), args.title, args.success)
+    for label, s in report["summary"].items():
+        print(
+            f"{label:<12} {s['reached']}/{s['runs']} runs reached {args.success}: "
+            f"median env steps {s['median_env_steps_to_success']}; final {s['final_success_rates']}"
+        )
+    return report
+
+
+if __name__ == "__main__":
+    main()
