@@ -1,0 +1,44 @@
+#!/bin/bash
+# Learning comparison on the CPU: planner demos (25 %, fixed ratio) versus pure DDPG and HER,
+# several seeds, PARALLEL runs at a time. Resumable: a run folder that has summary.json is skipped.
+#   TASK=box_push SEEDS="0 1 2 3 4" CONFIGS="demos ddpg her80" EPOCHS=12 bash benchmarks/learning_cpu.sh
+# Writes runs/learning/<task>/<config>_s<seed>/ (jacta-train run folders), then the curves with
+# tools/learning_report.py to benchmarks/results/learning/<task>.{json,png}.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+export TASK=${TASK:-box_push} EPOCHS=${EPOCHS:-12}
+export ROOT=runs/learning/$TASK
+declare -A NODES=([box_push]=2000 [box_push_2d]=4000 [planar_hand]=6000 [spot_box_grasp]=4000 [allegro_hand]=4000)
+if [ ! -f "$ROOT/plan/summary.json" ]; then  # demonstrations: one jacta-plan run, 16 trees
+  .venv/bin/jacta-plan task="$TASK" device=cpu n_trees=16 batch_per_tree=8 max_nodes="${NODES[$TASK]}" \
+    capacity="${NODES[$TASK]}" max_seconds="${PLAN_SECONDS:-900}" seed=0 quiet=true render=false out="$ROOT/plan"
+fi
+run_one() {  # run_one <config> <seed>: one jacta-train run
+  local args out=$ROOT/$1_s$2
+  case $1 in
+    demos) args="demo_strategy=fixed demo_ratio=0.25" ;;
+    ddpg) args="demo_strategy=none" ;;
+    her50) args="demo_strategy=none her_fraction=0.5" ;;
+    her80) args="demo_strategy=none her_fraction=0.8" ;;
+    *) echo "unknown config $1" >&2; return 1 ;;
+  esac
+  [ -f "$out/summary.json" ] && return 0
+  rm -rf "$out"
+  # shellcheck disable=SC2086
+  OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 .venv/bin/jacta-train task="$TASK" $args demos="$ROOT/plan/demos" \
+    epochs="$EPOCHS" seed="$2" device=cpu out="$out" > "$out.log" 2>&1
+  tail -n 1 "$out.log"
+}
+export -f run_one
+jobs=()
+for seed in ${SEEDS:-0 1 2 3 4}; do
+  for config in ${CONFIGS:-demos ddpg her80}; do jobs+=("$config $seed"); done
+done
+printf '%s\n' "${jobs[@]}" | xargs -P "${PARALLEL:-2}" -L 1 bash -c 'run_one "$0" "$1"'
+runs=()
+for job in "${jobs[@]}"; do
+  read -r config seed <<< "$job"
+  [ -f "$ROOT/${config}_s$seed/metrics.csv" ] && runs+=(--run "$config=$ROOT/${config}_s$seed")
+done
+.venv/bin/python tools/learning_report.py "${runs[@]}" --title "$TASK (CPU, $(nproc) cores)" \
+  --out "benchmarks/results/learning/$TASK"
