@@ -4,8 +4,8 @@
 # slow step cannot cost the results of the others; everything lands under $OUT.
 #   PHASE=check   pytest -m gpu (GPU against float64 MuJoCo), sim + jacobian sections, default tasks
 #   PHASE=robot   jacta-plan, 5 trees x 512 chains, on the four robot tasks and the planar-hand throw
-#   PHASE=scale   planner + solution + env sections (default tasks), sim/jacobian/planner (robot tasks),
-#                 the throw task, and seconds per jacta-train epoch
+#   PHASE=scale   jacta-train box_push to success, planner + solution + env sections (box_push,
+#                 planar_hand), sim/jacobian/planner sections (robot tasks)
 set -uo pipefail
 export PYTHONUNBUFFERED=1 PYTHONPATH=$PWD:/tmp/site
 out=${OUT:-/tmp/jacta_out}
@@ -29,16 +29,17 @@ case "${PHASE:?set PHASE=check, robot or scale}" in
     for task in ${ROBOT_TASKS:-spot_ball_turn spot_box_grasp allegro_hand spot_stool_lift}; do
       plan "$task" "${ROBOT_SECONDS:-40}"
     done
+    plan planar_hand_throw "${THROW_SECONDS:-60}"
     ;;
   scale)
+    # jacta-train to evaluation success 1.0 on the GPU (Table 3 settings; demos carried along)
+    demos=${DEMOS:-runs/learning/box_push/plan/demos}
+    [ -d "$demos" ] && timeout 240 python3 -m jacta_rl.cli task=box_push demos="$demos" epochs=10 device=cuda \
+      out="$out/train_cuda/box_push" 2>&1 | tail -n 2
     timeout 200 bench --sections planner,solution,env --tasks box_push,planar_hand --planner-slots 512,2048,8192 \
       --planner-ticks 10 --solution-seconds 20 --nworlds 1024,8192 --env-steps 50 --repeats 3 --warmup 1 \
       --tag cuda_planner 2>&1 | tail -n 25
-    timeout 200 bench --sections sim,jacobian,planner --tasks robot --nworlds 1024,8192 --jacobian-nodes 1024 \
+    timeout 150 bench --sections sim,jacobian,planner --tasks robot --nworlds 1024,8192 --jacobian-nodes 1024 \
       --planner-slots 2048 --planner-ticks 10 --repeats 3 --warmup 1 --tag cuda_robot 2>&1 | tail -n 25
-    plan planar_hand_throw "${THROW_SECONDS:-60}"
-    # seconds per training epoch on the GPU (Table 3 settings); needs runs/plan/bp16/demos carried along
-    [ -d runs/plan/bp16/demos ] && timeout 180 python3 -m jacta_rl.cli task=box_push demos=runs/plan/bp16/demos \
-      epochs=3 device=cuda out="$out/train_cuda/box_push" 2>&1 | tail -n 3
     ;;
 esac
