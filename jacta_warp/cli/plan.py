@@ -201,11 +201,14 @@ def write_run(
         # every tree's best-node demo first (tree order), then the per-goal ones, as one process orders them
         demos = concat_demos([p[i] for i in (0, 1) for p in parts if p[i].batch_size[0] > 0])
         save_demos(demos, run_dir / "demos")
+        success = demos["next", "success"][..., 0]
         demo_info = {
             "count": demos.batch_size[0],
             "steps": demos["mask"].sum(1).tolist(),
             "max_replay_error": max(p[2] for p in parts),
-            "final_success": demos["next", "success"][..., 0].any(1).tolist(),
+            # Eq. 1 at some step of the demo / at its last step (the best node need not be the closest)
+            "reaches_goal": success.any(1).tolist(),
+            "ends_at_goal": success[torch.arange(success.shape[0]), demos["mask"].sum(1) - 1].tolist(),
         }
     first = shards[0]
     label = first["device"] if world == 1 else f"{world} x {torch.device(first['device']).type}"

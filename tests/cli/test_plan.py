@@ -28,7 +28,12 @@ def test_plan_writes_a_complete_run_folder(tmp_path) -> None:
     assert summary["task"] == "box_push" and len(summary["progress"]) == 2
     assert summary["demos"]["count"] >= 1 and summary["demos"]["max_replay_error"] < 1e-5
     assert (out / "progress.png").stat().st_size > 0
-    assert load_demos(out / "demos").batch_size[0] == summary["demos"]["count"]
+    demos = load_demos(out / "demos")
+    assert demos.batch_size[0] == summary["demos"]["count"]
+    success = demos["next", "success"][..., 0]
+    assert summary["demos"]["reaches_goal"] == success.any(1).tolist()
+    last = [bool(success[i, n - 1]) for i, n in enumerate(demos["mask"].sum(1).tolist())]
+    assert summary["demos"]["ends_at_goal"] == last
     assert not list(tmp_path.rglob("*.tmp*"))
     resumed = tmp_path / "resumed"
     code = main(
