@@ -206,7 +206,7 @@ def write_run(
             "count": demos.batch_size[0],
             "steps": demos["mask"].sum(1).tolist(),
             "max_replay_error": max(p[2] for p in parts),
-            # Eq. 1 at some step of the demo / at its last step (the best node need not be the closest)
+            # Eq. 1 at some step of the demo / at its last step
             "reaches_goal": success.any(1).tolist(),
             "ends_at_goal": success[torch.arange(success.shape[0]), demos["mask"].sum(1) - 1].tolist(),
         }

@@ -104,7 +104,7 @@ def extract_demos(
     start = observation[:, :1]
     d0 = weighted_distance(task, start[..., :nq], start[..., nq:], goal[:, :1, :nq], goal[:, :1, nq:]).clamp_min(1e-12)
     d = weighted_distance(task, next_observation[..., :nq], next_observation[..., nq:], goal[..., :nq], goal[..., nq:])
-    success = (d / d0 <= success_threshold)[..., None]
+    success = ((d / d0 <= success_threshold) & mask)[..., None]  # past a demo's end: no step, no success
     last = torch.arange(t_max, device=device)[None] == (mask.sum(1, keepdim=True) - 1)
     end = (last & mask)[..., None]
     demos = TensorDict(

@@ -47,3 +47,22 @@ def test_demos_replay_the_tree_and_step_like_the_base_control(tmp_path) -> None:
     torch.testing.assert_close(torch.cat((out["qpos"], out["qvel"]), -1), nxt, atol=1e-5, rtol=0)
     save_demos(demos, tmp_path / "demos")
     assert torch.equal(load_demos(tmp_path / "demos")["action"], demos["action"])
+
+
+def test_no_success_past_the_end_of_a_demo() -> None:
+    """A short demo ending at its goal (the end node's own state) pads with flags False, not success."""
+    task = cached_task("box_push_2d")
+    config = load_planner_config({"device": "cpu", "n_trees": 1, "batch_per_tree": 4, "capacity": 300})
+    search = Search(task, config)
+    for _ in range(20):
+        search.tick()
+    data = search.tree.data
+    depth = torch.where(search.tree.in_use()[0], data["depth"][0], -1)
+    deep, shallow = int(depth.argmax()), int(torch.where(depth > 0, depth, 10**9).argmin())
+    goal = search.task_goal_qpos[0], search.task_goal_qvel[0]
+    targets = [DemoTarget(0, deep, *goal), DemoTarget(0, shallow, data["qpos"][0, shallow], data["qvel"][0, shallow])]
+    demos, _ = extract_demos(task, search.tree, targets, task.spec.success_threshold)
+    mask, success = demos["mask"], demos["next", "success"][..., 0]
+    assert not mask[1].all()  # the shallow demo is shorter than the deep one
+    assert success[1, mask[1].sum() - 1]  # it ends at its goal
+    assert not (success & ~mask).any()
