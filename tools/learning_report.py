@@ -2,8 +2,8 @@
 
 Each ``--run LABEL=DIR`` names a jacta-train run folder (``metrics.csv`` and ``checkpoint.pt``); a
 label given several times groups seeds. The JSON keeps every run's config and per-epoch history and,
-per label, the median number of online environment steps to the first evaluation success rate of at
-least ``--success`` (``null`` where fewer than half the runs got there).
+per label, the median number of online environment steps and of training seconds to the first
+evaluation success rate of at least ``--success`` (``null`` where fewer than half the runs got there).
 
     python tools/learning_report.py --run demos=runs/train/bp_demo_s0 --run demos=runs/train/bp_demo_s1 \\
         --run ddpg=runs/train/bp_ddpg_s0 --title box_push --out benchmarks/results/learning/box_push
@@ -23,6 +23,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 import torch
+from benchmark_scaling import device_name, versions
 
 from jacta_warp.files import save_figure, write_json
 
@@ -43,18 +44,37 @@ def steps_to_success(history: list[dict], threshold: float) -> float | None:
     return next((h["env_steps"] for h in history if h["success_rate"] >= threshold), None)
 
 
+def seconds_to_success(history: list[dict], threshold: float) -> float | None:
+    """Training wall time (epochs including their evaluation, s) until the success rate reaches ``threshold``."""
+    total = 0.0
+    for h in history:
+        total += h["seconds"]
+        if h["success_rate"] >= threshold:
+            return total
+    return None
+
+
+def median_or_none(values: list[float | None]) -> float | None:
+    """Median over all runs, counting a run that never got there as infinite; None if that is the median."""
+    reached = [v for v in values if v is not None]
+    if not values:
+        return None
+    median = float(np.median(reached + [np.inf] * (len(values) - len(reached))))
+    return median if np.isfinite(median) else None
+
+
 def summarise(runs: list[dict], threshold: float) -> dict:
     """Per label: runs, how many reached the threshold, and the median steps to it (None below half)."""
     out = {}
     for label in dict.fromkeys(r["label"] for r in runs):
-        steps = [steps_to_success(r["history"], threshold) for r in runs if r["label"] == label]
-        reached = sorted(s for s in steps if s is not None)
-        # the median over all runs exists only if at least half of them reached the threshold
-        median = float(np.median(reached + [np.inf] * (len(steps) - len(reached)))) if steps else None
+        group = [r["history"] for r in runs if r["label"] == label]
+        steps = [steps_to_success(h, threshold) for h in group]
+        seconds = [seconds_to_success(h, threshold) for h in group]
         out[label] = {
             "runs": len(steps),
-            "reached": len(reached),
-            "median_env_steps_to_success": median if median is not None and np.isfinite(median) else None,
+            "reached": sum(s is not None for s in steps),
+            "median_env_steps_to_success": median_or_none(steps),
+            "median_seconds_to_success": median_or_none(seconds),
             "final_success_rates": [r["history"][-1]["success_rate"] for r in runs if r["label"] == label],
             "epochs": [len(r["history"]) for r in runs if r["label"] == label],
         }
@@ -74,6 +94,8 @@ def plot(runs: list[dict], path: Path, title: str, threshold: float) -> None:
                 color=colours[label],
                 alpha=0.8,
                 linewidth=1.2,
+                marker="o",
+                markersize=3,
                 label=label if i == 0 else None,
             )
     ax.axhline(threshold, color="grey", linestyle=":", linewidth=1)
@@ -101,8 +123,12 @@ def main(argv: list[str] | None = None) -> dict:
             raise SystemExit(f"--run takes LABEL=DIR, got {item!r}")
         runs.append({"label": label, **read_run(Path(folder))})
     out = Path(args.out)
+    devices = sorted({r["config"].get("device", "?") for r in runs})
     report = {
         "date": dt.datetime.now(dt.UTC).isoformat(timespec="seconds"),
+        "machine": device_name(torch.device("cuda" if "cuda" in devices else "cpu")),
+        "run_devices": devices,
+        "versions": versions(),
         "command": " ".join(["learning_report.py", *(argv if argv is not None else sys.argv[1:])]),
         "success_threshold": args.success,
         "summary": summarise(runs, args.success),
@@ -114,7 +140,8 @@ def main(argv: list[str] | None = None) -> dict:
     for label, s in report["summary"].items():
         print(
             f"{label:<12} {s['reached']}/{s['runs']} runs reached {args.success}: "
-            f"median env steps {s['median_env_steps_to_success']}; final {s['final_success_rates']}"
+            f"median env steps {s['median_env_steps_to_success']}, median seconds {s['median_seconds_to_success']}; "
+            f"final {s['final_success_rates']}"
         )
     return report
 

@@ -30,6 +30,7 @@ def test_median_steps_to_success_per_label(tmp_path: Path) -> None:
     )  # fmt: skip
     demos, ddpg = report["summary"]["demos"], report["summary"]["ddpg"]
     assert (demos["runs"], demos["reached"], demos["median_env_steps_to_success"]) == (3, 2, 300.0)
+    assert demos["median_seconds_to_success"] == 3.0  # 1 s per epoch
     assert (ddpg["reached"], ddpg["median_env_steps_to_success"]) == (0, None)
     assert json.loads((tmp_path / "out" / "curves.json").read_text())["summary"] == report["summary"]
     assert (tmp_path / "out" / "curves.png").stat().st_size > 0
