@@ -82,7 +82,13 @@ class JactaEnv(EnvBase):
     def _observation(self) -> torch.Tensor:
         return torch.cat((self.sim.qpos, self.sim.qvel), dim=-1).clone()
 
-    def _distance_to_goal(self, observation: torch.Tensor) -> torch.Tensor:
+    @property
+    def start_distance(self) -> torch.Tensor:
+        """[N] d(s_0, s_g) of each world's current episode (the Eq. 1 denominator)."""
+        return self._start_distance.clone()
+
+    def distance_to_goal(self, observation: torch.Tensor) -> torch.Tensor:
+        """[N] d(s, s_g) of observations [N, nq + nv] to each world's current goal."""
         nq = self.task.nq
         goal = self._goal
         return weighted_distance(self.task, observation[:, :nq], observation[:, nq:], goal[:, :nq], goal[:, nq:])
@@ -104,7 +110,7 @@ class JactaEnv(EnvBase):
         self._goal = torch.where(mask[:, None], self._new_goals(), self._goal)
         self._step_count = torch.where(mask, 0, self._step_count)
         observation = self._observation()
-        distance = self._distance_to_goal(observation).clamp_min(1e-9)
+        distance = self.distance_to_goal(observation).clamp_min(1e-9)
         self._start_distance = torch.where(mask, distance, self._start_distance)
         false = torch.zeros(self.num_envs, 1, dtype=torch.bool, device=self.device)
         return TensorDict(
@@ -126,7 +132,7 @@ class JactaEnv(EnvBase):
         self.sim.set_state(out.select("qpos", "qvel", "act", "setpoint"))
         self._step_count = self._step_count + 1
         observation = self._observation()
-        success = (self._distance_to_goal(observation) / self._start_distance <= self.task.spec.success_threshold)[
+        success = (self.distance_to_goal(observation) / self._start_distance <= self.task.spec.success_threshold)[
             :, None
         ]
         invalid = ~out["valid"][:, None]

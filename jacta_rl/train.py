@@ -231,11 +231,13 @@ class Trainer:
         return {k: v / self.config.updates for k, v in totals.items()}
 
     @torch.no_grad()
-    def evaluate(self) -> float:
-        """Success rate of noiseless episodes: success at the episode's last step."""
+    def evaluate(self) -> tuple[float, float]:
+        """Noiseless episodes: success rate at the last step, and the median final d(s, s_g) / d(s_0, s_g)."""
+        env = self.eval_env
         with set_exploration_type(ExplorationType.DETERMINISTIC):
-            rollout = self.eval_env.rollout(self.task.horizon, self.acting, break_when_any_done=False)
-        return float(rollout["next", "success"][:, -1].float().mean())
+            rollout = env.rollout(self.task.horizon, self.acting, break_when_any_done=False)
+        ratio = env.distance_to_goal(rollout["next", "observation"][:, -1]) / env.start_distance
+        return float(rollout["next", "success"][:, -1].float().mean()), float(ratio.median())
 
     # ------------------------------------------------------------------------- loop
     def train(self, progress_bar: bool = True) -> list[dict]:
@@ -254,12 +256,13 @@ class Trainer:
                 )
                 self.buffer.extend(episodes)
                 losses = self.update()
-            success = distributed.broadcast_object(self.evaluate() if distributed.is_main() else None)
+            success, distance = distributed.broadcast_object(self.evaluate() if distributed.is_main() else None)
             self.epoch += 1
             row = {
                 "epoch": self.epoch,
                 "env_steps": self.env_steps,
                 "success_rate": success,
+                "eval_distance_ratio": distance,
                 **losses,
                 "seconds": time.perf_counter() - start,
             }

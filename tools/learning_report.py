@@ -75,7 +75,9 @@ def summarise(runs: list[dict], threshold: float) -> dict:
             "reached": sum(s is not None for s in steps),
             "median_env_steps_to_success": median_or_none(steps),
             "median_seconds_to_success": median_or_none(seconds),
-            "final_success_rates": [r["history"][-1]["success_rate"] for r in runs if r["label"] == label],
+            "final_success_rates": [h[-1]["success_rate"] for h in group],
+            # median final d(s, s_g) / d(s_0, s_g) of the last evaluation (runs that log it)
+            "final_distance_ratios": [h[-1].get("eval_distance_ratio") for h in group],
             "epochs": [len(r["history"]) for r in runs if r["label"] == label],
         }
     return out

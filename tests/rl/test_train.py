@@ -64,6 +64,18 @@ def test_checkpoint_round_trip_and_resume(tmp_path: Path) -> None:
     assert state["task"]["robot_joints"] == ["pusher_x"] and state["task"]["action_time_step"] == pytest.approx(0.4)
 
 
+def test_evaluation_reports_success_and_final_distance_ratio(tmp_path: Path) -> None:
+    from tensordict.nn import TensorDictModule
+
+    trainer = Trainer("box_push", TrainConfig(**TINY), tmp_path / "a")
+    trainer.acting = TensorDictModule(
+        lambda obs, goal: torch.zeros(obs.shape[0], 1), ["observation", "goal"], ["action"]
+    )
+    assert trainer.evaluate() == (0.0, pytest.approx(1.0))  # a still pusher leaves the box where it started
+    trainer.train(progress_bar=False)
+    assert 0.0 <= trainer.history[-1]["eval_distance_ratio"] == pytest.approx(1.0)
+
+
 def test_bad_checkpoints_are_refused(tmp_path: Path) -> None:
     trainer = Trainer("box_push", TrainConfig(**TINY), tmp_path / "a")
     (tmp_path / "garbage.pt").write_bytes(b"not a checkpoint")
