@@ -32,6 +32,7 @@ import contextlib
 import datetime as dt
 import os
 import platform
+import shlex
 import socket
 import statistics
 import sys
@@ -593,7 +594,7 @@ def main(argv: list[str] | None = None) -> dict:
         "device": str(device),
         "device_name": device_name(device),
         "date": now.isoformat(timespec="seconds"),
-        "command": " ".join([Path(sys.argv[0]).name, *(argv if argv is not None else sys.argv[1:])]),
+        "command": shlex.join([Path(sys.argv[0]).name, *(argv if argv is not None else sys.argv[1:])]),
         "cpu_count": os.cpu_count(),
         "versions": versions(),
         "timing": f"median of {repeats} synchronised runs after {warmup} warm-up runs",

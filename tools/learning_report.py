@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import csv
 import datetime as dt
+import shlex
 import sys
 from pathlib import Path
 
@@ -30,13 +31,14 @@ from jacta_warp.files import save_figure, write_json
 
 def read_run(run_dir: Path) -> dict:
     """Config and per-epoch history of one run folder."""
-    metrics = run_dir / "metrics.csv"
-    if not metrics.is_file():
-        raise SystemExit(f"{run_dir}: no metrics.csv (not a jacta-train run folder?)")
+    metrics, checkpoint = run_dir / "metrics.csv", run_dir / "checkpoint.pt"
+    for path in (metrics, checkpoint):
+        if not path.is_file():
+            raise SystemExit(f"{run_dir}: no {path.name} (not a jacta-train run folder?)")
     with metrics.open() as f:
         history = [{k: float(v) for k, v in row.items()} for row in csv.DictReader(f)]
-    checkpoint = torch.load(run_dir / "checkpoint.pt", map_location="cpu", weights_only=False)
-    return {"dir": str(run_dir), "config": checkpoint["config"], "task": checkpoint["task"]["task"], "history": history}
+    state = torch.load(checkpoint, map_location="cpu", weights_only=False)
+    return {"dir": str(run_dir), "config": state["config"], "task": state["task"]["task"], "history": history}
 
 
 def steps_to_success(history: list[dict], threshold: float) -> float | None:
@@ -78,7 +80,7 @@ def summarise(runs: list[dict], threshold: float) -> dict:
             "final_success_rates": [h[-1]["success_rate"] for h in group],
             # median final d(s, s_g) / d(s_0, s_g) of the last evaluation (runs that log it)
             "final_distance_ratios": [h[-1].get("eval_distance_ratio") for h in group],
-            "epochs": [len(r["history"]) for r in runs if r["label"] == label],
+            "epochs": [len(h) for h in group],
         }
     return out
 
@@ -125,13 +127,12 @@ def main(argv: list[str] | None = None) -> dict:
             raise SystemExit(f"--run takes LABEL=DIR, got {item!r}")
         runs.append({"label": label, **read_run(Path(folder))})
     out = Path(args.out)
-    devices = sorted({r["config"].get("device", "?") for r in runs})
     report = {
         "date": dt.datetime.now(dt.UTC).isoformat(timespec="seconds"),
-        "machine": device_name(torch.device("cuda" if "cuda" in devices else "cpu")),
-        "run_devices": devices,
+        "host": device_name(torch.device("cpu")),  # where this report ran; runs record only their device
+        "run_devices": sorted({r["config"].get("device", "?") for r in runs}),
         "versions": versions(),
-        "command": " ".join(["learning_report.py", *(argv if argv is not None else sys.argv[1:])]),
+        "command": shlex.join(["learning_report.py", *(argv if argv is not None else sys.argv[1:])]),
         "success_threshold": args.success,
         "summary": summarise(runs, args.success),
         "runs": runs,

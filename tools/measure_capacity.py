@@ -26,6 +26,7 @@ import json
 import math
 import os
 import platform
+import shlex
 import sys
 import time
 from collections.abc import Iterator
@@ -213,7 +214,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"unknown scenarios {sorted(unknown)} (random, targets)")
 
     date = dt.datetime.now(dt.UTC)
-    command = " ".join(["tools/measure_capacity.py", *(argv if argv is not None else sys.argv[1:])])
+    command = shlex.join(["tools/measure_capacity.py", *(argv if argv is not None else sys.argv[1:])])
     out = args.out or RESULTS / f"capacity_{args.device}_{date:%Y%m%d}.json"
     report = json.loads(out.read_text()) if out.is_file() else {}
     report.update(

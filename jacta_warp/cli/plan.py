@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import dataclasses
 import datetime as dt
+import shlex
 import shutil
 import sys
 import time
@@ -201,14 +202,14 @@ def write_run(
         # every tree's best-node demo first (tree order), then the per-goal ones, as one process orders them
         demos = concat_demos([p[i] for i in (0, 1) for p in parts if p[i].batch_size[0] > 0])
         save_demos(demos, run_dir / "demos")
-        success = demos["next", "success"][..., 0]
+        success, lengths = demos["next", "success"][..., 0], demos["mask"].sum(1)
         demo_info = {
             "count": demos.batch_size[0],
-            "steps": demos["mask"].sum(1).tolist(),
+            "steps": lengths.tolist(),
             "max_replay_error": max(p[2] for p in parts),
             # Eq. 1 at some step of the demo / at its last step
             "reaches_goal": success.any(1).tolist(),
-            "ends_at_goal": success[torch.arange(success.shape[0]), demos["mask"].sum(1) - 1].tolist(),
+            "ends_at_goal": success[torch.arange(success.shape[0]), lengths - 1].tolist(),
         }
     first = shards[0]
     label = first["device"] if world == 1 else f"{world} x {torch.device(first['device']).type}"
@@ -223,7 +224,7 @@ def write_run(
         "device": first["device"],
         "device_name": first["device_name"],
         "date": dt.datetime.now(dt.UTC).isoformat(timespec="seconds"),
-        "command": "jacta-plan " + " ".join(argv),
+        "command": shlex.join(["jacta-plan", *argv]),
         "config": config_dict(config),
         "stop_reason": first["stop_reason"],  # the same on every rank
         "setup_seconds": max(s["setup_seconds"] for s in shards),

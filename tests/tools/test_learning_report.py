@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shlex
 from pathlib import Path
 
 import learning_report
@@ -24,10 +25,10 @@ def test_median_steps_to_success_per_label(tmp_path: Path) -> None:
     b = fake_run(tmp_path / "b", [0.0, 1.0])  # 200 steps
     c = fake_run(tmp_path / "c", [0.0, 0.0, 0.0])  # never
     d = fake_run(tmp_path / "d", [0.0, 0.2])  # never
-    report = learning_report.main(
-        ["--run", f"demos={a}", "--run", f"demos={b}", "--run", f"demos={c}", "--run", f"ddpg={d}",
-         "--out", str(tmp_path / "out" / "curves")]
-    )  # fmt: skip
+    args = ["--run", f"demos={a}", "--run", f"demos={b}", "--run", f"demos={c}", "--run", f"ddpg={d}",
+            "--title", "box push (CPU)", "--out", str(tmp_path / "out" / "curves")]  # fmt: skip
+    report = learning_report.main(args)
+    assert shlex.split(report["command"]) == ["learning_report.py", *args]  # re-runnable as recorded
     demos, ddpg = report["summary"]["demos"], report["summary"]["ddpg"]
     assert (demos["runs"], demos["reached"], demos["median_env_steps_to_success"]) == (3, 2, 300.0)
     assert demos["median_seconds_to_success"] == 3.0  # 1 s per epoch
@@ -38,6 +39,9 @@ def test_median_steps_to_success_per_label(tmp_path: Path) -> None:
 
 def test_rejects_a_folder_without_metrics(tmp_path: Path) -> None:
     with pytest.raises(SystemExit, match=r"no metrics\.csv"):
+        learning_report.main(["--run", f"x={tmp_path}", "--out", str(tmp_path / "r")])
+    (tmp_path / "metrics.csv").write_text("epoch,env_steps,success_rate,seconds\n1,100,0.0,1.0\n")
+    with pytest.raises(SystemExit, match=r"no checkpoint\.pt"):
         learning_report.main(["--run", f"x={tmp_path}", "--out", str(tmp_path / "r")])
     with pytest.raises(SystemExit, match="LABEL=DIR"):
         learning_report.main(["--run", str(tmp_path), "--out", str(tmp_path / "r")])
