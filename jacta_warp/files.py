@@ -3,8 +3,12 @@
 from __future__ import annotations
 
 import json
+import shutil
 from pathlib import Path
 from typing import Any
+
+import torch
+from tensordict import TensorDict, TensorDictBase
 
 
 def write_text(path: Path, text: str) -> None:
@@ -28,3 +32,41 @@ def save_figure(fig, path: Path, dpi: int = 120) -> None:
     fig.savefig(tmp, dpi=dpi)
     plt.close(fig)
     tmp.replace(path)
+
+
+_EMPTY_ENTRIES = "empty_entries.json"
+
+
+def save_tensordict(data: TensorDictBase, path: Path) -> None:
+    """Memory-map ``data`` under ``path`` (temporary folder, then rename).
+
+    Zero-size entries (``act`` [N, 0] of a model without actuator state) are listed in a small JSON
+    file instead: tensordict 0.13 silently drops them from a memmap, 0.15 keeps them.
+    """
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    shutil.rmtree(tmp, ignore_errors=True)
+    empty = [key for key, value in data.items(include_nested=True, leaves_only=True) if value.numel() == 0]
+    data.exclude(*empty).memmap(tmp)
+    listed = [
+        {"key": _key_parts(key), "shape": list(data.get(key).shape), "dtype": str(data.get(key).dtype)} for key in empty
+    ]
+    write_json(tmp / _EMPTY_ENTRIES, listed)
+    shutil.rmtree(path, ignore_errors=True)
+    tmp.rename(path)
+
+
+def load_tensordict(path: Path) -> TensorDict:
+    """Read a folder written by ``save_tensordict``, zero-size entries included."""
+    path = Path(path)
+    data = TensorDict.load_memmap(path)
+    listing = path / _EMPTY_ENTRIES
+    if listing.is_file():
+        for entry in json.loads(listing.read_text()):
+            dtype = getattr(torch, entry["dtype"].removeprefix("torch."))
+            data.set(tuple(entry["key"]), torch.zeros(entry["shape"], dtype=dtype))
+    return data
+
+
+def _key_parts(key: str | tuple[str, ...]) -> list[str]:
+    return [key] if isinstance(key, str) else list(key)

@@ -19,6 +19,7 @@ from tensordict import TensorDict
 
 from jacta_warp import distributed, load_task
 from jacta_warp.cli import plan
+from jacta_warp.files import load_tensordict
 from jacta_warp.planner.config import load_planner_config
 from jacta_warp.planner.demos import concat_demos, extract_demos, load_demos
 from jacta_warp.planner.search import Search
@@ -82,7 +83,7 @@ def test_two_process_plan_is_the_union_of_its_one_process_shards(tmp_path: Path)
             search.tick()
         tensors, _ = search.snapshot()
         for part in ("tree", "state", "sim"):  # nodes, search and random state, in-flight worlds
-            assert_same(TensorDict.load_memmap(two / "search" / f"rank_{rank}" / part), tensors[part])
+            assert_same(load_tensordict(two / "search" / f"rank_{rank}" / part), tensors[part])
         searches.append(search)
     assert summary["nodes"] == [n for s in searches for n in s.tree.count.tolist()]
     assert summary["progress"] == [p for s in searches for p in s.progress().tolist()]

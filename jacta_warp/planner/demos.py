@@ -20,13 +20,13 @@ Layout, [n_demos, T] with ``mask`` marking the real steps of shorter demos:
 
 from __future__ import annotations
 
-import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
 import torch
 from tensordict import TensorDict, pad
 
+from jacta_warp.files import load_tensordict, save_tensordict
 from jacta_warp.planner.rewards import weighted_distance
 from jacta_warp.planner.tree import Tree
 from jacta_warp.sim import BatchedSim
@@ -140,13 +140,8 @@ def concat_demos(parts: list[TensorDict]) -> TensorDict:
 
 def save_demos(demos: TensorDict, path: Path) -> None:
     """Memory-mapped demos under ``path`` (temporary folder, then rename)."""
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    shutil.rmtree(tmp, ignore_errors=True)
-    demos.memmap(tmp)
-    shutil.rmtree(path, ignore_errors=True)
-    tmp.rename(path)
+    save_tensordict(demos, path)
 
 
 def load_demos(path: Path) -> TensorDict:
-    return TensorDict.load_memmap(Path(path))
+    return load_tensordict(Path(path))

@@ -24,6 +24,7 @@ from pathlib import Path
 import torch
 from tensordict import TensorDict
 
+from jacta_warp.files import load_tensordict, save_tensordict
 from jacta_warp.jacobian import expand_for_jacobian, jacobian_from_rollout, worlds_per_node
 from jacta_warp.planner import actions as A
 from jacta_warp.planner.config import PlannerConfig, config_dict
@@ -431,7 +432,7 @@ class Search:
         shutil.rmtree(tmp, ignore_errors=True)
         tmp.mkdir(parents=True)
         for part in ("tree", "state", "sim"):
-            tensors[part].memmap(tmp / part)
+            save_tensordict(tensors[part], tmp / part)
         (tmp / "search.json").write_text(json.dumps(meta))
         shutil.rmtree(path, ignore_errors=True)
         tmp.rename(path)
@@ -457,11 +458,11 @@ class Search:
         search = Search.__new__(Search)
         search._setup(task, config)
         search.tree = Tree.load(path / "tree", search.device)
-        state = TensorDict.load_memmap(path / "state")
+        state = load_tensordict(path / "state")
         for name in (*_TREE_STATE, *_SLOT_STATE):
             setattr(search, name, state[name].to(search.device).clone())
         search.generator.set_state(state["generator"].cpu().clone())
-        search.sim.restore(TensorDict.load_memmap(path / "sim").to(search.device))
+        search.sim.restore(load_tensordict(path / "sim").to(search.device))
         search.ticks, search.seconds = meta["ticks"], meta["seconds"]
         search.history = [tuple(h) for h in meta["history"]]
         search.goal_log = meta["goal_log"]

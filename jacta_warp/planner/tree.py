@@ -6,12 +6,12 @@ needs a host sync to compact indices. Node 0 of every tree is its root.
 
 from __future__ import annotations
 
-import shutil
 from pathlib import Path
 
 import torch
 from tensordict import TensorDict
 
+from jacta_warp.files import load_tensordict, save_tensordict
 from jacta_warp.task import Task
 
 
@@ -108,14 +108,9 @@ class Tree:
 
     def save(self, path: Path) -> None:
         """Memory-mapped copy under ``path`` (written to a temporary folder, then renamed)."""
-        path = Path(path)
-        tmp = path.with_name(path.name + ".tmp")
-        shutil.rmtree(tmp, ignore_errors=True)
-        TensorDict({"nodes": self.data, "count": self.count}, batch_size=[]).memmap(tmp)
-        shutil.rmtree(path, ignore_errors=True)
-        tmp.rename(path)
+        save_tensordict(TensorDict({"nodes": self.data, "count": self.count}, batch_size=[]), path)
 
     @staticmethod
     def load(path: Path, device: torch.device) -> Tree:
-        saved = TensorDict.load_memmap(Path(path)).to(device)
+        saved = load_tensordict(Path(path)).to(device)
         return Tree(saved["nodes"].clone(), saved["count"].clone())
