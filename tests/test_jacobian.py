@@ -35,6 +35,9 @@ def nodes(name: str, n: int):
         state["qpos"][:, :2] = torch.tensor([0.3, 0.0])
         state["setpoint"][:] = torch.tensor([0.3, 0.0])
         action = torch.stack((0.2 + 0.05 * torch.rand(n), 0.02 * (torch.rand(n) - 0.5)), dim=1)
+    elif name == "planar_hand":  # the outer finger links curl up beside the box resting on the palm
+        action = task.action_magnitude * (0.2 + 0.3 * torch.rand(n, task.nu))
+        action[:, [0, 2]] = 0.0
     else:  # free finger motion above a resting box
         action = -task.action_magnitude * (0.2 + 0.3 * torch.rand(n, task.nu))
     return task, state, action, torch.ones(n, dtype=torch.int32)

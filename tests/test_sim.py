@@ -32,7 +32,10 @@ def scenario(name: str, n: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tenso
         state["qpos"][:, :2] = torch.tensor([0.28, 0.0])  # behind the box, pushing along +x
         state["setpoint"][:] = torch.tensor([0.28, 0.0])
         action = mag * torch.stack((0.5 + 0.5 * torch.rand(n), 0.2 * (torch.rand(n) - 0.5)), dim=1)
-    else:  # hands: fingers open away from the resting box
+    elif name == "planar_hand":  # the box rests on the palm; the outer finger links curl up, free of it
+        action = mag * torch.rand(n, task.nu) * 0.7
+        action[:, [0, 2]] = 0.0
+    else:  # palm-down hands: fingers open away from the resting box
         action = -mag * torch.rand(n, task.nu) * 0.7
         if name == "floating_hand":
             action[:, :2] = mag[:2] * (torch.rand(n, 2) - 0.5)

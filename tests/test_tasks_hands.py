@@ -1,4 +1,4 @@
-"""The Allegro hand task and the planar-hand baseline variants: dimensions, stability, goals."""
+"""The Allegro hand, planar_hand and the planar-hand baseline variants: dimensions, stability, goals."""
 
 from __future__ import annotations
 
@@ -96,13 +96,13 @@ def test_rotate_goal_is_the_box_turned_on_the_floor(name: str, angle: float) -> 
     box_x, box_z, box_theta = task.goal_qpos[task.object_qpos].tolist()
     assert box_theta == pytest.approx(angle, abs=1e-4)
     assert (box_x, box_z) == pytest.approx((0.0, BOX_HALF))
-    assert torch.equal(task.start_qpos, cached_task("planar_hand").start_qpos)
+    assert task.start_qpos.tolist() == pytest.approx([0.0] * 4 + [0.0, BOX_HALF, 0.0]), "box flat on the floor"
 
 
-@pytest.mark.parametrize("name", VARIANTS)
-def test_variants_use_the_planar_hand(name: str) -> None:
-    """Hand and box (bodies, joints, geoms, actuators) compile exactly as in planar_hand."""
-    ref, m = cached_task("planar_hand").mj_model, cached_task(name).mj_model
+@pytest.mark.parametrize("name", VARIANTS[1:])
+def test_variants_share_one_hand(name: str) -> None:
+    """Hand and box (bodies, joints, geoms, actuators) compile exactly as in planar_hand_rotate_90."""
+    ref, m = cached_task(VARIANTS[0]).mj_model, cached_task(name).mj_model
     assert (m.nbody, m.njnt, m.nu) == (ref.nbody, ref.njnt, ref.nu)
     for field in ("body_pos", "body_quat", "body_mass", "jnt_axis", "jnt_range", "dof_damping", "dof_armature"):
         assert np.array_equal(getattr(m, field), getattr(ref, field)), field
@@ -150,3 +150,27 @@ def test_throw_shelf_is_beyond_a_pinch() -> None:
     tip_radius = m.geom("left_distal_geom").size[0]
     (sx, _, _), (hx, _, _) = _shelf(m)
     assert left_max_x + tip_radius + BOX_HALF < sx - hx
+
+
+def test_planar_hand_follows_the_reference_task() -> None:
+    """The box stands on the upward hand; the goal lifts it 0.1 m, shifts it 0.1 m and turns it over."""
+    task = cached_task("planar_hand")
+    start, goal = task.start_qpos[task.object_qpos], task.goal_qpos[task.object_qpos]
+    assert start.tolist() == pytest.approx([0.0, 0.2, 0.0])
+    assert (goal - start).tolist() == pytest.approx([0.1, 0.1, math.pi], abs=1e-6)
+    assert task.distance_weights[task.object_dofs].tolist() == pytest.approx([1.0, 1.0, math.pi / 2], abs=1e-4)
+    assert task.spec.horizon == 80 and task.spec.planner.action_distribution == [1.0, 1.0, 2.0, 2.0]
+
+
+def test_planar_hand_carries_the_box_at_rest_and_lifts_it() -> None:
+    """Holding the start pose keeps the box on the hand; curling both fingers up lifts it."""
+    task, sim = cached_task("planar_hand"), cached_sim("planar_hand", 2)
+    curl = torch.tensor([[0.0, 0.0, 0.0, 0.0], [0.5, 0.0, 0.5, 0.0]])
+    state = sim.default_state()
+    for _ in range(3):
+        out = sim.rollout(state, curl, 1)
+        state = out.select("qpos", "qvel", "act", "setpoint")
+    assert out["valid"].all()
+    box_z = out["qpos"][:, task.object_qpos[1]]
+    assert abs(float(box_z[0]) - 0.2) < 2e-3, "at rest on the hand"
+    assert float(box_z[1]) > 0.22, "lifted by the curling fingers"

@@ -1,18 +1,21 @@
 # planar_hand: Jacta paper, Appendix C, Table tab:task_parameters (row "Planar hand").
 # qpos order: left_proximal, left_distal, right_proximal, right_distal, box_x, box_z, box_theta.
-# Finger angles: positive = flex towards the box. Box: world x, world z of centre (m), angle (rad).
+# Finger angles: positive = curl up towards the box. Box: world x, world z of centre (m), angle (rad).
+# Start and goal follow the Jacta reference planner config (bdaiinstitute/jacta-manipulation,
+# dexterity/examples/planner/config/planar_hand.yml): the box stands on the hand at z = 0.2 m and is
+# to be lifted to z = 0.3 m, moved to x = 0.1 m and turned over (pi); finger pose irrelevant.
 model: scene.xml
 robot_joints: [left_proximal, left_distal, right_proximal, right_distal]
 object_joints: [box_x, box_z, box_theta]
 start:
-  qpos: [0.0, 0.0, 0.0, 0.0, 0.0, 0.04, 0.0]
+  qpos: [0.0, 0.0, 0.0, 0.0, 0.0, 0.2, 0.0]
   qvel: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
 goal:
-  qpos: [0.0, 0.0, 0.0, 0.0, 0.0, 0.14, 0.6]   # lift 0.1 m, rotate 0.6 rad; finger pose irrelevant
+  qpos: [0.0, 0.0, 0.0, 0.0, 0.1, 0.3, 3.14159265]
   qvel: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
 state_bounds:
-  qpos_lower: [-1.0, -0.3, -1.0, -0.3, -0.08, 0.04, -1.0]
-  qpos_upper: [1.2, 2.2, 1.2, 2.2, 0.08, 0.18, 1.0]
+  qpos_lower: [0.0, 0.0, 0.0, 0.0, -0.15, 0.2, -3.2]
+  qpos_upper: [1.57, 2.4, 1.57, 2.4, 0.15, 0.4, 3.2]
   qvel_lower: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
   qvel_upper: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
 distance_weights:
@@ -22,14 +25,16 @@ distance_weights:
   object_velocity: [0.1, 0.1, 0.1]
 proximity:
   sensors:
-    - {robot_site: left_tip, object_site: box_left}
-    - {robot_site: right_tip, object_site: box_right}
+    - {robot_site: left_proximal_mid, object_site: box_center}
+    - {robot_site: left_distal_mid, object_site: box_center}
+    - {robot_site: right_proximal_mid, object_site: box_center}
+    - {robot_site: right_distal_mid, object_site: box_center}
   weight: 0.01
 reachability_weight: 0.01
 action:
   time_step: 0.4
   control_substeps: 1
-  magnitude: [0.4, 0.4, 0.4, 0.4]
+  magnitude: [0.5, 0.5, 0.5, 0.5]
 horizon: 80
 planner:
   action_distribution: [1.0, 1.0, 2.0, 2.0]

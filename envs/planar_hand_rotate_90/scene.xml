@@ -1,13 +1,13 @@
 <!--
   planar_hand_rotate_90: planar-hand baseline task of the Jacta paper (Appendix C.2.2, "Baseline
   comparison"): reorient the box by 90 degrees (pi/2). The 90 degree turn can be done by tipping the box over an edge.
-  The scene is planar_hand's: the hand of ../planar_hand/hand.xml (fixed palm at z = 0.3 m, two
+  The scene: the palm-down planar hand of ../shared/palm_down_hand.xml (fixed palm at z = 0.3 m, two
   two-link fingers in the x-z plane), the floor and the 8 cm box (slide x, slide z, hinge y). The goal
   (task.yaml) is the box back on the floor at x = 0, turned by pi/2 about y.
   Box joint values: world x, world z of the box centre (m), angle (rad).
 -->
 <mujoco model="planar_hand_rotate_90">
-  <include file="../planar_hand/hand.xml"/>
+  <include file="../shared/palm_down_hand.xml"/>
 
   <worldbody>
     <light pos="0 -1 1.5" dir="0 1 -1"/>

@@ -1,7 +1,7 @@
 <!--
   planar_hand_throw: planar-hand baseline task of the Jacta paper (Appendix C.2.2, "Baseline
-  comparison"): throw the box onto a shelf. The scene is planar_hand's (the hand of
-  ../planar_hand/hand.xml: fixed palm at z = 0.3 m, two two-link fingers in the x-z plane; the floor;
+  comparison"): throw the box onto a shelf. The scene: the palm-down planar hand (
+  ../shared/palm_down_hand.xml: fixed palm at z = 0.3 m, two two-link fingers in the x-z plane; the floor;
   the 8 cm box with slide x, slide z, hinge y) plus a static shelf: a box 0.10 m high whose top spans
   x = 0.25 .. 0.55 m. The left fingertip reaches x = 0.16 m at most, so a box pinched between the
   fingertips has its centre at x < 0.21 m, short of the shelf edge, and there is no support in the gap:
@@ -10,7 +10,7 @@
   Box joint values: world x, world z of the box centre (m), angle (rad).
 -->
 <mujoco model="planar_hand_throw">
-  <include file="../planar_hand/hand.xml"/>
+  <include file="../shared/palm_down_hand.xml"/>
 
   <worldbody>
     <light pos="0 -1 1.5" dir="0 1 -1"/>
