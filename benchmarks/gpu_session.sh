@@ -4,6 +4,8 @@
 # slow step cannot cost the results of the others; everything lands under $OUT.
 #   PHASE=check   pytest -m gpu (GPU against float64 MuJoCo), sim + jacobian sections, default tasks
 #   PHASE=robot   jacta-plan, 5 trees x 512 chains, on the four robot tasks and the planar-hand throw
+#   PHASE=train   jacta-train to success on box_push and planar_hand (demos carried along, TRAIN_TASKS),
+#                 then the env section (frames/s against raw steps/s)
 #   PHASE=scale   jacta-train box_push to success, planner + solution + env sections (box_push,
 #                 planar_hand), sim/jacobian/planner sections (robot tasks)
 set -uo pipefail
@@ -19,7 +21,7 @@ plan() {  # plan <task> <max_seconds> [extra overrides]
     render=false out="$out/planner_cuda/$task" "$@" 2>&1 | tail -n 5
 }
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv | tee "$out/gpu.txt"
-case "${PHASE:?set PHASE=check, robot or scale}" in
+case "${PHASE:?set PHASE=check, robot, train or scale}" in
   check)
     timeout 280 python3 -m pytest -q -m gpu -p no:cacheprovider tests 2>&1 | tee "$out/gpu_tests.log" | tail -n 15
     timeout 250 bench --sections sim,jacobian --nworlds 1,1024,8192,32768 --jacobian-nodes 16,1024,16384 \
@@ -30,6 +32,15 @@ case "${PHASE:?set PHASE=check, robot or scale}" in
       plan "$task" "${ROBOT_SECONDS:-40}"
     done
     plan planar_hand_throw "${THROW_SECONDS:-60}"
+    ;;
+  train)
+    for task in ${TRAIN_TASKS:-box_push planar_hand}; do
+      demos=runs/learning/$task/plan/demos
+      [ -d "$demos" ] && timeout "${TRAIN_SECONDS:-150}" python3 -m jacta_rl.cli task="$task" demos="$demos" \
+        device=cuda quiet=true out="$out/train_cuda/$task" 2>&1 | tail -n 2
+    done
+    timeout 150 bench --sections env --tasks box_push,planar_hand --nworlds 1024,8192 --env-steps 50 --repeats 3 \
+      --warmup 1 --tag cuda_env 2>&1 | tail -n 12
     ;;
   scale)
     # jacta-train to evaluation success 1.0 on the GPU (Table 3 settings; demos carried along)

@@ -2,15 +2,16 @@
 # Learning comparison on the CPU: planner demos (25 %, fixed ratio) versus pure DDPG and HER,
 # several seeds, PARALLEL runs at a time. Resumable: a run folder that has summary.json is skipped.
 #   TASK=box_push SEEDS="0 1 2 3 4" CONFIGS="demos ddpg her80" EPOCHS=12 bash benchmarks/learning_cpu.sh
+# (N_TREES=16 and PLAN_SECONDS=900 size the demo planning run when runs/learning/<task>/plan is missing)
 # Writes runs/learning/<task>/<config>_s<seed>/ (jacta-train run folders), then the curves with
 # tools/learning_report.py to benchmarks/results/learning/<task>.{json,png}.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export TASK=${TASK:-box_push} EPOCHS=${EPOCHS:-12}
 export ROOT=runs/learning/$TASK
-declare -A NODES=([box_push]=2000 [box_push_2d]=4000 [planar_hand]=6000 [spot_box_grasp]=4000 [allegro_hand]=4000)
-if [ ! -f "$ROOT/plan/summary.json" ]; then  # demonstrations: one jacta-plan run, 16 trees
-  .venv/bin/jacta-plan task="$TASK" device=cpu n_trees=16 batch_per_tree=8 max_nodes="${NODES[$TASK]}" \
+declare -A NODES=([box_push]=2000 [box_push_2d]=4000 [planar_hand]=12000 [spot_box_grasp]=4000 [allegro_hand]=4000)
+if [ ! -f "$ROOT/plan/summary.json" ]; then  # demonstrations: one jacta-plan run, N_TREES trees
+  .venv/bin/jacta-plan task="$TASK" device=cpu n_trees="${N_TREES:-16}" batch_per_tree=8 max_nodes="${NODES[$TASK]}" \
     capacity="${NODES[$TASK]}" max_seconds="${PLAN_SECONDS:-900}" seed=0 quiet=true render=false out="$ROOT/plan"
 fi
 run_one() {  # run_one <config> <seed>: one jacta-train run
