@@ -13,9 +13,9 @@ from conftest import cached_sim, cached_task
 from jacta_warp.state import qpos_difference
 
 VARIANTS = ["planar_hand_rotate_90", "planar_hand_rotate_180", "planar_hand_throw"]
-HAND_TASKS = ["allegro_hand", *VARIANTS]
-# (observation dim = 2 (nq + nv), action dim): Table tab:timings (the variants are planar hands).
-DIMENSIONS = {"allegro_hand": (98, 18), **dict.fromkeys(VARIANTS, (28, 4))}
+HAND_TASKS = ["allegro_hand", "planar_hand", *VARIANTS]
+# (observation dim = 2 (nq + nv), action dim): Table tab:timings (the variants are planar hands too).
+DIMENSIONS = {"allegro_hand": (98, 18), **dict.fromkeys(["planar_hand", *VARIANTS], (28, 4))}
 BOX_HALF = 0.04
 """Half side of the planar hands' box, m."""
 
