@@ -91,7 +91,8 @@ def test_action_step_jacobian_matches_float64_finite_difference(name: str, devic
 
 
 def test_centred_jacobian_agrees_with_forward_on_smooth_motion() -> None:
-    task, state, action, k = nodes("planar_hand", 1)
+    """Fingers opening in free space (palm-down hand): no joint limit or contact within ±eps."""
+    task, state, action, k = nodes("planar_hand_rotate_90", 1)
     forward = control_jacobian(BatchedSim(task, 1 + task.nu, "cpu"), state, action, k)
     centred = control_jacobian(BatchedSim(task, 1 + 2 * task.nu, "cpu"), state, action, k, centred=True)
     scale = forward["B"].abs().max()
