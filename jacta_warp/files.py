@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import shutil
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -34,6 +36,17 @@ def save_figure(fig, path: Path, dpi: int = 120) -> None:
     tmp.replace(path)
 
 
+@contextlib.contextmanager
+def replace_folder(path: Path) -> Iterator[Path]:
+    """Yield the (absent) temporary folder ``<path>.tmp`` to fill; afterwards it replaces ``path``."""
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    shutil.rmtree(tmp, ignore_errors=True)
+    yield tmp
+    shutil.rmtree(path, ignore_errors=True)
+    tmp.rename(path)
+
+
 _EMPTY_ENTRIES = "empty_entries.json"
 
 
@@ -43,17 +56,11 @@ def save_tensordict(data: TensorDictBase, path: Path) -> None:
     Zero-size entries (``act`` [N, 0] of a model without actuator state) are listed in a small JSON
     file instead: tensordict 0.13 silently drops them from a memmap, 0.15 keeps them.
     """
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    shutil.rmtree(tmp, ignore_errors=True)
-    empty = [key for key, value in data.items(include_nested=True, leaves_only=True) if value.numel() == 0]
-    data.exclude(*empty).memmap(tmp)
-    listed = [
-        {"key": _key_parts(key), "shape": list(data.get(key).shape), "dtype": str(data.get(key).dtype)} for key in empty
-    ]
-    write_json(tmp / _EMPTY_ENTRIES, listed)
-    shutil.rmtree(path, ignore_errors=True)
-    tmp.rename(path)
+    empty = {key: value for key, value in data.items(include_nested=True, leaves_only=True) if value.numel() == 0}
+    listed = [{"key": _key_parts(k), "shape": list(v.shape), "dtype": str(v.dtype)} for k, v in empty.items()]
+    with replace_folder(path) as tmp:
+        data.exclude(*empty).memmap(tmp)
+        write_json(tmp / _EMPTY_ENTRIES, listed)
 
 
 def load_tensordict(path: Path) -> TensorDict:

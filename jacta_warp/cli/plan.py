@@ -25,7 +25,6 @@ from __future__ import annotations
 import dataclasses
 import datetime as dt
 import shlex
-import shutil
 import sys
 import time
 from pathlib import Path
@@ -35,7 +34,7 @@ import torch
 from jacta_warp import distributed
 from jacta_warp.cli import run_cli
 from jacta_warp.config import ConfigError
-from jacta_warp.files import write_json
+from jacta_warp.files import replace_folder, write_json
 from jacta_warp.planner.config import PlannerConfig, config_dict, load_planner_config, parse_overrides
 from jacta_warp.planner.demos import DemoTarget, concat_demos, extract_demos, save_demos
 from jacta_warp.planner.plots import plot_progress
@@ -189,12 +188,9 @@ def write_run(
     if world == 1:
         Search.write(run_dir / "search", *shards[0]["search"])
     else:  # search/rank_<r>/, one search folder per shard, renamed into place together
-        tmp = run_dir / "search.tmp"
-        shutil.rmtree(tmp, ignore_errors=True)
-        for rank, shard in enumerate(shards):
-            Search.write(tmp / f"rank_{rank}", *shard["search"])
-        shutil.rmtree(run_dir / "search", ignore_errors=True)
-        tmp.rename(run_dir / "search")
+        with replace_folder(run_dir / "search") as tmp:
+            for rank, shard in enumerate(shards):
+                Search.write(tmp / f"rank_{rank}", *shard["search"])
 
     parts = [shard["demos"] for shard in shards if shard["demos"] is not None]
     demo_info: dict = {"count": 0}

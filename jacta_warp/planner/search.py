@@ -15,7 +15,6 @@ decays β by 0.99 (floored at β_min) and moves n_e 0.05 towards n_e,max.
 from __future__ import annotations
 
 import json
-import shutil
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -24,7 +23,7 @@ from pathlib import Path
 import torch
 from tensordict import TensorDict
 
-from jacta_warp.files import load_tensordict, save_tensordict
+from jacta_warp.files import load_tensordict, replace_folder, save_tensordict
 from jacta_warp.jacobian import expand_for_jacobian, jacobian_from_rollout, worlds_per_node
 from jacta_warp.planner import actions as A
 from jacta_warp.planner.config import PlannerConfig, config_dict
@@ -427,15 +426,11 @@ class Search:
     @staticmethod
     def write(path: Path, tensors: TensorDict, meta: dict) -> None:
         """A ``snapshot`` as a search folder (temporary folder, then rename) that ``load`` reads."""
-        path = Path(path)
-        tmp = path.with_name(path.name + ".tmp")
-        shutil.rmtree(tmp, ignore_errors=True)
-        tmp.mkdir(parents=True)
-        for part in ("tree", "state", "sim"):
-            save_tensordict(tensors[part], tmp / part)
-        (tmp / "search.json").write_text(json.dumps(meta))
-        shutil.rmtree(path, ignore_errors=True)
-        tmp.rename(path)
+        with replace_folder(path) as tmp:
+            tmp.mkdir(parents=True)
+            for part in ("tree", "state", "sim"):
+                save_tensordict(tensors[part], tmp / part)
+            (tmp / "search.json").write_text(json.dumps(meta))
 
     def save(self, path: Path) -> None:
         """Tree, search state, random state and in-flight worlds, so ``load`` continues exactly."""
