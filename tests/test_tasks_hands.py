@@ -10,14 +10,13 @@ import pytest
 import torch
 from conftest import cached_sim, cached_task
 
+from jacta_warp.planner.rewards import weighted_distance
 from jacta_warp.state import qpos_difference
 
 VARIANTS = ["planar_hand_rotate_90", "planar_hand_rotate_180", "planar_hand_throw"]
 HAND_TASKS = ["allegro_hand", "planar_hand", *VARIANTS]
 # (observation dim = 2 (nq + nv), action dim): Table tab:timings (the variants are planar hands too).
 DIMENSIONS = {"allegro_hand": (98, 18), **dict.fromkeys(["planar_hand", *VARIANTS], (28, 4))}
-BOX_HALF = 0.04
-"""Half side of the planar hands' box, m."""
 
 
 @pytest.mark.parametrize("name", HAND_TASKS)
@@ -93,38 +92,47 @@ def test_random_rollout_stays_valid(name: str) -> None:
 )
 def test_rotate_goal_is_the_box_turned_on_the_floor(name: str, angle: float) -> None:
     task = cached_task(name)
+    half = float(task.mj_model.geom("box_geom").size[2])
     box_x, box_z, box_theta = task.goal_qpos[task.object_qpos].tolist()
     assert box_theta == pytest.approx(angle, abs=1e-4)
-    assert (box_x, box_z) == pytest.approx((0.0, BOX_HALF))
-    assert task.start_qpos.tolist() == pytest.approx([0.0] * 4 + [0.0, BOX_HALF, 0.0]), "box flat on the floor"
+    assert (box_x, box_z) == pytest.approx((0.0, half))
+    assert task.start_qpos.tolist() == pytest.approx([0.0] * 4 + [0.0, half, 0.0]), "box flat on the floor"
 
 
-@pytest.mark.parametrize("name", VARIANTS[1:])
-def test_variants_share_one_hand(name: str) -> None:
-    """Hand and box (bodies, joints, geoms, actuators) compile exactly as in planar_hand_rotate_90."""
-    ref, m = cached_task(VARIANTS[0]).mj_model, cached_task(name).mj_model
+@pytest.mark.parametrize(
+    ("name", "reference"), [("planar_hand_rotate_180", "planar_hand_rotate_90"), ("planar_hand_throw", "planar_hand")]
+)
+def test_variants_share_one_hand(name: str, reference: str) -> None:
+    """Hand and box (bodies, joints, geoms but the floor, actuators) compile exactly as in the reference task."""
+    ref, m = cached_task(reference).mj_model, cached_task(name).mj_model
     assert (m.nbody, m.njnt, m.nu) == (ref.nbody, ref.njnt, ref.nu)
+    assert m.opt.timestep == ref.opt.timestep
     for field in ("body_pos", "body_quat", "body_mass", "jnt_axis", "jnt_range", "dof_damping", "dof_armature"):
         assert np.array_equal(getattr(m, field), getattr(ref, field)), field
     for field in ("actuator_gainprm", "actuator_biasprm", "actuator_ctrlrange"):
         assert np.array_equal(getattr(m, field), getattr(ref, field)), field
     for g in range(ref.ngeom):
+        if ref.geom(g).name == "floor":  # scene, not hand: the throw's floor lies deeper
+            continue
         geom = m.geom(ref.geom(g).name)
         assert np.array_equal(geom.size, ref.geom_size[g]) and np.array_equal(geom.friction, ref.geom_friction[g])
 
 
-def _shelf(m: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
+def _shelf_and_box(m: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Shelf centre, shelf half sizes and box half sizes, m."""
     shelf = m.geom("shelf")
-    return shelf.pos.copy(), shelf.size.copy()
+    return shelf.pos.copy(), shelf.size.copy(), m.geom("box_geom").size.copy()
 
 
 def test_throw_goal_rests_on_the_shelf() -> None:
+    """The goal box lies on its side wholly on the shelf and stays there; its angle is not weighted."""
     task = cached_task("planar_hand_throw")
     m = task.mj_model
-    (sx, _, sz), (hx, _, hz) = _shelf(m)
+    (sx, _, sz), (hx, _, hz), (bx, _, bz) = _shelf_and_box(m)
     box_x, box_z, box_theta = task.goal_qpos[task.object_qpos].tolist()
-    assert box_z == pytest.approx(sz + hz + BOX_HALF), "box bottom on the shelf top"
-    assert abs(box_x - sx) <= hx - BOX_HALF and box_theta == 0.0, "flat and wholly on the shelf"
+    assert box_theta == pytest.approx(math.pi / 2) and box_z == pytest.approx(sz + hz + bx), "lying on the shelf top"
+    assert abs(box_x - sx) <= hx - bz, "wholly on the shelf"
+    assert task.distance_weights[task.object_dofs].tolist() == [1.0, 1.0, 0.0], "a place, any landing angle"
     # one second from the goal state: the box stays put and nothing penetrates
     d = mujoco.MjData(m)
     d.qpos[:] = task.goal_qpos.double().numpy()
@@ -136,20 +144,45 @@ def test_throw_goal_rests_on_the_shelf() -> None:
     assert np.abs(d.qpos[task.object_qpos.numpy()] - task.goal_qpos[task.object_qpos].numpy()).max() < 2e-3
 
 
-def test_throw_shelf_is_beyond_a_pinch() -> None:
-    """A box pinched between the fingertips cannot have its centre over the shelf: it must fly there."""
+@pytest.mark.parametrize(
+    ("box", "on_shelf"),
+    [
+        ((1.0, 0.15, math.pi / 2), True),  # lying, left end on the shelf edge
+        ((1.3, 0.15, -math.pi / 2), True),  # lying, right end on the far edge
+        ((1.0, 0.2, 2 * math.pi), True),  # standing, turned over twice
+        ((0.9, 0.15, math.pi / 2), False),  # lying, 5 cm over the gap
+        ((0.56, 0.15, math.pi / 2), False),  # lying on the fingertips
+        ((1.15, -0.9, math.pi / 2), False),  # dropped to the floor below the shelf
+    ],
+)
+def test_throw_success_is_resting_on_the_shelf(box: tuple[float, float, float], on_shelf: bool) -> None:
+    """Eq. 1 with the task's ε holds for a box at rest wholly on the shelf and for nothing short of it."""
+    task = cached_task("planar_hand_throw")
+    qpos = task.start_qpos.clone()
+    qpos[task.object_qpos] = torch.tensor(box, dtype=qpos.dtype)
+    qvel = torch.zeros(task.nv)
+    goal = (task.goal_qpos, task.goal_qvel)
+    ratio = weighted_distance(task, qpos, qvel, *goal) / weighted_distance(task, task.start_qpos, qvel, *goal)
+    assert bool(ratio <= task.spec.success_threshold) == on_shelf, float(ratio)
+
+
+def test_throw_goal_is_beyond_the_fingers() -> None:
+    """No finger pose reaches the goal box or the shelf, and the floor lies 1 m down: the box must be thrown."""
     task = cached_task("planar_hand_throw")
     m = task.mj_model
     d = mujoco.MjData(m)
-    left_max_x = -np.inf
-    for proximal in np.linspace(*m.jnt_range[0], 23):
-        for distal in np.linspace(*m.jnt_range[1], 26):
-            d.qpos[:2] = proximal, distal
+    tip = m.geom("right_distal_geom")
+    reach = -np.inf
+    for proximal in np.linspace(*m.jnt_range[m.joint("right_proximal").id], 23):
+        for distal in np.linspace(*m.jnt_range[m.joint("right_distal").id], 26):
+            d.qpos[2:4] = proximal, distal
             mujoco.mj_kinematics(m, d)
-            left_max_x = max(left_max_x, d.site("left_tip").xpos[0])
-    tip_radius = m.geom("left_distal_geom").size[0]
-    (sx, _, _), (hx, _, _) = _shelf(m)
-    assert left_max_x + tip_radius + BOX_HALF < sx - hx
+            reach = max(reach, d.geom_xpos[tip.id, 0] + np.abs(d.geom_xmat[tip.id, 2]) * tip.size[1] + tip.size[0])
+    (sx, _, _), (hx, _, _), (_, _, bz) = _shelf_and_box(m)
+    goal_x = float(task.goal_qpos[task.object_qpos[0]])
+    assert reach < sx - hx - 0.1, "a gap of more than 0.1 m between fingertip and shelf"
+    assert reach < goal_x - bz - 0.1, "the lying goal box is out of reach"
+    assert m.geom("floor").pos[2] <= -1.0
 
 
 def test_planar_hand_follows_the_reference_task() -> None:

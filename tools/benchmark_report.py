@@ -97,8 +97,9 @@ def planner_table(folder: Path, lines: list[str]) -> None:
     lines += [
         f"## Planner search progress ({folder})",
         "",
-        "| task | device | trees | nodes per tree | search s | median progress | trees >= 0.95 | s to 0.95, per tree |",
-        "| --- | --- | ---: | ---: | ---: | ---: | ---: | --- |",
+        "| task | device | trees | nodes per tree | search s | median progress | solution at | trees with one | "
+        "s to solution, per tree |",
+        "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | --- |",
     ]
     for path in sorted(folder.glob("*/summary.json")):
         run = json.loads(path.read_text())
@@ -106,8 +107,8 @@ def planner_table(folder: Path, lines: list[str]) -> None:
         seconds = ", ".join("-" if r is None else f"{r['seconds']:.0f}" for r in run["time_to_solution"])
         lines.append(
             f"| {run['task']} | {run['device']} | {len(run['progress'])} | {max(run['nodes'])} | "
-            f"{run['search_seconds']:.0f} | {run['median_progress']:.3f} | {len(reached)} of {len(run['progress'])} | "
-            f"{seconds} |"
+            f"{run['search_seconds']:.0f} | {run['median_progress']:.3f} | {run['solution_progress']:.3g} | "
+            f"{len(reached)} of {len(run['progress'])} | {seconds} |"
         )
     lines.append("")
 

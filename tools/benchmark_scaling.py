@@ -10,7 +10,7 @@ Sections (``--sections``, comma separated):
             CPU, and that approximation's error against the exact float64 Jacobian.
   planner   node expansions/s of the batched search versus n_trees x batch_per_tree, the efficiency
             (physics steps/s inside the planner / raw mjw.step at the same worlds), and the per-node rate
-            of the reference's sequential loop on plain MuJoCo; ``solution``: time to 0.95 progress.
+            of the reference's sequential loop on plain MuJoCo; ``solution``: time to a solution (progress 1 - ε).
   env       JactaEnv frames/s versus num_envs, with the ratio to raw mjw.step.
   multi-gpu node expansions/s of the search versus the number of processes (1 .. all GPUs, one per
             GPU as ``torchrun`` runs jacta-plan), each running ``--multi-gpu-slots`` chains (weak
@@ -333,7 +333,9 @@ def bench_reference_search(task: Task, expansions: int = 100, seed: int = 0) -> 
 
 
 def time_to_solution(task: Task, device: torch.device, n_trees: int, per_tree: int, max_seconds: float) -> dict:
-    """Search until every tree's progress reaches 0.95: setup (JIT, capture) and search time separately."""
+    """Search until every tree reaches a solution (progress 1 - ε of Eq. 1): setup (JIT, capture) and search
+    time separately."""
+    solved = 1.0 - task.spec.success_threshold
     start = time.perf_counter()
     config = PlannerConfig(
         n_trees=n_trees,
@@ -341,7 +343,7 @@ def time_to_solution(task: Task, device: torch.device, n_trees: int, per_tree: i
         capacity=200_000,
         max_nodes=200_000,
         max_seconds=max_seconds,
-        progress_threshold=0.95,
+        progress_threshold=solved,
         device=str(device),
     )
     search = Search(task, config)
@@ -350,7 +352,7 @@ def time_to_solution(task: Task, device: torch.device, n_trees: int, per_tree: i
     status = search.run(progress_bar=False)
     reached = []
     for t in range(n_trees):
-        first = next((h for h in search.history if h[3][t] >= 0.95), None)
+        first = next((h for h in search.history if h[3][t] >= solved), None)
         reached.append(None if first is None else {"seconds": first[1], "nodes": first[2][t]})
     seconds = [r["seconds"] for r in reached if r is not None]
     return {
@@ -358,6 +360,7 @@ def time_to_solution(task: Task, device: torch.device, n_trees: int, per_tree: i
         "n_trees": n_trees,
         "batch_per_tree": per_tree,
         "setup_seconds_including_jit": setup,
+        "solution_progress": solved,
         "per_tree": reached,
         "median_seconds_to_solution": float(np.median(seconds)) if len(seconds) == n_trees else None,
         "final_progress": status.progress.tolist(),

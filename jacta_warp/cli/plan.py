@@ -43,9 +43,6 @@ from jacta_warp.render import render_gif_subprocess
 from jacta_warp.sim import warp_quietly
 from jacta_warp.task import Task, load_task
 
-SOLUTION_PROGRESS = 0.95
-"""Progress at which a tree counts as having a solution (1 - the success threshold ε of Eq. 1)."""
-
 
 def demo_targets(search: Search) -> list[DemoTarget]:
     """Root -> best node per tree, plus (demo_mode per_goal) root -> closest node of every past goal."""
@@ -64,6 +61,11 @@ def demo_targets(search: Search) -> list[DemoTarget]:
                     )
                 )
     return targets
+
+
+def solution_progress(task: Task) -> float:
+    """Progress at which a tree counts as having a solution: 1 - the task's success threshold ε of Eq. 1."""
+    return 1.0 - task.spec.success_threshold
 
 
 def time_to_solution(history: list, threshold: float) -> list[dict | None]:
@@ -168,7 +170,7 @@ def plan(
         "ticks": search.ticks,
         "nodes": status.nodes.tolist(),
         "progress": status.progress.tolist(),
-        "time_to_solution": time_to_solution(search.history, SOLUTION_PROGRESS),
+        "time_to_solution": time_to_solution(search.history, solution_progress(task)),
         "history": search.history,
         "search": (tensors.cpu(), meta),
         "demos": demo_part,
@@ -231,7 +233,7 @@ def write_run(
         "progress": progress,
         "median_progress": float(torch.tensor(progress).median()),
         "time_to_solution": [t for s in shards for t in s["time_to_solution"]],
-        "solution_progress": SOLUTION_PROGRESS,
+        "solution_progress": solution_progress(task),
         "demos": demo_info,
     }
     if world > 1:
