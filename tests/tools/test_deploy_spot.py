@@ -21,6 +21,11 @@ import numpy as np
 import pytest
 import torch
 from bosdyn.api.spot import spot_constants_pb2
+from spot_deploy.deployment import SPOT_JOINTS, DeployError, Safety, prepare
+from spot_deploy.objects import UdpObjects
+from spot_deploy.schedule import Schedule
+from spot_deploy.spot_link import ARM_POINTS
+from spot_deploy.twin import Twin, TwinLink
 
 from jacta_rl.policy import load_policy
 from jacta_rl.train import TrainConfig, Trainer
@@ -84,19 +89,19 @@ def wait_for_messages(robot: fake_spot.FakeSpot, count: int, timeout: float = 20
 def test_joint_order_is_the_sdk_order():
     by_index = sorted(spot_constants_pb2.JointIndex.items(), key=lambda kv: kv[1])
     sdk = [n.removeprefix("JOINT_INDEX_").lower().replace("a0_", "arm0.").replace("_", ".") for n, _ in by_index]
-    assert list(deploy_spot.SPOT_JOINTS) == sdk == list(fake_spot.JOINTS)
+    assert list(SPOT_JOINTS) == sdk == list(fake_spot.JOINTS)
 
 
 def test_schedule_samples_the_simulators_first_order_hold(run_dir: Path):
     """At the simulator's control rate the stream is its FOH control sequence; at half the rate, every other one."""
-    safety = deploy_spot.Safety(max_joint_speed=1e3, limit_margin=0.0)
-    dep = deploy_spot.prepare(load_policy(run_dir), None, safety)
+    safety = Safety(max_joint_speed=1e3, limit_margin=0.0)
+    dep = prepare(load_policy(run_dir), None, safety)
     task = dep.task
     control_rate = 1.0 / (task.timestep * task.control_substeps)
     rng = np.random.default_rng(0)
     q_start = task.start_qpos.double().numpy()
     for rate, stride in ((control_rate, 1), (control_rate / 2, 2)):
-        schedule = deploy_spot.Schedule(dep, rate, safety, n_actions=2)
+        schedule = Schedule(dep, rate, safety, n_actions=2)
         schedule.begin(schedule.start)
         tick = schedule.policy_start
         setpoint = schedule.start.copy()
@@ -115,9 +120,9 @@ def test_schedule_samples_the_simulators_first_order_hold(run_dir: Path):
 
 
 def test_limits_clamp_and_rate_limit_every_step(run_dir: Path):
-    safety = deploy_spot.Safety(max_joint_speed=0.5)
-    dep = deploy_spot.prepare(load_policy(run_dir), None, safety)
-    schedule = deploy_spot.Schedule(dep, 100.0, safety, n_actions=3)
+    safety = Safety(max_joint_speed=0.5)
+    dep = prepare(load_policy(run_dir), None, safety)
+    schedule = Schedule(dep, 100.0, safety, n_actions=3)
     schedule.begin(schedule.start)
     previous = schedule.start
     for tick in range(schedule.total):
@@ -146,23 +151,23 @@ def test_dry_run_drives_the_twin_and_reports_the_stream(run_dir: Path, tmp_path:
 
 
 def test_watchdog_stops_on_non_finite_policy_output(run_dir: Path):
-    safety = deploy_spot.Safety(gain_ramp_s=0.05)
+    safety = Safety(gain_ramp_s=0.05)
     policy = load_policy(run_dir)
     with torch.no_grad():
         policy.actor.mlp[-1].bias.fill_(float("nan"))
-    dep = deploy_spot.prepare(policy, None, safety)
-    schedule = deploy_spot.Schedule(dep, 100.0, safety, n_actions=2)
-    twin = deploy_spot.Twin(dep, 100.0)
-    link = deploy_spot.TwinLink(twin, dep, safety, 0)
+    dep = prepare(policy, None, safety)
+    schedule = Schedule(dep, 100.0, safety, n_actions=2)
+    twin = Twin(dep, 100.0)
+    link = TwinLink(twin, dep, safety, 0)
     summary = deploy_spot.run(dep, schedule, [link], twin, safety, twin, twin_is_robot=True)
     assert summary["stop_reason"] == "non-finite policy output" and not summary["completed"]
     assert summary["ticks"] == schedule.policy_start + 1
 
 
 def test_udp_object_source_and_its_staleness(run_dir: Path):
-    safety = deploy_spot.Safety()
-    dep = deploy_spot.prepare(load_policy(run_dir), None, safety)
-    source = deploy_spot.UdpObjects(dep, "udp://127.0.0.1:0")
+    safety = Safety()
+    dep = prepare(load_policy(run_dir), None, safety)
+    source = UdpObjects(dep, "udp://127.0.0.1:0")
     try:
         assert source.objects().received == -np.inf  # nothing yet: the loop reports "no object pose yet"
         sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -179,11 +184,11 @@ def test_udp_object_source_and_its_staleness(run_dir: Path):
         sender.close()
     finally:
         source.close()
-    twin = deploy_spot.Twin(dep, 100.0)
-    empty = deploy_spot.UdpObjects(dep, "udp://127.0.0.1:0")
+    twin = Twin(dep, 100.0)
+    empty = UdpObjects(dep, "udp://127.0.0.1:0")
     try:
-        schedule = deploy_spot.Schedule(dep, 100.0, deploy_spot.Safety(gain_ramp_s=0.05), n_actions=1)
-        link = deploy_spot.TwinLink(twin, dep, safety, 0)
+        schedule = Schedule(dep, 100.0, Safety(gain_ramp_s=0.05), n_actions=1)
+        link = TwinLink(twin, dep, safety, 0)
         summary = deploy_spot.run(dep, schedule, [link], empty, safety, twin, twin_is_robot=True)
     finally:
         empty.close()
@@ -200,11 +205,11 @@ def test_bad_checkpoints_are_refused_clearly(run_dir: Path, tmp_path: Path):
     state = torch.load(run_dir / "checkpoint.pt", weights_only=False)
     state["task"]["robot_joints"] = state["task"]["robot_joints"][::-1]
     torch.save(state, tmp_path / "checkpoint.pt")
-    with pytest.raises(deploy_spot.DeployError, match="robot_joints"):
+    with pytest.raises(DeployError, match="robot_joints"):
         deploy_spot.main(["--checkpoint", str(tmp_path)])
     other = Trainer("box_push", TrainConfig(epochs=0, device="cpu", rollouts=1, eval_episodes=1), tmp_path / "bp")
     other.save(tmp_path / "bp" / "checkpoint.pt")
-    with pytest.raises(deploy_spot.DeployError, match="'pusher_x' is not a Spot joint"):
+    with pytest.raises(DeployError, match="'pusher_x' is not a Spot joint"):
         deploy_spot.main(["--checkpoint", str(tmp_path / "bp")])
 
 
@@ -227,11 +232,11 @@ def test_robot_mismatches_are_refused_before_the_lease(run_dir: Path, tmp_path: 
     robot = fake_spot.FakeSpot(tmp_path / "certs").start()
     robot.estop()
     try:
-        with pytest.raises(deploy_spot.DeployError, match="E-stopped"):
+        with pytest.raises(DeployError, match="E-stopped"):
             execute(run_dir, robot, tmp_path / "out")
     finally:
         robot.shutdown()
-    with pytest.raises(deploy_spot.DeployError, match="--hostname"):
+    with pytest.raises(DeployError, match="--hostname"):
         deploy_spot.main(["--checkpoint", str(run_dir), "--execute"])
 
 
@@ -254,7 +259,7 @@ def test_stream_rate_gains_limits_and_end_time(run_dir: Path, fake: fake_spot.Fa
     period = np.median(np.diff(arrivals))
     assert 0.009 < period < 0.011  # 100 Hz
     assert (arrivals[-1] - arrivals[0]) == pytest.approx((len(messages) - 1) / 100.0, rel=0.1)
-    dep = deploy_spot.prepare(load_policy(run_dir), None, deploy_spot.Safety())
+    dep = prepare(load_policy(run_dir), None, Safety())
     arm = slice(12, 19)
     first = messages[0].request.joint_command
     assert len(first.gains.k_q_p) == 19 and len(first.gains.k_qd_p) == 19
@@ -264,7 +269,7 @@ def test_stream_rate_gains_limits_and_end_time(run_dir: Path, fake: fake_spot.Fa
     positions = np.array([m.request.joint_command.position for m in messages])
     assert (positions[:, arm] >= dep.lower - 1e-6).all() and (positions[:, arm] <= dep.upper + 1e-6).all()
     low, high = dep.task.ctrl_lower.numpy(), dep.task.ctrl_upper.numpy()
-    schedule = deploy_spot.Schedule(dep, 100.0, deploy_spot.Safety(gain_ramp_s=0.2), n_actions=2)
+    schedule = Schedule(dep, 100.0, Safety(gain_ramp_s=0.2), n_actions=2)
     schedule.begin(positions[0, arm].astype(np.float64))
     policy = positions[schedule.policy_start :, arm]  # the two actions and the final hold
     assert (policy >= low - 1e-6).all() and (policy <= high + 1e-6).all()
@@ -327,7 +332,7 @@ def test_arm_trajectory_mode_without_joint_control(run_dir: Path, fake: fake_spo
     assert len(moves) == 5  # ramp, move, two actions, hold
     for move in moves:
         trajectory = move.synchronized_command.arm_command.arm_joint_move_command.trajectory
-        assert 1 <= len(trajectory.points) <= deploy_spot.ARM_POINTS
+        assert 1 <= len(trajectory.points) <= ARM_POINTS
         assert trajectory.maximum_velocity.value == 3.0
         assert move.synchronized_command.gripper_command.HasField("claw_gripper_command")
     assert fake.events()[-1] == "lease returned"
@@ -374,7 +379,7 @@ def test_two_robots_one_policy_and_an_estop_of_one_stops_both(tmp_path: Path, mo
 def test_a_stalled_loop_lets_the_robot_stop_and_is_not_resumed(
     run_dir: Path, fake: fake_spot.FakeSpot, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ):
-    start_action = deploy_spot.Schedule.start_action
+    start_action = Schedule.start_action
     calls = []
 
     def stalling(self, q, action):
@@ -383,7 +388,7 @@ def test_a_stalled_loop_lets_the_robot_stop_and_is_not_resumed(
             time.sleep(0.3)  # the loop stalls at the second action
         start_action(self, q, action)
 
-    monkeypatch.setattr(deploy_spot.Schedule, "start_action", stalling)
+    monkeypatch.setattr(Schedule, "start_action", stalling)
     summary = execute(run_dir, fake, tmp_path)
     assert summary["stop_reason"].startswith("control loop stalled")
     before = [m for m in fake.state.messages if m.received < calls[1]]
