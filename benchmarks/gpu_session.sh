@@ -31,7 +31,7 @@ case "${PHASE:?set PHASE=check, robot, train or scale}" in
     for task in ${ROBOT_TASKS:-spot_ball_turn spot_box_grasp allegro_hand spot_stool_lift}; do
       plan "$task" "${ROBOT_SECONDS:-40}"
     done
-    plan planar_hand_throw "${THROW_SECONDS:-60}"
+    plan planar_hand_throw "${THROW_SECONDS:-60}" goal_bias=0.5 beta_max=0.4  # as planner_cpu_acceptance.sh
     ;;
   train)
     for task in ${TRAIN_TASKS:-box_push planar_hand}; do

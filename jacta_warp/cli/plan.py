@@ -212,7 +212,10 @@ def write_run(
     first = shards[0]
     label = first["device"] if world == 1 else f"{world} x {torch.device(first['device']).type}"
     plot_progress(
-        merge_histories([s["history"] for s in shards]), run_dir / "progress.png", title=f"{task.name} ({label})"
+        merge_histories([s["history"] for s in shards]),
+        run_dir / "progress.png",
+        title=f"{task.name} ({label})",
+        solution=solution_progress(task),
     )
     progress = [p for s in shards for p in s["progress"]]
     nodes = [n for s in shards for n in s["nodes"]]
