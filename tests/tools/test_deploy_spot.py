@@ -319,7 +319,9 @@ def test_ctrl_c_stops_and_returns_the_lease(run_dir: Path, fake: fake_spot.FakeS
         _thread.interrupt_main()
 
     threading.Thread(target=interrupt, daemon=True).start()
-    summary = execute(run_dir, fake, tmp_path, "--actions", "20")
+    # a 1 s horizon: a scheduling hiccup of the 2-core CI machine must not stop the run before the Ctrl-C
+    # under test (the stall watchdog has its own test below)
+    summary = execute(run_dir, fake, tmp_path, "--actions", "20", "--command-horizon-s", "1.0")
     assert summary["stop_reason"] == "interrupted (Ctrl-C)"
     assert fake.events()[-2:] == ["safe power off", "lease returned"]
 
