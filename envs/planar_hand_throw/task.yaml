@@ -4,8 +4,8 @@
 # none of its own) except two: the goal is a place ("throw the box into a desired location"), so the angle
 # the box lands at is free (weight 0); and one action may swing a finger through its whole range
 # (magnitude = joint range, rad), since a throw needs a fast swing that a 0.5 rad step cannot give (with
-# 0.5, 5 trees x 8000 nodes only slid the box along the finger, to x <= 0.42 m). The varying step size
-# still scales actions down for fine moves.
+# 0.5, on a draft of this scene with the shelf 0.1 m further out, 5 trees x 8000 nodes only slid the box
+# along the finger, to x <= 0.42 m). The varying step size still scales actions down for fine moves.
 # Success (Eq. 1) is the box at rest on the shelf: the goal is the middle of the shelf, a box lying anywhere
 # wholly on it (or standing within 0.15 m of the middle) is within 0.16 m of the goal, 0.14 of the start
 # distance (1.15 m); a box overhanging the edge or left on the fingers is not (tests/test_tasks_hands.py).
