@@ -38,11 +38,16 @@ def save_figure(fig, path: Path, dpi: int = 120) -> None:
 
 @contextlib.contextmanager
 def replace_folder(path: Path) -> Iterator[Path]:
-    """Yield the (absent) temporary folder ``<path>.tmp`` to fill; afterwards it replaces ``path``."""
+    """Yield the (absent) temporary folder ``<path>.tmp`` to fill; afterwards it replaces ``path``. If the
+    body raises, the temporary folder is removed and ``path`` is left as it was."""
     path = Path(path)
     tmp = path.with_name(path.name + ".tmp")
     shutil.rmtree(tmp, ignore_errors=True)
-    yield tmp
+    try:
+        yield tmp
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
     shutil.rmtree(path, ignore_errors=True)
     tmp.rename(path)
 

@@ -10,7 +10,7 @@ import pytest
 import torch
 from conftest import cached_sim, cached_task
 
-from jacta_warp.planner.rewards import weighted_distance
+from jacta_warp.planner.rewards import goal_distance_ratio
 from jacta_warp.state import qpos_difference
 
 VARIANTS = ["planar_hand_rotate_90", "planar_hand_rotate_180", "planar_hand_throw"]
@@ -160,9 +160,7 @@ def test_throw_success_is_resting_on_the_shelf(box: tuple[float, float, float], 
     task = cached_task("planar_hand_throw")
     qpos = task.start_qpos.clone()
     qpos[task.object_qpos] = torch.tensor(box, dtype=qpos.dtype)
-    qvel = torch.zeros(task.nv)
-    goal = (task.goal_qpos, task.goal_qvel)
-    ratio = weighted_distance(task, qpos, qvel, *goal) / weighted_distance(task, task.start_qpos, qvel, *goal)
+    ratio = goal_distance_ratio(task, qpos, torch.zeros(task.nv), task.start_qpos, task.start_qvel)
     assert bool(ratio <= task.spec.success_threshold) == on_shelf, float(ratio)
 
 

@@ -53,6 +53,7 @@ from tensordict import TensorDict
 from tqdm import tqdm
 
 from jacta_warp import distributed
+from jacta_warp.cli import plan as plan_cli
 from jacta_warp.files import save_figure, write_json
 from jacta_warp.jacobian import expand_for_jacobian, jacobian_from_rollout, worlds_per_node
 from jacta_warp.planner.config import PlannerConfig
@@ -335,7 +336,7 @@ def bench_reference_search(task: Task, expansions: int = 100, seed: int = 0) -> 
 def time_to_solution(task: Task, device: torch.device, n_trees: int, per_tree: int, max_seconds: float) -> dict:
     """Search until every tree reaches a solution (progress 1 - ε of Eq. 1): setup (JIT, capture) and search
     time separately."""
-    solved = 1.0 - task.spec.success_threshold
+    solved = plan_cli.solution_progress(task)
     start = time.perf_counter()
     config = PlannerConfig(
         n_trees=n_trees,
@@ -350,10 +351,7 @@ def time_to_solution(task: Task, device: torch.device, n_trees: int, per_tree: i
     synchronize(device)
     setup = time.perf_counter() - start
     status = search.run(progress_bar=False)
-    reached = []
-    for t in range(n_trees):
-        first = next((h for h in search.history if h[3][t] >= solved), None)
-        reached.append(None if first is None else {"seconds": first[1], "nodes": first[2][t]})
+    reached = plan_cli.time_to_solution(search.history, solved) or [None] * n_trees
     seconds = [r["seconds"] for r in reached if r is not None]
     return {
         "task": task.name,

@@ -69,7 +69,7 @@ from spot_deploy.twin import Link, ObjectState, Twin, TwinLink
 
 from jacta_rl.policy import load_policy
 from jacta_warp.files import write_json
-from jacta_warp.planner.rewards import weighted_distance
+from jacta_warp.planner.rewards import goal_distance_ratio
 
 
 def _p99(x: np.ndarray) -> float:
@@ -93,14 +93,8 @@ def observation(dep: Deployment, q: np.ndarray, qd: np.ndarray, objects: ObjectS
 
 def goal_ratio(dep: Deployment, obs: torch.Tensor, start: torch.Tensor) -> float:
     """d(s, s_g) / d(s_0, s_g) of Eq. 1 (success when <= the task's threshold)."""
-    task = dep.task
-    nq = task.nq
-    goal_q, goal_v = task.goal_qpos[None], task.goal_qvel[None]
-
-    def distance(s: torch.Tensor) -> float:
-        return float(weighted_distance(task, s[None, :nq], s[None, nq:], goal_q, goal_v)[0])
-
-    return distance(obs) / max(distance(start), 1e-9)
+    nq = dep.task.nq
+    return float(goal_distance_ratio(dep.task, obs[:nq], obs[nq:], start[:nq], start[nq:]))
 
 
 def run(

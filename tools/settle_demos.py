@@ -23,7 +23,7 @@ import torch
 
 from jacta_warp.files import write_json
 from jacta_warp.planner.demos import load_demos
-from jacta_warp.planner.rewards import weighted_distance
+from jacta_warp.planner.rewards import goal_distance_ratio
 from jacta_warp.task import Task, load_task
 
 
@@ -38,11 +38,9 @@ def object_contacts(m: mujoco.MjModel, d: mujoco.MjData, object_bodies: set[int]
 
 
 def goal_ratio(task: Task, qpos: np.ndarray, qvel: np.ndarray) -> float:
-    """d(s, s_g) / d(s_0, s_g) of Eq. 1 for one state."""
-    goal = (task.goal_qpos.double(), task.goal_qvel.double())
-    d = weighted_distance(task, torch.from_numpy(qpos), torch.from_numpy(qvel), *goal)
-    d0 = weighted_distance(task, task.start_qpos.double(), task.start_qvel.double(), *goal)
-    return float(d / d0)
+    """d(s, s_g) / d(s_0, s_g) of Eq. 1 for one state, s_0 the task's start."""
+    ratio = goal_distance_ratio(task, torch.from_numpy(qpos), torch.from_numpy(qvel), task.start_qpos, task.start_qvel)
+    return float(ratio)
 
 
 def settle(task: Task, qpos: np.ndarray, qvel: np.ndarray, setpoint: np.ndarray, seconds: float) -> dict:
