@@ -171,6 +171,7 @@ def plan(
         "nodes": status.nodes.tolist(),
         "progress": status.progress.tolist(),
         "time_to_solution": time_to_solution(search.history, solution_progress(task)),
+        "goal_action_fallbacks": search.goal_action_fallbacks.tolist(),
         "history": search.history,
         "search": (tensors.cpu(), meta),
         "demos": demo_part,
@@ -237,6 +238,8 @@ def write_run(
         "median_progress": float(torch.tensor(progress).median()),
         "time_to_solution": [t for s in shards for t in s["time_to_solution"]],
         "solution_progress": solution_progress(task),
+        # goal-directed actions whose one-step solve was singular or non-finite, taken as random, per tree
+        "goal_action_fallbacks": [n for s in shards for n in s["goal_action_fallbacks"]],
         "demos": demo_info,
     }
     if world > 1:

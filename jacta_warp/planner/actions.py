@@ -46,16 +46,34 @@ def proximity_direction(dsensor: torch.Tensor, sensor: torch.Tensor) -> tuple[to
 
 def goal_directed_action(
     jacobian: torch.Tensor, offset: torch.Tensor, reference_action: torch.Tensor, q: torch.Tensor, r: float
-) -> torch.Tensor:
+) -> tuple[torch.Tensor, torch.Tensor]:
     """a_0* + Δa_0 with Δa_0 = -(BᵀQB + R)⁻¹ (BᵀQ (f_0* ⊖ s_g) + R a_0*), the one-step optimum.
+
+    A rank-deficient Jacobian is expected input (a robot out of contact or at a joint limit; with
+    ``r = 0`` then BᵀQB is singular), and so is a non-finite one. Such a node gets no action instead of
+    an error: every system is solved on its own in one batched call without raising, and the nodes
+    whose system is non-finite, singular or whose solution is non-finite come back as zeros with
+    ``solved`` False, so that the caller can fall back (the planner takes a random direction). The
+    other nodes' actions are exactly those of a plain solve.
 
     Args:
         jacobian: B [..., 2nv, nu]; offset: f_0* ⊖ s_g [..., 2nv]; reference_action: a_0* [..., nu];
         q: diagonal of Q [2nv]; r: R = r·I.
+
+    Returns:
+        action [..., nu] (joint units) and solved [...] bool.
     """
     bt_q = jacobian.transpose(-1, -2) * q
     nu = jacobian.shape[-1]
-    lhs = bt_q @ jacobian + r * torch.eye(nu, device=jacobian.device, dtype=jacobian.dtype)
+    eye = torch.eye(nu, device=jacobian.device, dtype=jacobian.dtype)
+    lhs = bt_q @ jacobian + r * eye
     rhs = (bt_q @ offset.unsqueeze(-1)).squeeze(-1) + r * reference_action
-    delta = -torch.linalg.solve(lhs, rhs.unsqueeze(-1)).squeeze(-1)
-    return reference_action + delta
+    finite = torch.isfinite(lhs).all(dim=(-1, -2)) & torch.isfinite(rhs).all(dim=-1)
+    # a non-finite system is swapped for the identity, so the factorisation sees only finite input
+    lhs = torch.where(finite[..., None, None], lhs, eye)
+    rhs = torch.where(finite[..., None], rhs, 0.0)
+    solution, info = torch.linalg.solve_ex(lhs, rhs.unsqueeze(-1))
+    delta = -solution.squeeze(-1)
+    action = reference_action + delta
+    solved = finite & (info == 0) & torch.isfinite(action).all(dim=-1)
+    return torch.where(solved[..., None], action, 0.0), solved

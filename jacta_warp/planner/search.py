@@ -36,7 +36,7 @@ from jacta_warp.state import state_difference
 from jacta_warp.task import Task
 
 _TREE_STATE = ("beta", "n_e", "goal_qpos", "goal_qvel", "goals_used", "chains_on_goal", "best_reward")
-_TREE_STATE += ("best_node", "best_task_distance", "best_task_node")
+_TREE_STATE += ("best_node", "best_task_distance", "best_task_node", "goal_action_fallbacks")
 _SLOT_STATE = ("slot_node", "chain_left", "chain_pos", "chain_improved", "slot_action", "slot_direction", "slot_k")
 _SLOT_STATE += ("slot_type",)
 
@@ -76,6 +76,8 @@ class Search:
         self.best_node = torch.zeros(t, dtype=torch.int64, device=dev)
         self.best_task_distance = torch.full((t,), torch.inf, device=dev)
         self.best_task_node = torch.zeros(t, dtype=torch.int64, device=dev)
+        self.goal_action_fallbacks = torch.zeros(t, dtype=torch.int64, device=dev)
+        """[T] goal-directed actions whose one-step solve failed (singular or non-finite), taken as random."""
         self.slot_node = torch.zeros(t, s, dtype=torch.int64, device=dev)
         self.chain_left = torch.zeros(t, s, dtype=torch.int64, device=dev)
         self.chain_pos = torch.zeros(t, s, dtype=torch.int64, device=dev)
@@ -258,7 +260,8 @@ class Search:
         self.chain_pos = torch.where(fresh, 0, self.chain_pos)
         self.chain_improved = torch.where(fresh, False, self.chain_improved)
         node = self.tree.gather(self.slot_node)
-        action, direction, kind = self._actions(node)
+        action, direction, kind, fallback = self._actions(node)
+        self.goal_action_fallbacks += (idle & fallback).sum(dim=1)
         k = torch.randint(1, cfg.k_max + 1, (t, s), generator=self.generator, device=self.device)
         self.slot_action = torch.where(idle[..., None], action, self.slot_action)
         self.slot_direction = torch.where(idle[..., None], direction, self.slot_direction)
@@ -270,8 +273,9 @@ class Search:
         self.sim.start(states, actions, ks, mask)
         self.chains_on_goal += fresh.sum(dim=1)
 
-    def _actions(self, node: TensorDict) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """Action [T, S, nu], direction and type [T, S] for each slot's node, by p_a."""
+    def _actions(self, node: TensorDict) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Action [T, S, nu], direction [T, S, nu], type and goal-directed fallback [T, S] for each slot's node,
+        by p_a. A goal-directed draw whose solve fails (see ``goal_directed_action``) becomes a random action."""
         shape = tuple(node.batch_size)
         gen, alpha = self.generator, self._alpha_max
         kind = A.sample_types(self._p_a, shape, gen)
@@ -282,10 +286,12 @@ class Search:
         offset = state_difference(
             self.task.layout, node["qpos"], node["qvel"], self.goal_qpos[:, None], self.goal_qvel[:, None]
         )
-        goal_action = A.goal_directed_action(
+        goal_action, solved = A.goal_directed_action(
             node["jacobian"], offset, node["action"], self._q, self.config.goal_action_regularization
         )
         goal_dir, goal_ok = A.normalize(goal_action)
+        fallback = (kind == A.GOAL_DIRECTED) & ~solved
+        kind = torch.where(fallback, A.RANDOM, kind)
         direction = random_dir
         for code, cand, ok in (
             (A.CONTINUATION, cont_dir, cont_ok),
@@ -296,7 +302,7 @@ class Search:
             direction = torch.where(use[..., None], cand, direction)
         magnitude = torch.where((kind == A.GOAL_DIRECTED)[..., None], alpha.expand_as(magnitude), magnitude)
         action = torch.clamp(direction * magnitude, -alpha, alpha)
-        return action, direction, kind
+        return action, direction, kind, fallback
 
     def _switch_goals(self) -> None:
         """After n_i chains on a goal, sample the tree's next one (the task goal after n_g goals)."""
@@ -455,6 +461,9 @@ class Search:
         search.tree = Tree.load(path / "tree", search.device)
         state = load_tensordict(path / "state")
         for name in (*_TREE_STATE, *_SLOT_STATE):
+            if name == "goal_action_fallbacks" and name not in state.keys():  # saved before it was counted
+                search.goal_action_fallbacks = torch.zeros(config.n_trees, dtype=torch.int64, device=search.device)
+                continue
             setattr(search, name, state[name].to(search.device).clone())
         search.generator.set_state(state["generator"].cpu().clone())
         search.sim.restore(load_tensordict(path / "sim").to(search.device))

@@ -61,3 +61,14 @@ def test_plan_reports_bad_input(capsys) -> None:
     assert "unknown task 'nope'" in capsys.readouterr().err
     assert main(["task=box_push", "n_tres=3"]) == 2
     assert "n_tres: unknown key" in capsys.readouterr().err
+
+
+def test_singular_goal_directed_solves_do_not_end_a_search(tmp_path) -> None:
+    """R = 0 on box_push: out of contact the box does not respond (robot weight 0), BᵀQB is singular."""
+    out = tmp_path / "run"
+    args = ["task=box_push", "device=cpu", "n_trees=2", "batch_per_tree=4", "max_nodes=60", "capacity=60"]
+    code = main([*args, "goal_action_regularization=0", "render=false", "quiet=true", f"out={out}"])
+    assert code == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert len(summary["goal_action_fallbacks"]) == 2 and sum(summary["goal_action_fallbacks"]) > 0
+    assert max(summary["nodes"]) >= 60

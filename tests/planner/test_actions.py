@@ -30,13 +30,47 @@ def test_goal_directed_action_is_the_regularised_least_squares_optimum(n_state: 
     a0 = rng.normal(size=(batch, nu))
     q = rng.uniform(0.1, 2.0, size=n_state)
     q[::3] = 0.0  # some state dimensions do not count
-    got = goal_directed_action(*(torch.from_numpy(x) for x in (jac, offset, a0, q)), r)
+    got, solved = goal_directed_action(*(torch.from_numpy(x) for x in (jac, offset, a0, q)), r)
+    assert solved.all()
     sq, sr = np.sqrt(q)[:, None], math.sqrt(r)
     for b in range(batch):
         lhs = np.vstack((sq * jac[b], sr * np.eye(nu)))
         rhs = -np.concatenate((sq[:, 0] * offset[b], sr * a0[b]))
         delta = np.linalg.lstsq(lhs, rhs, rcond=None)[0]
         np.testing.assert_allclose(got[b].numpy(), a0[b] + delta, rtol=1e-9, atol=1e-10)
+
+
+def _plain_solve(jac, offset, a0, q, r):
+    """The goal-directed action as a plain (raising) solve: what every well-posed node must still get."""
+    bt_q = jac.transpose(-1, -2) * q
+    lhs = bt_q @ jac + r * torch.eye(jac.shape[-1], dtype=jac.dtype)
+    rhs = (bt_q @ offset.unsqueeze(-1)).squeeze(-1) + r * a0
+    return a0 - torch.linalg.solve(lhs, rhs.unsqueeze(-1)).squeeze(-1)
+
+
+@pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
+@pytest.mark.parametrize("r", [0.0, 1e-2])
+def test_goal_directed_action_flags_degenerate_nodes_and_leaves_the_others_bit_for_bit(dtype, r) -> None:
+    batch, n_state, nu = 12, 8, 3
+    g = torch.Generator().manual_seed(5)
+    jac = torch.randn(batch, n_state, nu, generator=g, dtype=dtype)
+    offset = torch.randn(batch, n_state, generator=g, dtype=dtype)
+    a0 = torch.randn(batch, nu, generator=g, dtype=dtype)
+    q = torch.rand(n_state, generator=g, dtype=dtype) + 0.1
+    jac[1] = 0.0  # out of contact: BᵀQB = 0, singular at r = 0
+    jac[4, :, 2] = jac[4, :, 0]  # rank-deficient: two actuators move the state alike
+    jac[4, :, 1] = 0.0
+    jac[7, 3, 1] = torch.nan
+    jac[9, 0, 0] = torch.inf
+    offset[10, 2] = torch.nan
+    a0[11, 0] = -torch.inf
+    degenerate = {7, 9, 10, 11} | ({1, 4} if r == 0.0 else set())
+    action, solved = goal_directed_action(jac, offset, a0, q, r)
+    assert solved.tolist() == [i not in degenerate for i in range(batch)]
+    assert torch.isfinite(action).all()
+    assert (action[~solved] == 0).all()
+    good = solved.nonzero().flatten()
+    assert torch.equal(action[good], _plain_solve(jac[good], offset[good], a0[good], q, r))
 
 
 def test_proximity_direction_by_hand() -> None:
