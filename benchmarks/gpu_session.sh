@@ -11,6 +11,7 @@
 #                 under runs/learning/<task>/plan/demos, else planned on the GPU first), then the env
 #                 section (frames/s against raw steps/s)
 #   PHASE=scale   planner (up to 16384 chains) + solution + env sections on box_push and planar_hand
+#                 (SCALE_SECONDS, default 540, bounds it)
 set -uo pipefail
 export PYTHONUNBUFFERED=1 PYTHONPATH=$PWD:/tmp/site
 : "${PHASE:?set PHASE=check, robot, train or scale}"
@@ -52,7 +53,7 @@ case "$PHASE" in
       --warmup 1 --tag cuda_env 2>&1 | tail -n 12
     ;;
   scale)
-    timeout 540 bench --sections planner,solution,env --tasks box_push,planar_hand \
+    timeout "${SCALE_SECONDS:-540}" bench --sections planner,solution,env --tasks box_push,planar_hand \
       --planner-slots 512,2048,8192,16384 --planner-ticks 10 --solution-seconds 20 --nworlds 1024,8192 \
       --env-steps 50 --repeats 3 --warmup 1 --tag cuda_planner 2>&1 | tail -n 25
     ;;
