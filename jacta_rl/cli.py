@@ -22,7 +22,7 @@ from pathlib import Path
 from jacta_rl.plots import plot_learning_curve
 from jacta_rl.train import TrainConfig, Trainer, write_summary
 from jacta_warp import distributed
-from jacta_warp.cli import run_cli
+from jacta_warp.cli import pop_flag, run_cli
 from jacta_warp.config import ConfigError, parse, read_yaml_mapping
 from jacta_warp.planner.config import CONFIGS_DIR, parse_overrides
 from jacta_warp.sim import warp_quietly
@@ -35,7 +35,7 @@ def run(argv: list[str]) -> Trainer:
         raise ConfigError("command line", "task", "missing: use jacta-train task=<name> [key=value ...]")
     out = overrides.pop("out", None)
     resume = overrides.pop("resume", None)
-    quiet = bool(overrides.pop("quiet", False))
+    quiet = pop_flag(overrides, "quiet", False)
     warp_quietly()
     path = CONFIGS_DIR / "train.yaml"
     defaults = read_yaml_mapping(path) if path.is_file() else {}

@@ -32,6 +32,7 @@ from jacta_rl.loss import make_ddpg_loss, sync_target_normalizer
 from jacta_rl.networks import Actor, make_actor_critic
 from jacta_rl.pretrain import BetterOfTwo, pretrain
 from jacta_warp import distributed
+from jacta_warp.config import Validated, bounded
 from jacta_warp.files import write_json
 from jacta_warp.sim import resolve_device
 from jacta_warp.task import Task, load_task
@@ -44,48 +45,50 @@ ABSORBING_KEY = "absorbing"
 
 
 @dataclass(frozen=True, kw_only=True)
-class TrainConfig:
-    """Defaults from the paper's Table 3."""
+class TrainConfig(Validated):
+    """Defaults from the paper's Table 3. Every number's range is declared with its field and checked when
+    the config is built."""
 
-    epochs: int | None = None
-    """n_epochs; None takes the task's (Table 4)."""
-    cycles: int = 50
-    rollouts: int = 2
+    epochs: int | None = bounded(None, ge=0)
+    """n_epochs; None takes the task's (Table 4); 0 trains nothing (an untrained checkpoint)."""
+    cycles: int = bounded(50, ge=1)
+    rollouts: int = bounded(2, ge=1)
     """Episodes added to the buffer per cycle (n_r = n_p + n_π)."""
-    updates: int = 40
+    updates: int = bounded(40, ge=1)
     """DDPG updates per cycle (n_episode)."""
-    batch_size: int = 256
-    buffer_size: int = 1_000_000
+    batch_size: int = bounded(256, ge=1)
+    buffer_size: int = bounded(1_000_000, ge=1)
     """Transitions kept in the replay buffer."""
-    actor_lr: float = 1e-3
-    critic_lr: float = 1e-3
-    tau: float = 0.05
+    actor_lr: float = bounded(1e-3, gt=0)
+    critic_lr: float = bounded(1e-3, gt=0)
+    tau: float = bounded(0.05, gt=0, le=1)
     """Polyak factor of the target networks, applied once per cycle after its updates (Alg. 3)."""
-    action_l2: float = 1.0
+    action_l2: float = bounded(1.0, ge=0)
     """Weight of the actor's squared-action penalty (the HER implementation the paper follows)."""
-    gamma: float = 0.98
+    gamma: float = bounded(0.98, ge=0, lt=1)
+    """Discount; 0 is the one-step (myopic) target, 1 would leave the clipped value range unbounded."""
     absorbing_success: bool = True
     """Bootstrap no value past a successful transition (target = r = 0 there), i.e. treat the goal as a
     state the policy can hold. The paper's Q* bootstraps through it; with a fixed-start task whose demos
     end at the goal that leaves the reward signal to generalisation (see docs/learning.md)."""
-    random_action_probability: float = 0.3
+    random_action_probability: float = bounded(0.3, ge=0, le=1)
     """η: chance of a uniformly random action during rollouts."""
-    noise_std: float = 0.2
+    noise_std: float = bounded(0.2, ge=0)
     """Gaussian noise on the policy's action, in [-1, 1] units."""
-    eval_episodes: int = 10
+    eval_episodes: int = bounded(10, ge=1)
     demos: str | None = None
     """Folder of planner demonstrations (a jacta-plan run's demos/)."""
     demo_strategy: Literal["fixed", "decreasing", "initial", "none"] = "fixed"
-    demo_ratio: float = 0.25
-    her_fraction: float = 0.0
+    demo_ratio: float = bounded(0.25, ge=0, le=1)
+    her_fraction: float = bounded(0.0, ge=0, le=1)
     """Fraction of transitions relabelled with future goals (0.5 or 0.8 for the HER baselines)."""
-    goal_bias: float = 1.0
+    goal_bias: float = bounded(1.0, ge=0, le=1)
     """Probability that an episode uses the task goal (else a sampled goal)."""
-    imitation_steps: int = 0
+    imitation_steps: int = bounded(0, ge=0)
     """> 0: the imitation baseline, pre-training π_IL and the critic on successful demos for this many
     updates, then acting with the better of π and π_IL under the critic (needs ``demos``)."""
     device: str = "auto"
-    seed: int = 0
+    seed: int = bounded(0, ge=0)
 
 
 def task_metadata(task: Task) -> dict:
@@ -243,7 +246,7 @@ class Trainer:
     def train(self, progress_bar: bool = True) -> list[dict]:
         from tqdm import tqdm
 
-        epochs = self.config.epochs or self.task.spec.learning.epochs
+        epochs = self.task.spec.learning.epochs if self.config.epochs is None else self.config.epochs
         success = self.history[-1]["success_rate"] if self.history else 0.0
         bar = tqdm(total=epochs, initial=self.epoch, unit="epoch", disable=not progress_bar)
         while self.epoch < epochs and success < 1.0:

@@ -1,21 +1,26 @@
 """Strict parsing of YAML mappings into dataclasses.
 
 Configs are data: a mapping is checked against a dataclass schema (unknown keys, missing keys,
-wrong types) and every error names the source file and the dotted key, e.g.
-``envs/box_push/task.yaml: start.qpos: expected a list of numbers, got 'abc'``.
+wrong types, non-finite numbers, values outside a field's declared range) and every error names the
+source file and the dotted key, e.g. ``envs/box_push/task.yaml: start.qpos: expected a list of numbers,
+got 'abc'``. Ranges are declared on the field (``gamma: float = bounded(0.98, gt=0, lt=1)``) and checked
+whenever the dataclass is built, so a config made in Python is held to the same ranges as a parsed one.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 import types
 import typing
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TypeVar
 
 import yaml
 
 T = TypeVar("T")
+_BOUNDS = "bounds"
 
 
 class ConfigError(ValueError):
@@ -26,6 +31,92 @@ class ConfigError(ValueError):
         self.key = key
         where = f"{source}: {key}: " if key else f"{source}: "
         super().__init__(where + message)
+
+
+class FieldError(ValueError):
+    """A field of a dataclass holds a value outside its range; ``parse`` adds the source and the key path."""
+
+    def __init__(self, key: str, message: str):
+        self.key = key
+        self.message = message
+        super().__init__(f"{key}: {message}")
+
+
+@dataclass(frozen=True)
+class Bounds:
+    """The interval a number (or every number of a list) must lie in; ``None`` leaves that side open-ended."""
+
+    low: float | None = None
+    high: float | None = None
+    low_inclusive: bool = True
+    high_inclusive: bool = True
+
+    def contains(self, value: float) -> bool:
+        if isinstance(value, float) and not math.isfinite(value):
+            return False
+        if self.low is not None and (value < self.low or (value == self.low and not self.low_inclusive)):
+            return False
+        return not (self.high is not None and (value > self.high or (value == self.high and not self.high_inclusive)))
+
+    def describe(self) -> str:
+        if self.low is not None and self.high is not None:
+            left, right = "[" if self.low_inclusive else "(", "]" if self.high_inclusive else ")"
+            return f"in {left}{self.low:g}, {self.high:g}{right}"
+        if self.low is not None:
+            return f"{'>=' if self.low_inclusive else '>'} {self.low:g}"
+        if self.high is not None:
+            return f"{'<=' if self.high_inclusive else '<'} {self.high:g}"
+        return "finite"
+
+
+def bounded(
+    default: Any = dataclasses.MISSING,
+    *,
+    gt: float | None = None,
+    ge: float | None = None,
+    lt: float | None = None,
+    le: float | None = None,
+    default_factory: Any = dataclasses.MISSING,
+) -> Any:
+    """A dataclass field whose value (each element, for a list) must be finite and within the given bounds
+    (``gt``/``ge`` below, ``lt``/``le`` above); ``None`` values are not checked. The dataclass must call
+    ``check_bounds`` in ``__post_init__`` (``Validated`` does)."""
+    bounds = Bounds(
+        low=gt if gt is not None else ge,
+        high=lt if lt is not None else le,
+        low_inclusive=gt is None,
+        high_inclusive=lt is None,
+    )
+    return dataclasses.field(default=default, default_factory=default_factory, metadata={_BOUNDS: bounds})
+
+
+def field_bounds(cls: Any, name: str) -> Bounds | None:
+    """The declared ``Bounds`` of field ``name`` of dataclass ``cls`` (None if it has none)."""
+    return next((f.metadata.get(_BOUNDS) for f in dataclasses.fields(cls) if f.name == name), None)
+
+
+def check_bounds(obj: Any) -> None:
+    """Raise ``FieldError`` for the first field of dataclass ``obj`` outside its declared ``Bounds``."""
+    for f in dataclasses.fields(obj):
+        bounds = f.metadata.get(_BOUNDS)
+        value = getattr(obj, f.name)
+        if bounds is None or value is None:
+            continue
+        values = value if isinstance(value, list | tuple) else [value]
+        for i, v in enumerate(values):
+            if isinstance(v, bool) or not isinstance(v, int | float):
+                continue  # a wrong type is the parser's error, not a range error
+            if not bounds.contains(v):
+                key = f"{f.name}[{i}]" if isinstance(value, list | tuple) else f.name
+                raise FieldError(key, f"must be {bounds.describe()}, got {v!r}")
+
+
+class Validated:
+    """Mixin for config dataclasses: the declared field bounds are checked when an instance is built.
+    A subclass with its own ``__post_init__`` (cross-field checks, raising ``FieldError``) calls this one first."""
+
+    def __post_init__(self) -> None:
+        check_bounds(self)
 
 
 def read_yaml_mapping(path: Path) -> dict[str, Any]:
@@ -46,8 +137,13 @@ def read_yaml_mapping(path: Path) -> dict[str, Any]:
 
 
 def parse(cls: type[T], data: Any, source: str, key: str = "") -> T:
-    """Build dataclass ``cls`` from a mapping, validating keys and value types recursively."""
+    """Build dataclass ``cls`` from a mapping, validating keys, value types and ranges recursively."""
     return _parse_value(cls, data, source, key)
+
+
+def parse_value(tp: Any, value: Any, source: str, key: str) -> Any:
+    """One value checked against type ``tp`` (``bool``, ``int``, ``str | None``, ...), as ``parse`` checks a field."""
+    return _parse_value(tp, value, source, key)
 
 
 def _join(key: str, sub: str | int) -> str:
@@ -72,6 +168,8 @@ def _parse_dataclass(cls: type, data: Any, source: str, key: str) -> Any:
             raise ConfigError(source, _join(key, name), "missing required key")
     try:
         return cls(**kwargs)
+    except FieldError as err:
+        raise ConfigError(source, _join(key, err.key), err.message) from err
     except (ValueError, TypeError) as err:
         raise ConfigError(source, key or "<root>", str(err)) from err
 
@@ -99,6 +197,8 @@ def _parse_value(tp: Any, value: Any, source: str, key: str) -> Any:
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise ConfigError(source, key, f"expected a number, got {value!r}")
+        if not math.isfinite(value):
+            raise ConfigError(source, key, f"expected a finite number, got {value!r}")
         return float(value)
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, int):

@@ -8,7 +8,6 @@ the file and key in the message.
 from __future__ import annotations
 
 import dataclasses
-import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -17,8 +16,10 @@ import mujoco
 import numpy as np
 import torch
 
-from jacta_warp.config import ConfigError, parse, read_yaml_mapping
-from jacta_warp.state import JointLayout
+from jacta_warp.config import ConfigError, Validated, bounded, parse, read_yaml_mapping
+from jacta_warp.state import JointLayout, state_difference
+from jacta_warp.task_checks import check_inside, check_model_finite, check_state
+from jacta_warp.task_digest import task_digest
 
 ENVS_DIR_VARIABLE = "JACTA_ENVS"
 _REPO_ENVS = Path(__file__).resolve().parent.parent / "envs"
@@ -42,13 +43,13 @@ class StateBoundsSpec:
 
 
 @dataclass(frozen=True, kw_only=True)
-class DistanceWeightsSpec:
-    """Diagonal of Q_d in tangent space, per group of dofs."""
+class DistanceWeightsSpec(Validated):
+    """Diagonal of Q_d in tangent space, per group of dofs; not all zero."""
 
-    robot_position: list[float]
-    robot_velocity: list[float]
-    object_position: list[float]
-    object_velocity: list[float]
+    robot_position: list[float] = bounded(ge=0)
+    robot_velocity: list[float] = bounded(ge=0)
+    object_position: list[float] = bounded(ge=0)
+    object_velocity: list[float] = bounded(ge=0)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -58,60 +59,61 @@ class ProximitySensorSpec:
 
 
 @dataclass(frozen=True, kw_only=True)
-class ProximitySpec:
+class ProximitySpec(Validated):
     sensors: list[ProximitySensorSpec]
-    weight: float
+    weight: float = bounded(ge=0)
     """Q_p = weight * I."""
 
 
 @dataclass(frozen=True, kw_only=True)
-class ActionSpec:
-    time_step: float = 0.4
+class ActionSpec(Validated):
+    time_step: float = bounded(0.4, gt=0)
     """Base action step Δt_a, s."""
-    control_substeps: int = 1
+    control_substeps: int = bounded(1, ge=1)
     """Physics steps per update of the first-order-hold position reference."""
-    magnitude: list[float]
+    magnitude: list[float] = bounded(gt=0)
     """Maximum relative command α_max per actuator, joint units (m or rad)."""
 
 
 @dataclass(frozen=True, kw_only=True)
-class PlannerSpec:
-    action_distribution: list[float] = field(default_factory=lambda: [1.0, 1.0, 1.0, 1.0])
+class PlannerSpec(Validated):
+    action_distribution: list[float] = bounded(default_factory=lambda: [1.0, 1.0, 1.0, 1.0], ge=0)
     """p_a over (random, continuation, proximity, goal-directed)."""
 
 
 @dataclass(frozen=True, kw_only=True)
-class LearningSpec:
-    epochs: int = 150
+class LearningSpec(Validated):
+    epochs: int = bounded(150, ge=1)
 
 
 @dataclass(frozen=True, kw_only=True)
-class SanitySpec:
-    max_abs_qpos: float = 100.0
-    max_abs_qvel: float = 1000.0
+class SanitySpec(Validated):
+    max_abs_qpos: float = bounded(100.0, gt=0)
+    max_abs_qvel: float = bounded(1000.0, gt=0)
 
 
 @dataclass(frozen=True, kw_only=True)
-class CapacitySpec:
+class CapacitySpec(Validated):
     """Per-world contact and constraint capacity of the batched simulator."""
 
-    nconmax: int
-    njmax: int
+    nconmax: int = bounded(ge=1)
+    njmax: int = bounded(ge=1)
 
 
 @dataclass(frozen=True, kw_only=True)
-class TaskSpec:
+class TaskSpec(Validated):
     robot_joints: list[str]
     object_joints: list[str]
     start: StateSpec
     goal: StateSpec
     state_bounds: StateBoundsSpec
+    """Box of goal sampling; the task goal lies inside it (the start may lie outside)."""
     distance_weights: DistanceWeightsSpec
     proximity: ProximitySpec
-    reachability_weight: float
+    reachability_weight: float = bounded(ge=0)
     action: ActionSpec
-    horizon: int
-    success_threshold: float = 0.05
+    horizon: int = bounded(ge=1)
+    success_threshold: float = bounded(0.05, gt=0, lt=1)
     """ε of Eq. 1: success when d(s, s_g) / d(s_0, s_g) <= ε."""
     model: str = "scene.xml"
     planner: PlannerSpec = field(default_factory=PlannerSpec)
@@ -158,6 +160,8 @@ class Task:
     qpos_upper: torch.Tensor
     qvel_lower: torch.Tensor
     qvel_upper: torch.Tensor
+    digest: str
+    """SHA-256 of task.yaml and the model's files (``jacta_warp.task_digest``): what data made with it records."""
 
     def to(self, device: str | torch.device) -> Task:
         """The same task with every tensor on ``device`` (hot loops then never copy them)."""
@@ -231,7 +235,8 @@ def load_task(name: str) -> Task:
         known = ", ".join(available_tasks()) or "none"
         raise ValueError(f"unknown task {name!r}: no {yaml_path} (available tasks: {known})")
     source = str(yaml_path)
-    spec = parse(TaskSpec, read_yaml_mapping(yaml_path), source)
+    mapping = read_yaml_mapping(yaml_path)
+    spec = parse(TaskSpec, mapping, source)
     model_path = folder / spec.model
     if not model_path.is_file():
         raise ConfigError(source, "model", f"MJCF file {model_path} does not exist")
@@ -239,10 +244,11 @@ def load_task(name: str) -> Task:
         mj_model = mujoco.MjModel.from_xml_path(str(model_path))
     except ValueError as err:
         raise ConfigError(str(model_path), "", f"malformed MJCF: {err}") from err
-    return _build_task(name, folder, spec, mj_model, source)
+    check_model_finite(mj_model, f"{model_path} (with its includes)")
+    return _build_task(name, folder, spec, mj_model, source, task_digest(mapping, model_path))
 
 
-def _build_task(name: str, folder: Path, spec: TaskSpec, m: mujoco.MjModel, source: str) -> Task:
+def _build_task(name: str, folder: Path, spec: TaskSpec, m: mujoco.MjModel, source: str, digest: str) -> Task:
     layout = JointLayout.from_model(m)
     joint_ids = {}
     for group in ("robot_joints", "object_joints"):
@@ -285,9 +291,10 @@ def _build_task(name: str, folder: Path, spec: TaskSpec, m: mujoco.MjModel, sour
     def vector(values: list[float], length: int, key: str) -> torch.Tensor:
         if len(values) != length:
             raise ConfigError(source, key, f"expected {length} values, got {len(values)}")
-        if not all(math.isfinite(v) for v in values):
-            raise ConfigError(source, key, "values must be finite")
-        return torch.tensor(values, dtype=torch.float32)
+        tensor = torch.tensor(values, dtype=torch.float32)
+        if not tensor.isfinite().all():
+            raise ConfigError(source, key, f"values must be finite in float32 (|x| < {torch.finfo().max:.3g})")
+        return tensor
 
     nu, nq, nv = len(actuators), m.nq, m.nv
     weights = torch.zeros(2 * nv)
@@ -297,8 +304,10 @@ def _build_task(name: str, folder: Path, spec: TaskSpec, m: mujoco.MjModel, sour
     weights[nv + torch.from_numpy(robot_dofs)] = vector(dw.robot_velocity, nr, "distance_weights.robot_velocity")
     weights[torch.from_numpy(object_dofs)] = vector(dw.object_position, no, "distance_weights.object_position")
     weights[nv + torch.from_numpy(object_dofs)] = vector(dw.object_velocity, no, "distance_weights.object_velocity")
-    if (weights < 0).any():
-        raise ConfigError(source, "distance_weights", "weights must be non-negative")
+    if not (weights > 0).any():
+        raise ConfigError(
+            source, "distance_weights", "all weights are zero: every state would be at distance 0 from the goal"
+        )
 
     sites = []
     for i, sensor in enumerate(spec.proximity.sensors):
@@ -312,8 +321,6 @@ def _build_task(name: str, folder: Path, spec: TaskSpec, m: mujoco.MjModel, sour
         sites.append(pair)
 
     act = spec.action
-    if act.time_step <= 0 or act.control_substeps < 1:
-        raise ConfigError(source, "action", "time_step must be > 0 and control_substeps >= 1")
     ratio = act.time_step / (m.opt.timestep * act.control_substeps)
     if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
         raise ConfigError(
@@ -323,14 +330,10 @@ def _build_task(name: str, folder: Path, spec: TaskSpec, m: mujoco.MjModel, sour
             f"{act.control_substeps}",
         )
     magnitude = vector(act.magnitude, nu, "action.magnitude")
-    if (magnitude <= 0).any():
-        raise ConfigError(source, "action.magnitude", "magnitudes must be positive")
-    if len(spec.planner.action_distribution) != 4 or min(spec.planner.action_distribution) < 0:
+    if len(spec.planner.action_distribution) != 4:
         raise ConfigError(source, "planner.action_distribution", "expected 4 non-negative weights")
     if sum(spec.planner.action_distribution) <= 0:
         raise ConfigError(source, "planner.action_distribution", "weights must not all be zero")
-    if spec.horizon < 1:
-        raise ConfigError(source, "horizon", "must be >= 1")
 
     bounds = spec.state_bounds
     qpos_lower = vector(bounds.qpos_lower, nq, "state_bounds.qpos_lower")
@@ -339,6 +342,20 @@ def _build_task(name: str, folder: Path, spec: TaskSpec, m: mujoco.MjModel, sour
     qvel_upper = vector(bounds.qvel_upper, nv, "state_bounds.qvel_upper")
     if (qpos_lower > qpos_upper).any() or (qvel_lower > qvel_upper).any():
         raise ConfigError(source, "state_bounds", "a lower bound exceeds its upper bound")
+
+    start_qpos, start_qvel = vector(spec.start.qpos, nq, "start.qpos"), vector(spec.start.qvel, nv, "start.qvel")
+    goal_qpos, goal_qvel = vector(spec.goal.qpos, nq, "goal.qpos"), vector(spec.goal.qvel, nv, "goal.qvel")
+    sanity = spec.sanity
+    for key, state in (("start", spec.start), ("goal", spec.goal)):
+        check_state(m, state.qpos, state.qvel, key, source, sanity.max_abs_qpos, sanity.max_abs_qvel)
+    check_inside(spec.goal.qpos, bounds.qpos_lower, bounds.qpos_upper, "goal.qpos", "state_bounds.qpos", source)
+    check_inside(spec.goal.qvel, bounds.qvel_lower, bounds.qvel_upper, "goal.qvel", "state_bounds.qvel", source)
+    ctrl = m.actuator_ctrlrange[actuators]
+    start_robot = [spec.start.qpos[int(layout.qpos_of(j)[0])] for j in robot_ids]
+    check_inside(start_robot, ctrl[:, 0].tolist(), ctrl[:, 1].tolist(), "start.qpos (robot joint)", "ctrlrange", source)
+    offset = state_difference(layout, start_qpos, start_qvel, goal_qpos, goal_qvel)
+    if not (weights * offset.square()).sum() > 0:
+        raise ConfigError(source, "goal", "the start already is the goal under distance_weights (distance 0)")
 
     ctrl_range = torch.tensor(m.actuator_ctrlrange[actuators], dtype=torch.float32).reshape(nu, 2)
     return Task(
@@ -357,12 +374,13 @@ def _build_task(name: str, folder: Path, spec: TaskSpec, m: mujoco.MjModel, sour
         action_magnitude=magnitude,
         distance_weights=weights,
         sensor_sites=torch.tensor(sites, dtype=torch.long).reshape(-1, 2),
-        start_qpos=vector(spec.start.qpos, nq, "start.qpos"),
-        start_qvel=vector(spec.start.qvel, nv, "start.qvel"),
-        goal_qpos=vector(spec.goal.qpos, nq, "goal.qpos"),
-        goal_qvel=vector(spec.goal.qvel, nv, "goal.qvel"),
+        start_qpos=start_qpos,
+        start_qvel=start_qvel,
+        goal_qpos=goal_qpos,
+        goal_qvel=goal_qvel,
         qpos_lower=qpos_lower,
         qpos_upper=qpos_upper,
         qvel_lower=qvel_lower,
         qvel_upper=qvel_upper,
+        digest=digest,
     )

@@ -4,9 +4,15 @@ from __future__ import annotations
 
 import sys
 from collections.abc import Callable
+from typing import Any
 
 from jacta_warp import distributed
-from jacta_warp.config import ConfigError
+from jacta_warp.config import ConfigError, parse_value
+
+
+def pop_flag(overrides: dict[str, Any], key: str, default: bool) -> bool:
+    """Remove command-line-only key ``key`` from ``overrides`` and return it; only true or false is accepted."""
+    return parse_value(bool, overrides.pop(key, default), "command line", key)
 
 
 def run_cli(program: str, run: Callable[[list[str]], object], argv: list[str] | None = None) -> int:

@@ -32,7 +32,7 @@ from pathlib import Path
 import torch
 
 from jacta_warp import distributed
-from jacta_warp.cli import run_cli
+from jacta_warp.cli import pop_flag, run_cli
 from jacta_warp.config import ConfigError
 from jacta_warp.files import replace_folder, write_json
 from jacta_warp.planner.config import PlannerConfig, config_dict, load_planner_config, parse_overrides
@@ -109,8 +109,8 @@ def run(argv: list[str]) -> dict | None:
         raise ConfigError("command line", "task", "missing: use jacta-plan task=<name> [key=value ...]")
     out = overrides.pop("out", None)
     resume = overrides.pop("resume", None)
-    render = bool(overrides.pop("render", True))
-    quiet = bool(overrides.pop("quiet", False))
+    render = pop_flag(overrides, "render", True)
+    quiet = pop_flag(overrides, "quiet", False)
     config = load_planner_config(overrides)
     warp_quietly()
     task = load_task(str(task_name))

@@ -9,67 +9,67 @@ from typing import Any, Literal
 
 import yaml
 
-from jacta_warp.config import ConfigError, parse, read_yaml_mapping
+from jacta_warp.config import ConfigError, FieldError, Validated, bounded, parse, read_yaml_mapping
 
 CONFIGS_DIR = Path(__file__).resolve().parents[2] / "configs"
 
 
 @dataclass(frozen=True, kw_only=True)
-class PlannerConfig:
-    """Search parameters; defaults follow the paper's Table 2 unless noted."""
+class PlannerConfig(Validated):
+    """Search parameters; defaults follow the paper's Table 2 unless noted. Every number's range is
+    declared with its field and checked when the config is built."""
 
-    n_trees: int = 4
+    n_trees: int = bounded(4, ge=1)
     """Independent trees searched in parallel (own seed stream; same task goal)."""
-    batch_per_tree: int = 32
+    batch_per_tree: int = bounded(32, ge=1)
     """Extension chains running at once in each tree (parallel node selections)."""
-    capacity: int = 20000
-    """Preallocated nodes per tree; the search stops when a tree is full."""
-    max_nodes: int = 20000
+    capacity: int = bounded(20000, ge=1)
+    """Preallocated nodes per tree (>= max_nodes); fixed for the life of a search, resumes included."""
+    max_nodes: int = bounded(20000, ge=1)
     """Node budget per tree."""
-    max_seconds: float = 600.0
+    max_seconds: float = bounded(600.0, gt=0)
     """Wall-time budget, s (compilation excluded)."""
-    progress_threshold: float = 0.99
+    progress_threshold: float = bounded(0.99, gt=0, le=1)
     """Stop once every tree's search progress reaches this."""
-    goal_bias: float = 1.0
+    goal_bias: float = bounded(1.0, ge=0, le=1)
     """b_g: chance that a goal switch picks the task goal. Table 2 uses 0 to collect many solutions."""
-    n_goals: int = 30
+    n_goals: int = bounded(30, ge=1)
     """n_g: goals sampled per search; after the last one the task goal is kept."""
-    iterations_per_goal: int = 30
+    iterations_per_goal: int = bounded(30, ge=1)
     """n_i: chains started in a tree before its goal is resampled."""
-    beta_min: float = 0.2
-    beta_max: float = 1.2
-    extension_horizon_max: float = 10.0
+    beta_min: float = bounded(0.2, gt=0)
+    beta_max: float = bounded(1.2, gt=0)
+    """β range of the selection softmax (beta_min <= beta_max)."""
+    extension_horizon_max: float = bounded(10.0, ge=1)
     """n_e,max."""
-    k_max: int = 3
+    k_max: int = bounded(3, ge=1)
     """Largest action step scale: k ~ U{1..k_max}."""
-    reachability_min: float = 1e-3
+    reachability_min: float = bounded(1e-3, gt=0)
     """m_min."""
-    reachability_regularization: float = 1e-3
-    """μ in (B_o B_oᵀ + μ I)⁻¹ (not given in the paper)."""
-    goal_action_regularization: float = 1e-2
+    reachability_regularization: float = bounded(1e-3, gt=0)
+    """μ in (B_o B_oᵀ + μ I)⁻¹ (not given in the paper; 0 would make the solve singular out of contact)."""
+    goal_action_regularization: float = bounded(1e-2, ge=0)
     """R = r I of the goal-directed action's one-step problem (not given in the paper)."""
-    jacobian_eps: float = 1e-3
+    jacobian_eps: float = bounded(1e-3, gt=0)
     """Finite-difference step, joint units."""
-    goal_candidates: int = 16
+    goal_candidates: int = bounded(16, ge=1)
     """Random goals drawn per switch; the first one without penetration is used."""
-    max_goal_penetration: float = 1e-3
+    max_goal_penetration: float = bounded(1e-3, ge=0)
     """A sampled goal penetrating deeper than this (m) is rejected."""
     demo_mode: Literal["best", "per_goal"] = "best"
     """Demos: root -> best node per tree, or root -> closest node for each goal reached."""
-    seed: int = 0
+    seed: int = bounded(0, ge=0)
     device: str = "auto"
 
     def __post_init__(self) -> None:
-        positive = ("n_trees", "batch_per_tree", "capacity", "max_nodes", "k_max", "n_goals", "iterations_per_goal")
-        for name in positive:
-            if getattr(self, name) < 1:
-                raise ValueError(f"{name} must be >= 1")
-        if not 0.0 <= self.goal_bias <= 1.0:
-            raise ValueError("goal_bias must lie in [0, 1]")
-        if not 0 < self.beta_min <= self.beta_max:
-            raise ValueError("need 0 < beta_min <= beta_max")
-        if self.extension_horizon_max < 1:
-            raise ValueError("extension_horizon_max must be >= 1")
+        super().__post_init__()
+        if self.beta_min > self.beta_max:
+            raise FieldError("beta_min", f"must be <= beta_max ({self.beta_max:g}), got {self.beta_min:g}")
+        if self.capacity < self.max_nodes:
+            raise FieldError(
+                "capacity",
+                f"{self.capacity} nodes per tree cannot hold max_nodes={self.max_nodes}: set capacity >= max_nodes",
+            )
 
 
 def parse_overrides(items: list[str]) -> dict[str, Any]:

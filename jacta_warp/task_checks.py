@@ -1,0 +1,113 @@
+"""Checks of a task's start and goal and of its compiled MJCF model that the YAML schema cannot make.
+
+``load_task`` runs them after the schema (types, finiteness, declared ranges) has passed; each raises a
+``ConfigError`` naming the file and key, or the MJCF element, and what to change.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+
+from jacta_warp.config import ConfigError
+
+_QUAT_TOLERANCE = 1e-3
+"""A start or goal quaternion may differ from unit norm by this much (rounded decimals in a YAML file)."""
+_LIMIT_TOLERANCE = 1e-9
+"""Slack on joint and command ranges (float64 rounding of the compiled model)."""
+
+_ELEMENTS = {
+    "body": mujoco.mjtObj.mjOBJ_BODY,
+    "jnt": mujoco.mjtObj.mjOBJ_JOINT,
+    "geom": mujoco.mjtObj.mjOBJ_GEOM,
+    "site": mujoco.mjtObj.mjOBJ_SITE,
+    "cam": mujoco.mjtObj.mjOBJ_CAMERA,
+    "light": mujoco.mjtObj.mjOBJ_LIGHT,
+    "mesh": mujoco.mjtObj.mjOBJ_MESH,
+    "hfield": mujoco.mjtObj.mjOBJ_HFIELD,
+    "tex": mujoco.mjtObj.mjOBJ_TEXTURE,
+    "mat": mujoco.mjtObj.mjOBJ_MATERIAL,
+    "pair": mujoco.mjtObj.mjOBJ_PAIR,
+    "eq": mujoco.mjtObj.mjOBJ_EQUALITY,
+    "tendon": mujoco.mjtObj.mjOBJ_TENDON,
+    "actuator": mujoco.mjtObj.mjOBJ_ACTUATOR,
+    "sensor": mujoco.mjtObj.mjOBJ_SENSOR,
+    "key": mujoco.mjtObj.mjOBJ_KEY,
+}
+"""Field-name prefix of ``MjModel`` arrays -> the MJCF element type their rows describe."""
+
+
+def check_model_finite(m: mujoco.MjModel, source: str) -> None:
+    """Every floating-point number of the compiled model (and of ``m.opt``) is finite; MuJoCo itself only
+    warns about a NaN in the XML and compiles an inf, which would make every world invalid or wrong."""
+    for name in sorted(dir(m.opt)):
+        value = getattr(m.opt, name, None)
+        if isinstance(value, float | np.ndarray) and not np.isfinite(value).all():
+            raise ConfigError(source, f"<option {name}>", f"is not finite ({value}): fix the MJCF")
+    for name in sorted(dir(m)):
+        if name.startswith("_"):
+            continue
+        try:
+            value = getattr(m, name)
+        except Exception:  # a property that is no array may raise on some builds
+            continue
+        if not isinstance(value, np.ndarray) or value.dtype.kind != "f" or np.isfinite(value).all():
+            continue
+        row = int(np.argwhere(~np.isfinite(value))[0][0]) if value.ndim else 0
+        raise ConfigError(source, _element(m, name, row), f"{name} is not finite ({value[row]}): fix the MJCF")
+
+
+def _element(m: mujoco.MjModel, field: str, row: int) -> str:
+    """'joint 'x'' for row ``row`` of model array ``field`` (the dof's joint for ``dof_*``), else the row."""
+    prefix = field.split("_", 1)[0]
+    if prefix == "dof":
+        prefix, row = "jnt", int(m.dof_jntid[row])
+    kind = _ELEMENTS.get(prefix)
+    if kind is None:
+        return f"{field}[{row}]"
+    name = mujoco.mj_id2name(m, kind, row) or f"#{row}"
+    return f"{kind.name.removeprefix('mjOBJ_').lower()} {name!r}"
+
+
+def check_state(
+    m: mujoco.MjModel,
+    qpos: list[float],
+    qvel: list[float],
+    key: str,
+    source: str,
+    max_abs_qpos: float,
+    max_abs_qvel: float,
+) -> None:
+    """The state ``key`` (``start`` or ``goal``) lies inside the ranges of limited slide and hinge joints,
+    inside the sanity bounds (a world beyond them is flagged invalid), and has unit quaternions."""
+    for j in range(m.njnt):
+        kind, adr = int(m.jnt_type[j]), int(m.jnt_qposadr[j])
+        name = m.joint(j).name
+        if kind in (int(mujoco.mjtJoint.mjJNT_SLIDE), int(mujoco.mjtJoint.mjJNT_HINGE)) and m.jnt_limited[j]:
+            low, high = (float(x) for x in m.jnt_range[j])
+            if not low - _LIMIT_TOLERANCE <= qpos[adr] <= high + _LIMIT_TOLERANCE:
+                message = f"{qpos[adr]:g} lies outside the range [{low:g}, {high:g}] of joint {name!r}"
+                raise ConfigError(source, f"{key}.qpos[{adr}]", message)
+        quat = {int(mujoco.mjtJoint.mjJNT_FREE): adr + 3, int(mujoco.mjtJoint.mjJNT_BALL): adr}.get(kind)
+        if quat is not None:
+            norm = math.sqrt(sum(q * q for q in qpos[quat : quat + 4]))
+            if abs(norm - 1.0) > _QUAT_TOLERANCE:
+                raise ConfigError(
+                    source,
+                    f"{key}.qpos[{quat}:{quat + 4}]",
+                    f"quaternion of joint {name!r} has norm {norm:g}, expected a unit quaternion (w, x, y, z)",
+                )
+    for vector, bound, part in ((qpos, max_abs_qpos, "qpos"), (qvel, max_abs_qvel, "qvel")):
+        for i, value in enumerate(vector):
+            if abs(value) > bound:
+                message = f"|{value:g}| exceeds sanity.max_abs_{part} = {bound:g}: every world would be invalid"
+                raise ConfigError(source, f"{key}.{part}[{i}]", message)
+
+
+def check_inside(values: list[float], lower: list[float], upper: list[float], key: str, box: str, source: str) -> None:
+    """Every ``values[i]`` lies in [lower[i], upper[i]] (the box named ``box``)."""
+    for i, (value, low, high) in enumerate(zip(values, lower, upper, strict=True)):
+        if not low <= value <= high:
+            raise ConfigError(source, f"{key}[{i}]", f"{value:g} lies outside {box} [{low:g}, {high:g}]")
