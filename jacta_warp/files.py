@@ -1,9 +1,12 @@
-"""Write-then-rename helpers, so an interrupted run never leaves a half-written file behind."""
+"""Write-then-rename helpers, so an interrupted run never leaves a half-written file behind, and readers
+that never write: a missing, truncated, corrupt or foreign file is a ``DataFileError`` naming it."""
 
 from __future__ import annotations
 
 import contextlib
+import inspect
 import json
+import math
 import shutil
 from collections.abc import Iterator
 from pathlib import Path
@@ -11,6 +14,30 @@ from typing import Any
 
 import torch
 from tensordict import TensorDict, TensorDictBase
+
+_READ_ONLY = {"mode": "r"} if "mode" in inspect.signature(TensorDict.load_memmap).parameters else {}
+"""tensordict >= 0.15 maps files copy-on-write on request; older versions map them shared (see load_tensordict)."""
+
+
+class DataFileError(ValueError):
+    """A file or folder on disk that is missing, unreadable, corrupt, or does not match what it should hold."""
+
+    def __init__(self, path: Path | str, message: str):
+        self.path = Path(path)
+        super().__init__(f"{path}: {message}")
+
+
+def read_json(path: Path) -> Any:
+    """The JSON document in ``path``; a missing, unreadable or malformed file is a ``DataFileError`` naming it."""
+    path = Path(path)
+    try:
+        return json.loads(path.read_bytes().decode("utf-8"))
+    except FileNotFoundError as err:
+        raise DataFileError(path, "missing") from err
+    except OSError as err:
+        raise DataFileError(path, f"cannot read ({err.strerror})") from err
+    except (UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise DataFileError(path, f"corrupt JSON ({err})") from err
 
 
 def write_text(path: Path, text: str) -> None:
@@ -69,15 +96,91 @@ def save_tensordict(data: TensorDictBase, path: Path) -> None:
 
 
 def load_tensordict(path: Path) -> TensorDict:
-    """Read a folder written by ``save_tensordict``, zero-size entries included."""
+    """Read a folder written by ``save_tensordict`` into memory, zero-size entries included, never writing to it.
+
+    Every file's size is checked against the folder's metadata (``meta.json``) before it is mapped: tensordict
+    would otherwise grow a truncated file to its recorded size, zero-filled, and read the zeros as data.
+    """
     path = Path(path)
-    data = TensorDict.load_memmap(path)
+    if not path.is_dir():
+        raise DataFileError(path, "missing (expected a folder written by save_tensordict)")
+    _check_memmap_files(path)
+    try:
+        mapped = TensorDict.load_memmap(path, **_READ_ONLY)
+    except (RuntimeError, ValueError, KeyError, TypeError, OSError) as err:
+        raise DataFileError(path, f"cannot read the memory-mapped TensorDict ({err})") from err
+    data = mapped.apply(lambda x: x.clone())  # in memory: nothing written later can reach the files
+    del mapped
     listing = path / _EMPTY_ENTRIES
     if listing.is_file():
-        for entry in json.loads(listing.read_text()):
-            dtype = getattr(torch, entry["dtype"].removeprefix("torch."))
-            data.set(tuple(entry["key"]), torch.zeros(entry["shape"], dtype=dtype))
+        for entry in _empty_entries(listing):
+            data.set(tuple(entry["key"]), torch.zeros(entry["shape"], dtype=entry["dtype"]))
     return data
+
+
+def _check_memmap_files(folder: Path) -> None:
+    """Each entry of ``folder/meta.json`` (tensordict's memmap metadata, nested folders included) has a file of
+    exactly its dtype x shape bytes."""
+    meta_path = folder / "meta.json"
+    meta = read_json(meta_path)
+    if not isinstance(meta, dict):
+        raise DataFileError(meta_path, "not tensordict memmap metadata (expected a JSON object)")
+    for key, entry in meta.items():
+        if not isinstance(entry, dict):
+            continue  # batch size, device, class: tensordict's own bookkeeping
+        if "type" in entry:
+            _check_memmap_files(folder / key)
+            continue
+        dtype, shape = _dtype(entry.get("dtype"), meta_path, key), entry.get("shape")
+        if (
+            entry.get("is_nested")
+            or not isinstance(shape, list)
+            or not all(isinstance(n, int) and n >= 0 for n in shape)
+        ):
+            raise DataFileError(meta_path, f"{key}: unsupported or malformed shape {shape!r}")
+        expected = math.prod(shape) * dtype.itemsize
+        file = folder / f"{key}.memmap"
+        if expected == 0 and not file.exists():
+            continue
+        if not file.is_file():
+            raise DataFileError(file, f"missing (listed in {meta_path})")
+        size = file.stat().st_size
+        if size != expected:
+            raise DataFileError(
+                file,
+                f"holds {size} bytes, but {meta_path} records {str(dtype).removeprefix('torch.')} {shape} = "
+                f"{expected} bytes: the file is truncated or from another save",
+            )
+
+
+def _dtype(name: Any, source: Path, key: str) -> torch.dtype:
+    dtype = getattr(torch, name.removeprefix("torch."), None) if isinstance(name, str) else None
+    if not isinstance(dtype, torch.dtype):
+        raise DataFileError(source, f"{key}: unknown dtype {name!r}")
+    return dtype
+
+
+def _empty_entries(listing: Path) -> list[dict]:
+    """The zero-size entries recorded by ``save_tensordict``, checked: key parts, shape with a 0, dtype."""
+    entries = read_json(listing)
+    checked = []
+    for i, entry in enumerate(entries if isinstance(entries, list) else [None]):
+        ok = isinstance(entry, dict) and isinstance(entry.get("key"), list) and isinstance(entry.get("shape"), list)
+        if not ok or not all(isinstance(k, str) for k in entry["key"]) or 0 not in entry["shape"]:
+            raise DataFileError(listing, f"entry {i}: expected {{key: [str], shape: [int, with a 0], dtype}}")
+        checked.append({**entry, "dtype": _dtype(entry.get("dtype"), listing, f"entry {i}")})
+    return checked
+
+
+def check_layout(data: TensorDictBase, expected: dict[Any, tuple[tuple[int, ...], torch.dtype]], source: Path) -> None:
+    """``data`` holds every key of ``expected`` (key -> (full shape, dtype)) with that shape and dtype."""
+    for key, (shape, dtype) in expected.items():
+        if key not in data.keys(include_nested=True):
+            raise DataFileError(source, f"{key}: missing")
+        value = data.get(key)
+        if tuple(value.shape) != tuple(shape) or value.dtype != dtype:
+            found = f"{str(value.dtype).removeprefix('torch.')} {list(value.shape)}"
+            raise DataFileError(source, f"{key}: {found}, expected {str(dtype).removeprefix('torch.')} {list(shape)}")
 
 
 def _key_parts(key: str | tuple[str, ...]) -> list[str]:

@@ -15,6 +15,7 @@ decays β by 0.99 (floored at β_min) and moves n_e 0.05 towards n_e,max.
 from __future__ import annotations
 
 import json
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -23,7 +24,8 @@ from pathlib import Path
 import torch
 from tensordict import TensorDict
 
-from jacta_warp.files import load_tensordict, replace_folder, save_tensordict
+from jacta_warp.config import parse
+from jacta_warp.files import DataFileError, check_layout, load_tensordict, read_json, replace_folder, save_tensordict
 from jacta_warp.jacobian import expand_for_jacobian, jacobian_from_rollout, worlds_per_node
 from jacta_warp.planner import actions as A
 from jacta_warp.planner.config import PlannerConfig, config_dict
@@ -58,8 +60,7 @@ class Search:
 
     def __init__(self, task: Task, config: PlannerConfig):
         self._setup(task, config)
-        t, s, dev = config.n_trees, config.batch_per_tree, self.device
-        self.tree = Tree.empty(task, t, config.capacity, dev)
+        self.tree = Tree.empty(task, config.n_trees, config.capacity, self.device)
         self.generator.manual_seed(config.seed)
         self.ticks = 0
         self.seconds = 0.0
@@ -67,25 +68,8 @@ class Search:
         """(tick, search seconds, nodes per tree, progress per tree) after every tick."""
         self.goal_log: list[dict] = []
         """Per goal switch: the goal and the node closest to it when it was replaced (demo_mode per_goal)."""
-        self.beta = torch.full((t,), config.beta_max, device=dev)
-        self.n_e = torch.ones(t, device=dev)
-        self.goal_qpos, self.goal_qvel = self.task_goal_qpos.clone(), self.task_goal_qvel.clone()
-        self.goals_used = torch.zeros(t, dtype=torch.int64, device=dev)
-        self.chains_on_goal = torch.zeros(t, dtype=torch.int64, device=dev)
-        self.best_reward = torch.full((t,), -torch.inf, device=dev)
-        self.best_node = torch.zeros(t, dtype=torch.int64, device=dev)
-        self.best_task_distance = torch.full((t,), torch.inf, device=dev)
-        self.best_task_node = torch.zeros(t, dtype=torch.int64, device=dev)
-        self.goal_action_fallbacks = torch.zeros(t, dtype=torch.int64, device=dev)
-        """[T] goal-directed actions whose one-step solve failed (singular or non-finite), taken as random."""
-        self.slot_node = torch.zeros(t, s, dtype=torch.int64, device=dev)
-        self.chain_left = torch.zeros(t, s, dtype=torch.int64, device=dev)
-        self.chain_pos = torch.zeros(t, s, dtype=torch.int64, device=dev)
-        self.chain_improved = torch.zeros(t, s, dtype=torch.bool, device=dev)
-        self.slot_action = torch.zeros(t, s, task.nu, device=dev)
-        self.slot_direction = torch.zeros(t, s, task.nu, device=dev)
-        self.slot_k = torch.ones(t, s, dtype=torch.int64, device=dev)
-        self.slot_type = torch.zeros(t, s, dtype=torch.int64, device=dev)
+        for name, value in self._initial_state().items():
+            setattr(self, name, value)
         self._add_roots()
 
     def _setup(self, task: Task, config: PlannerConfig) -> None:
@@ -119,6 +103,34 @@ class Search:
         )
         if self.start_distance <= 0:
             raise ValueError(f"task {task.name}: the start state already is the goal (distance 0)")
+
+    def _initial_state(self) -> dict[str, torch.Tensor]:
+        """The per-tree (``_TREE_STATE``) and per-slot (``_SLOT_STATE``) state of a fresh search; a loaded
+        search's state must have these shapes and dtypes."""
+        t, s, nu, dev = self.config.n_trees, self.config.batch_per_tree, self.task.nu, self.device
+        i64 = torch.int64
+        return {
+            "beta": torch.full((t,), self.config.beta_max, device=dev),
+            "n_e": torch.ones(t, device=dev),
+            "goal_qpos": self.task_goal_qpos.clone(),
+            "goal_qvel": self.task_goal_qvel.clone(),
+            "goals_used": torch.zeros(t, dtype=i64, device=dev),
+            "chains_on_goal": torch.zeros(t, dtype=i64, device=dev),
+            "best_reward": torch.full((t,), -torch.inf, device=dev),
+            "best_node": torch.zeros(t, dtype=i64, device=dev),
+            "best_task_distance": torch.full((t,), torch.inf, device=dev),
+            "best_task_node": torch.zeros(t, dtype=i64, device=dev),
+            # [T] goal-directed actions whose one-step solve failed (singular or non-finite), taken as random
+            "goal_action_fallbacks": torch.zeros(t, dtype=i64, device=dev),
+            "slot_node": torch.zeros(t, s, dtype=i64, device=dev),
+            "chain_left": torch.zeros(t, s, dtype=i64, device=dev),
+            "chain_pos": torch.zeros(t, s, dtype=i64, device=dev),
+            "chain_improved": torch.zeros(t, s, dtype=torch.bool, device=dev),
+            "slot_action": torch.zeros(t, s, nu, device=dev),
+            "slot_direction": torch.zeros(t, s, nu, device=dev),
+            "slot_k": torch.ones(t, s, dtype=i64, device=dev),
+            "slot_type": torch.zeros(t, s, dtype=i64, device=dev),
+        }
 
     # ------------------------------------------------------------------------- setup
     def _add_roots(self) -> None:
@@ -421,6 +433,7 @@ class Search:
         )
         meta = {
             "task": self.task.name,
+            "task_digest": self.task.digest,
             "config": config_dict(self.config),
             "ticks": self.ticks,
             "seconds": self.seconds,
@@ -444,30 +457,113 @@ class Search:
 
     @staticmethod
     def load(path: Path, task: Task, config: PlannerConfig | None = None) -> Search:
-        """Rebuild a saved search; ``config`` may change budgets, not the batch layout."""
+        """Rebuild a saved search; ``config`` may change budgets, not the batch layout.
+
+        The search must have been made with this very task (its recorded content digest, see
+        ``jacta_warp.task_digest``), and every saved tensor must have the layout of ``config`` and the task,
+        node counts within the capacity, parents earlier nodes and node indices in use: anything else is a
+        ``DataFileError`` (or ``ValueError`` for a config that cannot continue it) naming the file.
+        """
         path = Path(path)
-        meta = json.loads((path / "search.json").read_text())
-        if meta["task"] != task.name:
-            raise ValueError(f"{path} holds a search of task {meta['task']!r}, not {task.name!r}")
-        saved = PlannerConfig(**meta["config"])
-        config = config or saved
+        meta = _read_meta(path / "search.json", task)
+        saved = meta["config"]
+        config = config or parse(PlannerConfig, saved, str(path / "search.json"))
         for key in ("n_trees", "batch_per_tree", "capacity", "k_max", "jacobian_eps"):
-            if getattr(config, key) != getattr(saved, key):
+            if getattr(config, key) != saved.get(key):
                 raise ValueError(
-                    f"cannot continue with {key}={getattr(config, key)}: the search used {getattr(saved, key)}"
+                    f"cannot continue with {key}={getattr(config, key)}: the search in {path} used {saved.get(key)}"
                 )
         search = Search.__new__(Search)
         search._setup(task, config)
-        search.tree = Tree.load(path / "tree", search.device)
+        search.tree = Tree.load(path / "tree", search.device, task)
+        if search.tree.n_trees != config.n_trees or search.tree.capacity != config.capacity:
+            raise DataFileError(
+                path / "tree",
+                f"holds {search.tree.n_trees} trees of capacity {search.tree.capacity}, search.json says "
+                f"{config.n_trees} of {config.capacity}",
+            )
         state = load_tensordict(path / "state")
+        expected = {name: (tuple(v.shape), v.dtype) for name, v in search._initial_state().items()}
+        if "goal_action_fallbacks" not in state.keys():  # saved before it was counted
+            state["goal_action_fallbacks"] = torch.zeros(config.n_trees, dtype=torch.int64)
+        check_layout(state, expected, path / "state")
+        _check_node_indices(state, search.tree.count.cpu(), config.capacity, path / "state")
         for name in (*_TREE_STATE, *_SLOT_STATE):
-            if name == "goal_action_fallbacks" and name not in state.keys():  # saved before it was counted
-                search.goal_action_fallbacks = torch.zeros(config.n_trees, dtype=torch.int64, device=search.device)
-                continue
-            setattr(search, name, state[name].to(search.device).clone())
-        search.generator.set_state(state["generator"].cpu().clone())
-        search.sim.restore(load_tensordict(path / "sim").to(search.device))
+            setattr(search, name, state[name].to(search.device))
+        try:
+            search.generator.set_state(state["generator"].cpu().clone())
+        except (KeyError, RuntimeError, TypeError) as err:
+            raise DataFileError(path / "state", f"generator: not a random state of this device ({err})") from err
+        sim = load_tensordict(path / "sim")
+        check_layout(sim, {k: (tuple(v.shape), v.dtype) for k, v in search.sim.snapshot().items()}, path / "sim")
+        search.sim.restore(sim.to(search.device))
         search.ticks, search.seconds = meta["ticks"], meta["seconds"]
         search.history = [tuple(h) for h in meta["history"]]
         search.goal_log = meta["goal_log"]
+        for entry in search.goal_log:
+            tree, node = entry.get("tree"), entry.get("node")
+            if not (isinstance(tree, int) and 0 <= tree < config.n_trees) or not (
+                isinstance(node, int) and 0 <= node < int(search.tree.count[tree])
+            ):
+                raise DataFileError(path / "search.json", f"goal_log entry {entry!r} names no node of the search")
         return search
+
+
+_META_KEYS = ("task", "task_digest", "config", "ticks", "seconds", "history", "goal_log")
+
+
+def _read_meta(path: Path, task: Task) -> dict:
+    """``search.json``, checked: every key present and typed, saved with ``task`` (name and content digest)."""
+    meta = read_json(path)
+    if not isinstance(meta, dict):
+        raise DataFileError(path, "not a search's metadata (expected a JSON object)")
+    missing = [key for key in _META_KEYS if key not in meta]
+    if missing == ["task_digest"]:
+        raise DataFileError(
+            path, "records no task_digest (saved before searches recorded their task): plan it again with this task"
+        )
+    if missing:
+        raise DataFileError(path, f"missing {', '.join(missing)}: not a search saved by jacta-plan")
+    if meta["task"] != task.name:
+        raise ValueError(f"{path.parent} holds a search of task {meta['task']!r}, not {task.name!r}")
+    if meta["task_digest"] != task.digest:
+        raise DataFileError(
+            path,
+            f"was made with other task files than those of {task.name!r} now (content digest "
+            f"{str(meta['task_digest'])[:12]}, now {task.digest[:12]}: task.yaml or the scene changed); "
+            "continue it with the files it was made with, or plan again",
+        )
+    number = (int, float)
+    ok = {
+        "config": isinstance(meta["config"], dict),
+        "ticks": type(meta["ticks"]) is int and meta["ticks"] >= 0,
+        "seconds": type(meta["seconds"]) in number and math.isfinite(meta["seconds"]) and meta["seconds"] >= 0,
+        "history": isinstance(meta["history"], list) and all(_history_row(h) for h in meta["history"]),
+        "goal_log": isinstance(meta["goal_log"], list) and all(isinstance(e, dict) for e in meta["goal_log"]),
+    }
+    bad = [key for key, good in ok.items() if not good]
+    if bad:
+        raise DataFileError(path, f"{bad[0]}: malformed value {str(meta[bad[0]])[:80]}")
+    return meta
+
+
+def _history_row(row: object) -> bool:
+    """A ``Search.history`` row as JSON: [tick, seconds, [nodes per tree], [progress per tree]]."""
+    if not (isinstance(row, list) and len(row) == 4):
+        return False
+    return isinstance(row[2], list) and isinstance(row[3], list) and len(row[2]) == len(row[3])
+
+
+def _check_node_indices(state: TensorDict, count: torch.Tensor, capacity: int, path: Path) -> None:
+    """Best nodes are nodes in use of their tree; slot nodes too, or the scratch column ``capacity``."""
+    for name in ("best_node", "best_task_node"):
+        index = state[name]
+        bad = torch.nonzero((index < 0) | (index >= count)).flatten()
+        if bad.numel():
+            t = int(bad[0])
+            raise DataFileError(path, f"{name}: tree {t} points at node {int(index[t])} of {int(count[t])}")
+    slots = state["slot_node"]
+    bad = (slots < 0) | ((slots >= count[:, None]) & (slots != capacity))
+    if bad.any():
+        t, s = (int(i) for i in torch.nonzero(bad)[0])
+        raise DataFileError(path, f"slot_node: tree {t} slot {s} points at node {int(slots[t, s])} of {int(count[t])}")

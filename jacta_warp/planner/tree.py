@@ -11,7 +11,7 @@ from pathlib import Path
 import torch
 from tensordict import TensorDict
 
-from jacta_warp.files import load_tensordict, save_tensordict
+from jacta_warp.files import DataFileError, check_layout, load_tensordict, save_tensordict
 from jacta_warp.task import Task
 
 
@@ -111,6 +111,34 @@ class Tree:
         save_tensordict(TensorDict({"nodes": self.data, "count": self.count}, batch_size=[]), path)
 
     @staticmethod
-    def load(path: Path, device: torch.device) -> Tree:
-        saved = load_tensordict(Path(path)).to(device)
-        return Tree(saved["nodes"].clone(), saved["count"].clone())
+    def load(path: Path, device: torch.device, task: Task | None = None) -> Tree:
+        """A tree saved by ``save``, checked: node counts within the capacity, every parent an earlier node of
+        its tree, and (given ``task``) every node field of the task's shape and dtype."""
+        path = Path(path)
+        saved = load_tensordict(path)
+        if "nodes" not in saved.keys() or "count" not in saved.keys() or saved["nodes"].batch_size.numel() == 0:
+            raise DataFileError(path, "not a saved search tree (expected nodes [n_trees, capacity + 1] and count)")
+        nodes, count = saved["nodes"], saved["count"]
+        n_trees, columns = nodes.batch_size[0], nodes.batch_size[-1]
+        if nodes.batch_dims != 2 or count.shape != (n_trees,) or count.dtype != torch.int64:
+            raise DataFileError(path, f"count {list(count.shape)} does not match nodes {list(nodes.batch_size)}")
+        if task is not None:
+            check_layout(nodes, {k: ((n_trees, columns, *s), dt) for k, (s, dt) in node_fields(task).items()}, path)
+        _check_counts_and_parents(nodes["parent"], count, path)
+        return Tree(nodes.to(device), count.to(device))
+
+
+def _check_counts_and_parents(parent: torch.Tensor, count: torch.Tensor, path: Path) -> None:
+    """1 <= count <= capacity per tree; the root's parent is -1 and every other node's an earlier node."""
+    capacity = parent.shape[1] - 1
+    bad = torch.nonzero((count < 1) | (count > capacity)).flatten()
+    if bad.numel():
+        t = int(bad[0])
+        raise DataFileError(path, f"tree {t} claims {int(count[t])} nodes, its capacity is {capacity}")
+    column = torch.arange(capacity + 1)[None, :]
+    child = (column >= 1) & (column < count[:, None])
+    wrong = child & ((parent < 0) | (parent >= column))
+    wrong[:, 0] = parent[:, 0] != -1
+    if wrong.any():
+        t, j = (int(i) for i in torch.nonzero(wrong)[0])
+        raise DataFileError(path, f"tree {t} node {j}: parent {int(parent[t, j])} is not an earlier node of the tree")

@@ -17,7 +17,7 @@ def test_plan_writes_a_complete_run_folder(tmp_path) -> None:
             "n_trees=2",
             "batch_per_tree=4",
             "max_nodes=80",
-            "capacity=80",
+            "capacity=120",
             "render=false",
             "quiet=true",
             f"out={out}",
@@ -43,7 +43,7 @@ def test_plan_writes_a_complete_run_folder(tmp_path) -> None:
             "n_trees=2",
             "batch_per_tree=4",
             "max_nodes=120",
-            "capacity=80",
+            "capacity=120",
             "render=false",
             "quiet=true",
             f"resume={out}",
@@ -51,7 +51,7 @@ def test_plan_writes_a_complete_run_folder(tmp_path) -> None:
         ]
     )
     assert code == 0
-    assert max(json.loads((resumed / "summary.json").read_text())["nodes"]) >= 80
+    assert max(json.loads((resumed / "summary.json").read_text())["nodes"]) > max(summary["nodes"])
 
 
 def test_plan_reports_bad_input(capsys) -> None:

@@ -14,7 +14,7 @@ from jacta_warp.sim import BatchedSim
 
 def test_demos_replay_the_tree_and_step_like_the_base_control(tmp_path) -> None:
     task = cached_task("box_push_2d")
-    config = load_planner_config({"device": "cpu", "n_trees": 2, "batch_per_tree": 4, "capacity": 300})
+    config = load_planner_config({"device": "cpu", "n_trees": 2, "batch_per_tree": 4, "capacity": 300, "max_nodes": 300})
     search = Search(task, config)
     for _ in range(20):
         search.tick()
@@ -52,7 +52,7 @@ def test_demos_replay_the_tree_and_step_like_the_base_control(tmp_path) -> None:
 def test_no_success_past_the_end_of_a_demo() -> None:
     """A short demo ending at its goal (the end node's own state) pads with flags False, not success."""
     task = cached_task("box_push_2d")
-    config = load_planner_config({"device": "cpu", "n_trees": 1, "batch_per_tree": 4, "capacity": 300})
+    config = load_planner_config({"device": "cpu", "n_trees": 1, "batch_per_tree": 4, "capacity": 300, "max_nodes": 300})
     search = Search(task, config)
     for _ in range(20):
         search.tick()

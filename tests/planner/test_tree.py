@@ -95,7 +95,9 @@ def test_save_and_load_round_trip(tmp_path: Path) -> None:
         else:
             value.copy_(torch.randn(value.shape, generator=gen))
         assert value.numel() == 0 or value.unique().numel() > 1, key  # act is empty when na = 0
-    tree.count.copy_(torch.tensor([0, 3, 5]))
+    tree.count.copy_(torch.tensor([1, 3, 5]))
+    tree.data["parent"][:, 0] = -1  # a consistent tree (Tree.load checks every parent is an earlier node)
+    tree.data["parent"][:, 1:] = torch.arange(5).expand(3, -1)
     target = tmp_path / "tree"
     tree.save(target)
     tree.save(target)  # overwriting an earlier save works too
