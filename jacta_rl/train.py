@@ -34,6 +34,7 @@ from jacta_rl.pretrain import BetterOfTwo, pretrain
 from jacta_warp import distributed
 from jacta_warp.config import Validated, bounded
 from jacta_warp.files import write_json
+from jacta_warp.planner.demos import load_demos
 from jacta_warp.sim import resolve_device
 from jacta_warp.task import Task, load_task
 
@@ -138,9 +139,10 @@ class Trainer:
         self.actor_optim = torch.optim.Adam(self.loss.actor_network_params.values(True, True), lr=config.actor_lr)
         self.critic_optim = torch.optim.Adam(self.loss.value_network_params.values(True, True), lr=config.critic_lr)
         schedule = DemoSchedule(config.demo_strategy if config.demos else "none", config.demo_ratio)
+        demos = load_demos(config.demos, task) if config.demos else None  # checked before training starts
         planner = (
-            PlannerCollector(config.demos, task.horizon, config.rollouts, seed=seed, device=self.device)
-            if config.demos
+            PlannerCollector(demos, task.horizon, config.rollouts, seed=seed, device=self.device)
+            if demos is not None
             else None
         )
         self.actor_il = self._pretrain(planner) if config.imitation_steps > 0 else None

@@ -82,8 +82,9 @@ def replace_folder(path: Path) -> Iterator[Path]:
 _EMPTY_ENTRIES = "empty_entries.json"
 
 
-def save_tensordict(data: TensorDictBase, path: Path) -> None:
-    """Memory-map ``data`` under ``path`` (temporary folder, then rename).
+def save_tensordict(data: TensorDictBase, path: Path, documents: dict[str, Any] | None = None) -> None:
+    """Memory-map ``data`` under ``path`` (temporary folder, then rename), with ``documents`` (file name ->
+    JSON-able value) written beside it inside the same rename.
 
     Zero-size entries (``act`` [N, 0] of a model without actuator state) are listed in a small JSON
     file instead: tensordict 0.13 silently drops them from a memmap, 0.15 keeps them.
@@ -93,6 +94,8 @@ def save_tensordict(data: TensorDictBase, path: Path) -> None:
     with replace_folder(path) as tmp:
         data.exclude(*empty).memmap(tmp)
         write_json(tmp / _EMPTY_ENTRIES, listed)
+        for name, document in (documents or {}).items():
+            write_json(tmp / name, document)
 
 
 def load_tensordict(path: Path) -> TensorDict:

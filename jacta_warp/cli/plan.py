@@ -200,7 +200,7 @@ def write_run(
     if parts:
         # every tree's best-node demo first (tree order), then the per-goal ones, as one process orders them
         demos = concat_demos([p[i] for i in (0, 1) for p in parts if p[i].batch_size[0] > 0])
-        save_demos(demos, run_dir / "demos")
+        save_demos(demos, run_dir / "demos", task)
         success, lengths = demos["next", "success"][..., 0], demos["mask"].sum(1)
         demo_info = {
             "count": demos.batch_size[0],

@@ -16,6 +16,10 @@ Layout, [n_demos, T] with ``mask`` marking the real steps of shorter demos:
     next/reward       [n, T, 1]         Eq. 1: 0 if d(s_t+1, s_g) / d(s_0, s_g) <= ε else -1
     next/success      [n, T, 1]
     next/done, next/terminated, next/truncated  [n, T, 1]  (the last real step is truncated)
+
+A saved demo folder also holds ``task.json`` (the task's name and content digest): ``load_demos`` with a
+task refuses demonstrations of another task, or of other task files, and every load checks the layout,
+finiteness and mask above (``check_demos``).
 """
 
 from __future__ import annotations
@@ -26,7 +30,7 @@ from pathlib import Path
 import torch
 from tensordict import TensorDict, pad
 
-from jacta_warp.files import load_tensordict, save_tensordict
+from jacta_warp.files import DataFileError, load_tensordict, read_json, save_tensordict
 from jacta_warp.planner.rewards import weighted_distance
 from jacta_warp.planner.tree import Tree
 from jacta_warp.sim import BatchedSim
@@ -138,10 +142,74 @@ def concat_demos(parts: list[TensorDict]) -> TensorDict:
     return torch.cat([pad(part, [0, 0, 0, length - part.batch_size[1]]) for part in parts], dim=0)
 
 
-def save_demos(demos: TensorDict, path: Path) -> None:
-    """Memory-mapped demos under ``path`` (temporary folder, then rename)."""
-    save_tensordict(demos, path)
+DEMO_TASK_FILE = "task.json"
+_FLAGS = ("success", "done", "terminated", "truncated")
 
 
-def load_demos(path: Path) -> TensorDict:
-    return load_tensordict(Path(path))
+def save_demos(demos: TensorDict, path: Path, task: Task) -> None:
+    """Memory-mapped demos under ``path`` (temporary folder, then rename), with ``task.json`` naming the task
+    they were planned for (name and content digest)."""
+    save_tensordict(demos, path, {DEMO_TASK_FILE: {"task": task.name, "task_digest": task.digest}})
+
+
+def load_demos(path: Path, task: Task | None = None) -> TensorDict:
+    """Demos saved by ``save_demos``, checked by ``check_demos``; with ``task``, they must have been planned for
+    it (same name and content digest). Anything else is a ``DataFileError`` naming the folder."""
+    path = Path(path)
+    demos = load_tensordict(path)
+    meta = read_json(path / DEMO_TASK_FILE)
+    if not isinstance(meta, dict) or not isinstance(meta.get("task"), str) or "task_digest" not in meta:
+        raise DataFileError(path / DEMO_TASK_FILE, "expected {task: name, task_digest: digest}")
+    if task is not None and meta["task"] != task.name:
+        raise DataFileError(path, f"holds demonstrations of task {meta['task']!r}, not {task.name!r}")
+    if task is not None and meta["task_digest"] != task.digest:
+        raise DataFileError(
+            path,
+            f"was planned with other task files than those of {task.name!r} now (content digest "
+            f"{str(meta['task_digest'])[:12]}, now {task.digest[:12]}: task.yaml or the scene changed): plan again",
+        )
+    check_demos(demos, path, task)
+    return demos
+
+
+def check_demos(demos: TensorDict, source: Path | str, task: Task | None = None) -> None:
+    """The layout of the module docstring (sizes of ``task`` if given), every number finite, each ``mask`` row
+    a run of >= 1 real steps from the start, no flag set past it, rewards -1 / 0 by success."""
+    keys = ("observation", "goal", "action", "setpoint", "mask", ("next", "observation"), ("next", "reward"))
+    missing = [k for k in (*keys, *(("next", f) for f in _FLAGS)) if k not in demos.keys(include_nested=True)]
+    if missing or demos.batch_dims != 2:
+        raise DataFileError(source, f"not planner demonstrations [n, T] (missing {missing})")
+    n, steps = demos.batch_size
+    if n == 0 or steps == 0:
+        raise DataFileError(source, "holds no demonstrations")
+    state = task.nq + task.nv if task is not None else demos["observation"].shape[-1]
+    nu = task.nu if task is not None else demos["action"].shape[-1]
+    expected = {"observation": (state,), "goal": (state,), "action": (nu,), "setpoint": (nu,), "mask": ()}
+    expected |= {("next", "observation"): (state,), ("next", "reward"): (1,)} | {("next", f): (1,) for f in _FLAGS}
+    for key, trailing in expected.items():
+        value, name = demos.get(key), ".".join(key) if isinstance(key, tuple) else key
+        flag = key == "mask" or (isinstance(key, tuple) and key[1] in _FLAGS)
+        if tuple(value.shape[2:]) != trailing or (value.dtype == torch.bool) != flag:
+            kind = "bool" if flag else "float"
+            raise DataFileError(
+                source, f"{name}: {value.dtype} {list(value.shape)}, expected {kind} [n, T, *{trailing}]"
+            )
+        if not flag and not value.isfinite().all():
+            where = torch.nonzero(~value.isfinite())[0].tolist()
+            raise DataFileError(source, f"{name}: non-finite value at {where} (demo, step, ...)")
+    mask = demos["mask"]
+    lengths = mask.sum(1)
+    prefix = torch.arange(steps)[None, :] < lengths[:, None]
+    bad = torch.nonzero((lengths < 1) | (mask != prefix).any(1)).flatten()
+    if bad.numel():
+        raise DataFileError(source, f"mask of demo {int(bad[0])} is not a run of real steps from step 0")
+    for flag in _FLAGS:
+        beyond = demos["next", flag][..., 0] & ~mask
+        if beyond.any():
+            i, t = torch.nonzero(beyond)[0].tolist()
+            raise DataFileError(source, f"next.{flag} is set at step {t} of demo {i}, past its mask")
+    reward = torch.where(demos["next", "success"], 0.0, -1.0)
+    wrong = (demos["next", "reward"] != reward)[..., 0] & mask
+    if wrong.any():
+        i, t = torch.nonzero(wrong)[0].tolist()
+        raise DataFileError(source, f"next.reward at step {t} of demo {i} is not Eq. 1's 0 (success) / -1")

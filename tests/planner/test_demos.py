@@ -14,7 +14,9 @@ from jacta_warp.sim import BatchedSim
 
 def test_demos_replay_the_tree_and_step_like_the_base_control(tmp_path) -> None:
     task = cached_task("box_push_2d")
-    config = load_planner_config({"device": "cpu", "n_trees": 2, "batch_per_tree": 4, "capacity": 300, "max_nodes": 300})
+    config = load_planner_config(
+        {"device": "cpu", "n_trees": 2, "batch_per_tree": 4, "capacity": 300, "max_nodes": 300}
+    )
     search = Search(task, config)
     for _ in range(20):
         search.tick()
@@ -45,14 +47,16 @@ def test_demos_replay_the_tree_and_step_like_the_base_control(tmp_path) -> None:
     state["qpos"], state["qvel"], state["setpoint"] = obs[:, :nq], obs[:, nq:], demos["setpoint"][m]
     out = sim.rollout(state, demos["action"][m] * task.action_magnitude, 1)
     torch.testing.assert_close(torch.cat((out["qpos"], out["qvel"]), -1), nxt, atol=1e-5, rtol=0)
-    save_demos(demos, tmp_path / "demos")
-    assert torch.equal(load_demos(tmp_path / "demos")["action"], demos["action"])
+    save_demos(demos, tmp_path / "demos", task)
+    assert torch.equal(load_demos(tmp_path / "demos", task)["action"], demos["action"])
 
 
 def test_no_success_past_the_end_of_a_demo() -> None:
     """A short demo ending at its goal (the end node's own state) pads with flags False, not success."""
     task = cached_task("box_push_2d")
-    config = load_planner_config({"device": "cpu", "n_trees": 1, "batch_per_tree": 4, "capacity": 300, "max_nodes": 300})
+    config = load_planner_config(
+        {"device": "cpu", "n_trees": 1, "batch_per_tree": 4, "capacity": 300, "max_nodes": 300}
+    )
     search = Search(task, config)
     for _ in range(20):
         search.tick()

@@ -125,7 +125,10 @@ def test_no_jacobian_worlds_when_no_reward_or_action_needs_them(tmp_path: Path, 
     (folder / "task.yaml").write_text(yaml.safe_dump(spec))
     monkeypatch.setenv("JACTA_ENVS", str(tmp_path))
     task = load_task("box_push_random")
-    search = Search(task, load_planner_config({"device": "cpu", "n_trees": 2, "batch_per_tree": 4, "capacity": 200, "max_nodes": 200}))
+    search = Search(
+        task,
+        load_planner_config({"device": "cpu", "n_trees": 2, "batch_per_tree": 4, "capacity": 200, "max_nodes": 200}),
+    )
     assert not search.with_jacobians and search.sim.nworld == 8
     for _ in range(6):
         search.tick()

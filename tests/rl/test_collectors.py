@@ -17,9 +17,10 @@ from jacta_warp.planner.search import Search
 
 def box_push_demos():
     task = cached_task("box_push")
-    search = Search(task, load_planner_config(
-        {"device": "cpu", "n_trees": 2, "batch_per_tree": 4, "capacity": 300, "max_nodes": 300}
-    ))
+    search = Search(
+        task,
+        load_planner_config({"device": "cpu", "n_trees": 2, "batch_per_tree": 4, "capacity": 300, "max_nodes": 300}),
+    )
     search.run(progress_bar=False)
     demos, _ = extract_demos(task, search.tree, demo_targets(search), task.spec.success_threshold)
     return task, demos

@@ -102,8 +102,8 @@ def test_demo_episodes_enter_the_buffer_at_the_scheduled_ratio(tmp_path: Path) -
 
     from jacta_warp.planner.demos import save_demos
 
-    _, demos = box_push_demos()
-    save_demos(demos, tmp_path / "demos")
+    task, demos = box_push_demos()
+    save_demos(demos, tmp_path / "demos", task)
     config = TrainConfig(**{**TINY, "demos": str(tmp_path / "demos"), "demo_ratio": 0.5})
     trainer = Trainer("box_push", config, tmp_path / "run")
     batch = trainer.collect(success_rate=0.0)
@@ -118,8 +118,8 @@ def test_imitation_baseline_pretrains_and_acts_with_the_better_policy(tmp_path: 
     from jacta_rl.pretrain import BetterOfTwo
     from jacta_warp.planner.demos import save_demos
 
-    _, demos = box_push_demos()
-    save_demos(demos, tmp_path / "demos")
+    task, demos = box_push_demos()
+    save_demos(demos, tmp_path / "demos", task)
     config = TrainConfig(**{**TINY, "demos": str(tmp_path / "demos"), "imitation_steps": 50})
     trainer = Trainer("box_push", config, tmp_path / "run")
     assert isinstance(trainer.acting.module, BetterOfTwo)
