@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -33,6 +34,7 @@ from jacta_rl.networks import Actor, make_actor_critic
 from jacta_rl.pretrain import BetterOfTwo, pretrain
 from jacta_warp import distributed
 from jacta_warp.config import Validated, bounded
+from jacta_warp.errors import RunFailed
 from jacta_warp.files import write_json
 from jacta_warp.planner.demos import load_demos
 from jacta_warp.sim import resolve_device
@@ -97,6 +99,7 @@ def task_metadata(task: Task) -> dict:
     m = task.mj_model
     return {
         "task": task.name,
+        "task_digest": task.digest,
         "robot_joints": list(task.spec.robot_joints),
         "object_joints": list(task.spec.object_joints),
         "actuators": [m.actuator(int(a)).name for a in task.actuators.cpu()],
@@ -228,10 +231,13 @@ class Trainer:
             self.critic_optim.zero_grad()
             (losses["loss_actor"] + losses["loss_value"]).backward()
             distributed.average_gradients(self.loss.parameters())  # data-parallel under torchrun
+            values = {key: float(losses[key].detach()) for key in totals}
+            if distributed.all_sum(int(not all(math.isfinite(v) for v in values.values()))):  # every rank stops
+                raise RunFailed(self._diverged(f"a non-finite loss ({values} on some rank)"))
             self.actor_optim.step()
             self.critic_optim.step()
-            totals["loss_actor"] += float(losses["loss_actor"].detach())
-            totals["loss_value"] += float(losses["loss_value"].detach())
+            for key, value in values.items():
+                totals[key] += value
         self.updater.step()
         return {k: v / self.config.updates for k, v in totals.items()}
 
@@ -261,6 +267,7 @@ class Trainer:
                 )
                 self.buffer.extend(episodes)
                 losses = self.update()
+            self._check_finite_weights()
             success, distance = distributed.broadcast_object(self.evaluate() if distributed.is_main() else None)
             self.epoch += 1
             row = {
@@ -279,6 +286,26 @@ class Trainer:
             bar.set_postfix(success=f"{success:.2f}", critic=f"{losses['loss_value']:.3f}")
         bar.close()
         return self.history
+
+    def _check_finite_weights(self) -> None:
+        """Every parameter and buffer (normaliser statistics, target networks, π_IL) is finite, else ``RunFailed``;
+        run before the epoch's checkpoint, so a checkpoint never holds non-finite weights."""
+        modules = {"actor": self.actor, "critic": self.critic, "target": self.loss, "actor_il": self.actor_il}
+        for name, module in modules.items():
+            for key, value in ({} if module is None else module.state_dict()).items():
+                if value.is_floating_point() and not bool(value.isfinite().all()):
+                    raise RunFailed(self._diverged(f"non-finite {name} weights ({key})"))
+
+    def _diverged(self, what: str) -> str:
+        kept = (
+            f"{self.out / 'checkpoint.pt'} keeps epoch {self.epoch}, the last that ended finite"
+            if self.epoch > 0
+            else "no checkpoint was written"
+        )
+        return (
+            f"training diverged in epoch {self.epoch + 1}: {what}; {kept}. Lower actor_lr / critic_lr, "
+            "or check the demonstrations"
+        )
 
     def _log(self, row: dict) -> None:
         """One CSV row and TensorBoard scalars (``<out>/tensorboard``) per epoch."""
@@ -323,13 +350,20 @@ class Trainer:
     def load(self, path: Path) -> None:
         """Resume from ``save``; refuses a checkpoint of another task or format."""
         try:
-            state = torch.load(Path(path), map_location=self.device, weights_only=False)
+            state = torch.load(Path(path), map_location=self.device, weights_only=True)  # plain data: runs no code
         except Exception as err:
-            raise ValueError(f"cannot read checkpoint {path}: {err}") from err
+            raise ValueError(f"cannot read checkpoint {path}: {str(err).splitlines()[0]}") from err
         if not isinstance(state, dict) or state.get("version") != CHECKPOINT_VERSION:
             raise ValueError(f"{path} is not a jacta-train checkpoint (version {CHECKPOINT_VERSION})")
-        if state["task"]["task"] != self.task.name:
-            raise ValueError(f"{path} was trained on task {state['task']['task']!r}, not {self.task.name!r}")
+        saved = state.get("task") if isinstance(state.get("task"), dict) else {}
+        if saved.get("task") != self.task.name:
+            raise ValueError(f"{path} was trained on task {saved.get('task')!r}, not {self.task.name!r}")
+        if saved.get("task_digest") != self.task.digest:
+            raise ValueError(
+                f"{path} was trained with other task files than those of {self.task.name!r} now (content digest "
+                f"{str(saved.get('task_digest'))[:12]}, now {self.task.digest[:12]}): resume it with the files it was "
+                "trained with, or train again"
+            )
         self.actor.load_state_dict(state["actor"])
         self.critic.load_state_dict(state["critic"])
         if self.actor_il is not None and state.get("actor_il") is not None:

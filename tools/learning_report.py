@@ -37,7 +37,7 @@ def read_run(run_dir: Path) -> dict:
             raise SystemExit(f"{run_dir}: no {path.name} (not a jacta-train run folder?)")
     with metrics.open() as f:
         history = [{k: float(v) for k, v in row.items()} for row in csv.DictReader(f)]
-    state = torch.load(checkpoint, map_location="cpu", weights_only=False)
+    state = torch.load(checkpoint, map_location="cpu", weights_only=True)
     return {"dir": str(run_dir), "config": state["config"], "task": state["task"]["task"], "history": history}
 
 

@@ -34,6 +34,7 @@ import torch
 from jacta_warp import distributed
 from jacta_warp.cli import pop_flag, run_cli
 from jacta_warp.config import ConfigError
+from jacta_warp.errors import RunFailed
 from jacta_warp.files import replace_folder, write_json
 from jacta_warp.planner.config import PlannerConfig, config_dict, load_planner_config, parse_overrides
 from jacta_warp.planner.demos import DemoTarget, concat_demos, extract_demos, save_demos
@@ -88,6 +89,21 @@ def merge_histories(histories: list[list]) -> list[tuple[int, float, list[int], 
         (rows[0][0], max(r[1] for r in rows), [n for r in rows for n in r[2]], [p for r in rows for p in r[3]])
         for rows in zip(*histories, strict=True)
     ]
+
+
+def check_nodes(added: int, valid: int, finite: int) -> None:
+    """``RunFailed`` when the search's nodes beyond the roots (counts over all trees) are all invalid or all
+    have a non-finite reward: its progress and demonstrations would mean nothing."""
+    if added and not valid:
+        raise RunFailed(
+            f"every one of the {added} nodes the search added is invalid (non-finite state, beyond the task's "
+            "sanity bounds, or contact capacity overflow): check the task's scene, start state and sanity bounds"
+        )
+    if valid and not finite:
+        raise RunFailed(
+            f"every one of the {valid} valid nodes has a non-finite reward: check the task's distance, proximity "
+            "and reachability weights and the planner's reachability_min / reachability_regularization"
+        )
 
 
 def resume_folder(resume: Path) -> Path:
@@ -148,6 +164,7 @@ def plan(
     search = Search.load(resume_folder(Path(resume)), task, local) if resume else Search(task, local)
     setup_seconds = time.perf_counter() - setup_start
     status = search.run(progress_bar=main and not quiet, combine=distributed.all_max)  # all shards stop together
+    check_nodes(*(distributed.all_sum(n) for n in search.node_counts()))  # on every rank, so all stop together
 
     targets = demo_targets(search)
     n_best = int((search.best_task_node > 0).sum())  # demo_targets lists these first
@@ -264,6 +281,11 @@ def write_run(
         f"(trees {', '.join(f'{p:.3f}' for p in progress)}), {sum(nodes)} nodes in {search_seconds:.1f} s "
         f"(+{summary['setup_seconds']:.1f} s setup){on}, stop: {summary['stop_reason']}. Run folder: {run_dir}"
     )
+    if not demo_info["count"]:
+        print(
+            f"jacta-plan: {task.name}: no demonstrations: no tree got closer to the goal than its start "
+            "(raise max_nodes or max_seconds)"
+        )
     return summary
 
 

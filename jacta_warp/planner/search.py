@@ -417,6 +417,15 @@ class Search:
         bar.close()
         return status
 
+    def node_counts(self) -> tuple[int, int, int]:
+        """Nodes the search added beyond the roots: all of them, the valid ones, the valid ones with a finite
+        reward (one host sync)."""
+        added = self.tree.in_use()
+        added[:, 0] = False
+        valid = added & self.tree.data["valid"]
+        finite = valid & self.tree.data["reward"].isfinite()
+        return int(added.sum()), int(valid.sum()), int(finite.sum())
+
     # ------------------------------------------------------------------------- persistence
     def snapshot(self) -> tuple[TensorDict, dict]:
         """What ``save`` writes: tensors (``tree``, ``state`` with the random state, ``sim`` in-flight

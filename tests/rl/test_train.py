@@ -60,7 +60,7 @@ def test_checkpoint_round_trip_and_resume(tmp_path: Path) -> None:
     torch.testing.assert_close(restored.actor(batch.clone())["action"], trainer.actor(batch.clone())["action"])
     torch.testing.assert_close(restored.normalizer.mean, trainer.normalizer.mean)
     assert restored.epoch == 1 and restored.env_steps == trainer.env_steps
-    state = torch.load(tmp_path / "a" / "checkpoint.pt", weights_only=False)
+    state = torch.load(tmp_path / "a" / "checkpoint.pt", weights_only=True)
     assert state["task"]["robot_joints"] == ["pusher_x"] and state["task"]["action_time_step"] == pytest.approx(0.4)
 
 
@@ -124,7 +124,7 @@ def test_imitation_baseline_pretrains_and_acts_with_the_better_policy(tmp_path: 
     trainer = Trainer("box_push", config, tmp_path / "run")
     assert isinstance(trainer.acting.module, BetterOfTwo)
     trainer.train(progress_bar=False)
-    state = torch.load(tmp_path / "run" / "checkpoint.pt", weights_only=False)
+    state = torch.load(tmp_path / "run" / "checkpoint.pt", weights_only=True)
     assert state["actor_il"] is not None
     with pytest.raises(ValueError, match="needs demos"):
         Trainer("box_push", TrainConfig(**{**TINY, "imitation_steps": 5}), tmp_path / "other")
