@@ -13,7 +13,7 @@ from pathlib import Path
 import torch
 
 from jacta_rl.networks import Actor
-from jacta_rl.train import CHECKPOINT_VERSION
+from jacta_rl.train import CHECKPOINT_VERSION, read_checkpoint
 
 _METADATA_KEYS = (
     "task",
@@ -61,10 +61,7 @@ def load_policy(run_dir: str | Path) -> Policy:
         path = path / "checkpoint.pt"
     if not path.is_file():
         raise ValueError(f"no checkpoint at {path} (expected a jacta-train run folder or its checkpoint.pt)")
-    try:
-        state = torch.load(path, map_location="cpu", weights_only=True)  # plain data only: a pickle runs no code
-    except Exception as err:
-        raise ValueError(f"cannot read checkpoint {path}: {str(err).splitlines()[0]}") from err
+    state = read_checkpoint(path)  # tensors and plain data only: a crafted pickle runs no code
     if not isinstance(state, dict) or state.get("version") != CHECKPOINT_VERSION:
         found = state.get("version") if isinstance(state, dict) else type(state).__name__
         raise ValueError(f"{path} is not a jacta-train checkpoint of version {CHECKPOINT_VERSION} (found {found!r})")

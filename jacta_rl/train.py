@@ -13,6 +13,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import math
+import pickle
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -111,6 +112,22 @@ def task_metadata(task: Task) -> dict:
         "nq": task.nq,
         "nv": task.nv,
     }
+
+
+def read_checkpoint(path: Path, device: torch.device | str = "cpu") -> object:
+    """``torch.load`` with ``weights_only=True``: tensors and plain containers only, so a crafted file runs no
+    code. An unreadable file or one holding other objects is a ``ValueError`` naming it."""
+    try:
+        return torch.load(path, map_location=device, weights_only=True)
+    except pickle.UnpicklingError as err:
+        lines = [line.strip() for line in str(err).splitlines()[1:]]
+        detail = [line for line in lines if line and not line.startswith(("Please file", "Check the documentation"))]
+        raise ValueError(
+            f"cannot read checkpoint {path}: it holds more than tensors and plain data, so it was not unpickled "
+            f"({detail[-1] if detail else 'weights-only load refused'})"
+        ) from err
+    except Exception as err:
+        raise ValueError(f"cannot read checkpoint {path}: {str(err).splitlines()[0] if str(err) else err!r}") from err
 
 
 class Trainer:
@@ -232,8 +249,10 @@ class Trainer:
             (losses["loss_actor"] + losses["loss_value"]).backward()
             distributed.average_gradients(self.loss.parameters())  # data-parallel under torchrun
             values = {key: float(losses[key].detach()) for key in totals}
-            if distributed.all_sum(int(not all(math.isfinite(v) for v in values.values()))):  # every rank stops
-                raise RunFailed(self._diverged(f"a non-finite loss ({values} on some rank)"))
+            here = not all(math.isfinite(v) for v in values.values())
+            if distributed.all_sum(int(here)):  # every rank stops at the same update
+                found = ", ".join(f"{key} {value:g}" for key, value in values.items()) if here else "on another rank"
+                raise RunFailed(self._diverged(f"a non-finite loss ({found})"))
             self.actor_optim.step()
             self.critic_optim.step()
             for key, value in values.items():
@@ -349,10 +368,7 @@ class Trainer:
 
     def load(self, path: Path) -> None:
         """Resume from ``save``; refuses a checkpoint of another task or format."""
-        try:
-            state = torch.load(Path(path), map_location=self.device, weights_only=True)  # plain data: runs no code
-        except Exception as err:
-            raise ValueError(f"cannot read checkpoint {path}: {str(err).splitlines()[0]}") from err
+        state = read_checkpoint(Path(path), self.device)
         if not isinstance(state, dict) or state.get("version") != CHECKPOINT_VERSION:
             raise ValueError(f"{path} is not a jacta-train checkpoint (version {CHECKPOINT_VERSION})")
         saved = state.get("task") if isinstance(state.get("task"), dict) else {}
