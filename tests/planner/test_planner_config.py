@@ -1,0 +1,45 @@
+"""PlannerConfig: every number has a declared range, checked when a config is parsed or built."""
+
+from __future__ import annotations
+
+import dataclasses
+import typing
+
+import pytest
+
+from jacta_warp.config import ConfigError, field_bounds
+from jacta_warp.planner.config import PlannerConfig, load_planner_config
+
+
+def test_every_numeric_key_declares_its_range() -> None:
+    hints = typing.get_type_hints(PlannerConfig)
+    numeric = [f.name for f in dataclasses.fields(PlannerConfig) if hints[f.name] in (int, float)]
+    assert len(numeric) >= 20
+    assert [name for name in numeric if field_bounds(PlannerConfig, name) is None] == []
+
+
+@pytest.mark.parametrize(
+    ("overrides", "match"),
+    [
+        ({"jacobian_eps": 0.0}, r"jacobian_eps: must be > 0, got 0.0"),
+        ({"progress_threshold": 0.0}, r"progress_threshold: must be in \(0, 1\]"),
+        ({"progress_threshold": 1.5}, r"progress_threshold: must be in \(0, 1\]"),
+        ({"max_seconds": 0.0}, r"max_seconds: must be > 0"),
+        ({"max_seconds": float("nan")}, r"max_seconds: expected a finite number"),
+        ({"capacity": 100, "max_nodes": 200}, r"capacity: 100 nodes per tree cannot hold max_nodes=200"),
+        ({"reachability_min": 0.0}, r"reachability_min: must be > 0"),
+        ({"reachability_regularization": 0.0}, r"reachability_regularization: must be > 0"),
+        ({"goal_candidates": 0}, r"goal_candidates: must be >= 1"),
+        ({"max_goal_penetration": -1.0}, r"max_goal_penetration: must be >= 0"),
+        ({"beta_min": 2.0}, r"beta_min: must be <= beta_max \(1.2\)"),
+        ({"k_max": 0}, r"k_max: must be >= 1"),
+        ({"seed": -1}, r"seed: must be >= 0"),
+    ],
+)
+def test_out_of_range_values_are_refused_at_parse_time(overrides: dict, match: str) -> None:
+    with pytest.raises(ConfigError, match=r"planner\.yaml \+ command line: " + match):
+        load_planner_config(overrides)
+
+
+def test_zero_regularisation_of_the_goal_action_is_honoured() -> None:
+    assert load_planner_config({"goal_action_regularization": 0.0}).goal_action_regularization == 0.0

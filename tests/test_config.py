@@ -1,0 +1,57 @@
+"""The schema parser: numbers must be finite, declared field bounds hold for parsed and constructed configs."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import pytest
+
+from jacta_warp.config import Bounds, ConfigError, FieldError, Validated, bounded, parse, parse_value
+
+
+@dataclass(frozen=True, kw_only=True)
+class Inner(Validated):
+    weights: list[float] = bounded(default_factory=lambda: [1.0], ge=0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Outer(Validated):
+    rate: float = bounded(0.5, gt=0, le=1)
+    count: int = bounded(1, ge=1)
+    limit: int | None = bounded(None, ge=0)
+    inner: Inner = Inner()
+
+
+def test_bounds_describe_and_contain() -> None:
+    unit = Bounds(low=0, high=1, low_inclusive=False)
+    assert unit.describe() == "in (0, 1]" and unit.contains(1.0) and not unit.contains(0.0)
+    assert not Bounds(low=0).contains(float("nan")) and Bounds(low=0).describe() == ">= 0"
+
+
+@pytest.mark.parametrize(
+    ("data", "match"),
+    [
+        ({"rate": 0.0}, r"src: rate: must be in \(0, 1\], got 0.0"),
+        ({"rate": float("nan")}, r"src: rate: expected a finite number, got nan"),
+        ({"count": 0}, r"src: count: must be >= 1, got 0"),
+        ({"limit": -1}, r"src: limit: must be >= 0, got -1"),
+        ({"inner": {"weights": [1.0, -2.0]}}, r"src: inner\.weights\[1\]: must be >= 0, got -2.0"),
+        ({"inner": {"weights": [float("inf")]}}, r"src: inner\.weights\[0\]: expected a finite number"),
+    ],
+)
+def test_parse_names_source_and_key_of_an_out_of_range_value(data: dict, match: str) -> None:
+    with pytest.raises(ConfigError, match=match):
+        parse(Outer, data, "src")
+
+
+def test_bounds_hold_for_a_config_built_in_python_too() -> None:
+    with pytest.raises(FieldError, match=r"rate: must be in \(0, 1\], got 2"):
+        Outer(rate=2)
+    assert Outer(limit=None).limit is None and Outer(limit=0).limit == 0
+
+
+def test_parse_value_accepts_only_true_or_false_for_a_flag() -> None:
+    assert parse_value(bool, False, "command line", "quiet") is False
+    for bad in ("fals", 0, 2, None):
+        with pytest.raises(ConfigError, match="command line: quiet: expected true or false"):
+            parse_value(bool, bad, "command line", "quiet")

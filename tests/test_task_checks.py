@@ -1,0 +1,130 @@
+"""load_task refuses task files that used to load and give silent wrong results, naming file and key;
+every shipped task still loads."""
+
+from __future__ import annotations
+
+import shutil
+from collections.abc import Callable
+from contextlib import AbstractContextManager
+from pathlib import Path
+
+import pytest
+import yaml
+
+from jacta_warp.config import ConfigError
+from jacta_warp.task import available_tasks, envs_dir, load_task
+
+NAN, INF = float("nan"), float("inf")
+
+
+@pytest.fixture
+def box_push(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Callable[..., None]:
+    """Write an edited copy of box_push as task ``copy``: ``edit(spec: dict)`` and/or ``scene(xml: str) -> str``."""
+    folder = tmp_path / "copy"
+    shutil.copytree(envs_dir() / "box_push", folder)
+    monkeypatch.setenv("JACTA_ENVS", str(tmp_path))
+
+    def write(edit: Callable[[dict], object] | None = None, scene: Callable[[str], str] | None = None) -> None:
+        spec = yaml.safe_load((folder / "task.yaml").read_text())
+        if edit is not None:
+            edit(spec)
+        (folder / "task.yaml").write_text(yaml.safe_dump(spec))
+        if scene is not None:
+            (folder / "scene.xml").write_text(scene((folder / "scene.xml").read_text()))
+
+    return write
+
+
+def refused(match: str) -> AbstractContextManager:
+    return pytest.raises(ConfigError, match=match)
+
+
+@pytest.mark.parametrize("name", available_tasks())
+def test_every_shipped_task_loads(name: str) -> None:
+    assert len(load_task(name).digest) == 64
+
+
+@pytest.mark.parametrize(
+    ("key", "value", "match"),
+    [
+        (("distance_weights", "object_position"), [NAN], r"distance_weights\.object_position\[0\]: expected a finite"),
+        (("proximity", "weight"), -1.0, r"proximity\.weight: must be >= 0, got -1"),
+        (("reachability_weight",), INF, r"reachability_weight: expected a finite number, got inf"),
+        (("success_threshold",), -0.1, r"success_threshold: must be in \(0, 1\)"),
+        (("success_threshold",), 1.5, r"success_threshold: must be in \(0, 1\)"),
+        (("success_threshold",), NAN, r"success_threshold: expected a finite number"),
+        (("sanity", "max_abs_qpos"), 0.0, r"sanity\.max_abs_qpos: must be > 0"),
+        (("sanity", "max_abs_qvel"), -1.0, r"sanity\.max_abs_qvel: must be > 0"),
+        (("capacity",), {"nconmax": 0, "njmax": 8}, r"capacity\.nconmax: must be >= 1, got 0"),
+        (
+            ("planner", "action_distribution"),
+            [NAN, 1.0, 1.0, 1.0],
+            r"planner\.action_distribution\[0\]: expected a finite",
+        ),
+        (("learning", "epochs"), 0, r"learning\.epochs: must be >= 1, got 0"),
+        (("action", "time_step"), INF, r"action\.time_step: expected a finite number"),
+        (("action", "magnitude"), [0.0], r"action\.magnitude\[0\]: must be > 0"),
+    ],
+)
+def test_non_finite_negative_and_out_of_range_numbers_name_file_and_key(box_push, key, value, match) -> None:
+    def edit(spec: dict) -> None:
+        *path, last = key
+        for part in path:
+            spec = spec[part]
+        spec[last] = value
+
+    box_push(edit)
+    with refused(r"copy/task\.yaml: " + match):
+        load_task("copy")
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "match"),
+    [
+        ('range="-0.5 2.5"', 'range="-0.5 nan"', r"joint 'pusher_x': jnt_range is not finite"),
+        ('ctrlrange="-0.5 2.5"', 'ctrlrange="-inf 2.5"', r"actuator 'pusher_x': actuator_ctrlrange is not finite"),
+        ('damping="1"', 'damping="nan"', r"joint 'pusher_x': dof_damping is not finite"),
+    ],
+)
+def test_non_finite_numbers_in_the_mjcf_name_the_element(box_push, old, new, match) -> None:
+    box_push(scene=lambda xml: xml.replace(old, new, 1))
+    with refused(r"copy/scene\.xml \(with its includes\): " + match):
+        load_task("copy")
+
+
+def test_all_zero_distance_weights_say_so(box_push) -> None:
+    box_push(lambda s: s["distance_weights"].update(object_position=[0.0], object_velocity=[0.0]))
+    with refused(r"task\.yaml: distance_weights: all weights are zero"):
+        load_task("copy")
+
+
+def test_start_equal_to_the_goal_under_the_weights_is_refused(box_push) -> None:
+    box_push(lambda s: s["goal"].update(qpos=[1.0, 0.5]))  # only the pusher moves; its weight is 0
+    with refused(r"task\.yaml: goal: the start already is the goal"):
+        load_task("copy")
+
+
+def test_start_and_goal_outside_joint_ranges_goal_box_and_sanity_bounds(box_push) -> None:
+    box_push(lambda s: s["start"].update(qpos=[-3.0, 0.5]))
+    with refused(r"start\.qpos\[0\]: -3 lies outside the range \[-0.5, 2.5\] of joint 'pusher_x'"):
+        load_task("copy")
+    box_push(lambda s: (s["start"].update(qpos=[0.0, 0.5]), s["goal"].update(qpos=[2.8, 1.5])))
+    with refused(r"goal\.qpos\[0\]: 2.8 lies outside"):  # state bounds [-0.5, 2.3] and the joint range
+        load_task("copy")
+    box_push(lambda s: s["goal"].update(qpos=[0.0, 3.0]))
+    with refused(r"goal\.qpos\[1\]: 3 lies outside state_bounds\.qpos \[0\.5, 2\.5\]"):
+        load_task("copy")
+    box_push(lambda s: (s["goal"].update(qpos=[0.0, 1.5]), s["sanity"].update(max_abs_qpos=1.0)))
+    with refused(r"goal\.qpos\[1\]: \|1\.5\| exceeds sanity\.max_abs_qpos = 1: every world would be invalid"):
+        load_task("copy")
+
+
+def test_a_start_quaternion_must_have_unit_norm(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    folder = tmp_path / "grasp"
+    shutil.copytree(envs_dir() / "spot_box_grasp", folder)
+    spec = yaml.safe_load((folder / "task.yaml").read_text())
+    spec["start"]["qpos"][10:14] = [0.0, 0.0, 0.0, 0.0]
+    (folder / "task.yaml").write_text(yaml.safe_dump(spec))
+    monkeypatch.setenv("JACTA_ENVS", str(tmp_path))
+    with refused(r"start\.qpos\[10:14\]: quaternion of joint 'box' has norm 0"):
+        load_task("grasp")
