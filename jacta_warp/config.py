@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import types
 import typing
 from dataclasses import dataclass
@@ -119,6 +120,23 @@ class Validated:
         check_bounds(self)
 
 
+class _Loader(yaml.SafeLoader):
+    """YAML's safe loader, reading ``1e-4`` and ``1.0e30`` as numbers (YAML 1.1 wants ``1.0e-4``, so PyYAML
+    returned the string '1e-4' and a learning rate typed that way was refused as "not a number")."""
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$"),
+    list("-+0123456789."),
+)
+
+
+def load_yaml(text: str) -> Any:
+    """One YAML document, safely (no tags that build objects), scientific notation read as numbers."""
+    return yaml.load(text, Loader=_Loader)  # a SafeLoader subclass: builds no objects
+
+
 def read_yaml_mapping(path: Path) -> dict[str, Any]:
     """Read a YAML file whose top level is a mapping; malformed YAML is a ConfigError."""
     try:
@@ -126,7 +144,7 @@ def read_yaml_mapping(path: Path) -> dict[str, Any]:
     except OSError as err:
         raise ConfigError(str(path), "", f"cannot read file ({err.strerror})") from err
     try:
-        data = yaml.safe_load(text)
+        data = load_yaml(text)
     except yaml.YAMLError as err:
         raise ConfigError(str(path), "", f"malformed YAML: {err}") from err
     if data is None:

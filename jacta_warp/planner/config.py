@@ -9,7 +9,7 @@ from typing import Any, Literal
 
 import yaml
 
-from jacta_warp.config import ConfigError, FieldError, Validated, bounded, parse, read_yaml_mapping
+from jacta_warp.config import ConfigError, FieldError, Validated, bounded, load_yaml, parse, read_yaml_mapping
 
 CONFIGS_DIR = Path(__file__).resolve().parents[2] / "configs"
 
@@ -80,7 +80,7 @@ def parse_overrides(items: list[str]) -> dict[str, Any]:
             raise ConfigError("command line", item, "expected key=value")
         key, value = item.split("=", 1)
         try:
-            out[key.strip()] = yaml.safe_load(value)
+            out[key.strip()] = load_yaml(value)
         except yaml.YAMLError as err:
             raise ConfigError("command line", key, f"cannot parse value {value!r}") from err
     return out

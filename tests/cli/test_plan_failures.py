@@ -1,0 +1,43 @@
+"""jacta-plan says so when a search has no usable result: exit 1 when every node is invalid or every reward
+non-finite, and a last line when a run produced no demonstrations."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pytest
+import yaml
+
+from jacta_warp.cli.plan import check_nodes, main
+from jacta_warp.errors import RunFailed
+from jacta_warp.task import envs_dir
+
+SMALL = ["device=cpu", "n_trees=2", "batch_per_tree=4", "max_nodes=40", "capacity=40", "render=false", "quiet=true"]
+
+
+def test_a_search_whose_every_node_is_invalid_exits_1(tmp_path: Path, monkeypatch, capsys) -> None:
+    folder = tmp_path / "envs" / "box_push"
+    shutil.copytree(envs_dir() / "box_push", folder)
+    spec = yaml.safe_load((folder / "task.yaml").read_text())
+    spec["sanity"]["max_abs_qvel"] = 1e-6  # the start is at rest; every world that moves leaves the bounds
+    (folder / "task.yaml").write_text(yaml.safe_dump(spec))
+    monkeypatch.setenv("JACTA_ENVS", str(tmp_path / "envs"))
+    assert main(["task=box_push", *SMALL, f"out={tmp_path / 'run'}"]) == 1
+    err = capsys.readouterr().err
+    assert "jacta-plan: failed: every one of the" in err and "nodes the search added is invalid" in err
+    assert not (tmp_path / "run" / "summary.json").exists()
+
+
+def test_every_reward_non_finite_is_a_failure() -> None:
+    with pytest.raises(RunFailed, match=r"every one of the 12 valid nodes has a non-finite reward"):
+        check_nodes(added=20, valid=12, finite=0)
+    check_nodes(added=0, valid=0, finite=0)  # nothing added (a node budget of 1) is no failure
+    check_nodes(added=20, valid=12, finite=1)
+
+
+def test_a_run_without_demonstrations_says_so_on_its_last_line(tmp_path: Path, capsys) -> None:
+    args = ["task=box_push", *SMALL, "max_nodes=1", "capacity=1", f"out={tmp_path / 'run'}"]
+    assert main(args) == 0
+    last = capsys.readouterr().out.strip().splitlines()[-1]
+    assert last.startswith("jacta-plan: box_push: no demonstrations:")

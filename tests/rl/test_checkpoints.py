@@ -1,0 +1,76 @@
+"""Checkpoints hold plain data only (a pickle payload is refused unrun), belong to one version of a task, and
+training never writes non-finite weights."""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+from pathlib import Path
+
+import pytest
+import torch
+from conftest import cached_task
+
+from jacta_rl.cli import main as train_main
+from jacta_rl.policy import load_policy
+from jacta_rl.train import TrainConfig, Trainer
+from jacta_warp.errors import RunFailed
+
+TINY = dict(epochs=1, cycles=2, rollouts=2, updates=4, batch_size=16, eval_episodes=1, device="cpu")
+
+
+class Payload:
+    """Unpickling this runs ``touch <marker>``."""
+
+    def __init__(self, marker: Path):
+        self.marker = marker
+
+    def __reduce__(self):
+        return (os.system, (f"touch {self.marker}",))
+
+
+@pytest.fixture(scope="module")
+def trainer(tmp_path_factory: pytest.TempPathFactory) -> Trainer:
+    out = tmp_path_factory.mktemp("run")
+    trainer = Trainer("box_push", TrainConfig(**TINY), out)
+    trainer.train(progress_bar=False)
+    return trainer
+
+
+def test_a_pickle_payload_is_refused_without_running(trainer: Trainer, tmp_path: Path) -> None:
+    marker, crafted = tmp_path / "payload_ran", tmp_path / "checkpoint.pt"
+    torch.save({"version": 2, "actor": Payload(marker)}, crafted)
+    with pytest.raises(ValueError, match=r"holds more than tensors and plain data, so it was not unpickled"):
+        load_policy(crafted)
+    with pytest.raises(ValueError, match=r"cannot read checkpoint .*not unpickled"):
+        trainer.load(crafted)
+    assert not marker.exists()
+
+
+def test_a_checkpoint_of_other_task_files_is_refused(trainer: Trainer, tmp_path: Path) -> None:
+    other = Trainer(dataclasses.replace(cached_task("box_push"), digest="0" * 64), TrainConfig(**TINY), tmp_path)
+    with pytest.raises(ValueError, match=r"was trained with other task files than those of 'box_push'"):
+        other.load(trainer.out / "checkpoint.pt")
+    assert load_policy(trainer.out).metadata["task_digest"] == cached_task("box_push").digest
+
+
+def test_a_non_finite_weight_stops_training_and_keeps_the_last_good_checkpoint(tmp_path: Path) -> None:
+    trainer = Trainer("box_push", TrainConfig(**{**TINY, "epochs": 2}), tmp_path)
+    trainer.config = dataclasses.replace(trainer.config, epochs=1)
+    trainer.train(progress_bar=False)
+    trainer.config = dataclasses.replace(trainer.config, epochs=2)
+    with torch.no_grad():
+        next(trainer.critic.parameters()).view(-1)[0] = float("nan")
+    with pytest.raises(RunFailed, match=r"training diverged in epoch 2: a non-finite loss .* keeps epoch 1"):
+        trainer.train(progress_bar=False)
+    saved = torch.load(tmp_path / "checkpoint.pt", weights_only=True)
+    assert saved["epoch"] == 1
+    assert all(v.isfinite().all() for v in saved["critic"].values() if v.is_floating_point())
+
+
+def test_jacta_train_exits_1_when_training_diverges(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    args = [f"{k}={v}" for k, v in TINY.items()]
+    code = train_main(["task=box_push", *args, "actor_lr=1e30", "critic_lr=1e30", "quiet=true", f"out={tmp_path}"])
+    assert code == 1
+    assert "jacta-train: failed: training diverged in epoch 1" in capsys.readouterr().err
+    assert not (tmp_path / "checkpoint.pt").exists()
