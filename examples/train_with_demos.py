@@ -26,7 +26,8 @@ from jacta_rl.collectors import PlannerCollector
 from jacta_rl.env import JactaEnv
 from jacta_rl.loss import make_ddpg_loss, sync_target_normalizer
 from jacta_rl.networks import make_actor_critic
-from jacta_warp import load_task
+from jacta_warp import Task, load_task
+from jacta_warp.planner.demos import load_demos
 
 
 def make_online_collector(env: JactaEnv, policy, episodes_per_batch: int) -> Collector:
@@ -34,8 +35,9 @@ def make_online_collector(env: JactaEnv, policy, episodes_per_batch: int) -> Col
     return Collector(env, policy, frames_per_batch=episodes_per_batch * env.task.horizon, total_frames=-1)
 
 
-def make_demo_collector(demos: str, horizon: int, episodes_per_batch: int) -> PlannerCollector:
-    return PlannerCollector(demos, horizon, episodes_per_batch)
+def make_demo_collector(demos: str, task: Task, episodes_per_batch: int) -> PlannerCollector:
+    """Demonstrations checked against ``task`` (planned for it, finite, well masked) before any training."""
+    return PlannerCollector(load_demos(demos, task), task.horizon, episodes_per_batch)
 
 
 def main() -> None:
@@ -64,7 +66,7 @@ def main() -> None:
 
     # data: two collectors feeding one replay buffer
     online = make_online_collector(env, explore, args.online_episodes)
-    demos = make_demo_collector(args.demos, task.horizon, args.demo_episodes)
+    demos = make_demo_collector(args.demos, task, args.demo_episodes)
     buffer = ReplayBuffer(storage=LazyTensorStorage(1_000_000), batch_size=256)
     optimiser = torch.optim.Adam(loss.parameters(), lr=1e-3)
     normalizer = actor.module.normalizer
