@@ -78,7 +78,7 @@ def main(argv: list[str] | None = None) -> dict:
         parser.error("--seconds must be positive")
     summary = json.loads(summary_path.read_text())
     task = load_task(summary["task"])
-    demos = load_demos(demos_path)
+    demos = load_demos(demos_path, task)  # planned with these task files, finite, well masked
     nq = task.nq
     results = []
     for i in range(demos.batch_size[0]):
