@@ -122,7 +122,20 @@ class Validated:
 
 class _Loader(yaml.SafeLoader):
     """YAML's safe loader, reading ``1e-4`` and ``1.0e30`` as numbers (YAML 1.1 wants ``1.0e-4``, so PyYAML
-    returned the string '1e-4' and a learning rate typed that way was refused as "not a number")."""
+    returned the string '1e-4' and a learning rate typed that way was refused as "not a number"), and
+    refusing a key given twice in one mapping (PyYAML keeps the last silently)."""
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict:
+        self.flatten_mapping(node)
+        seen = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            if isinstance(key, str | int | float | bool) and key in seen:
+                raise yaml.constructor.ConstructorError(
+                    "while reading a mapping", node.start_mark, f"key {key!r} is given twice", key_node.start_mark
+                )
+            seen.add(key)
+        return super().construct_mapping(node, deep=deep)
 
 
 _Loader.add_implicit_resolver(
@@ -146,7 +159,10 @@ def read_yaml_mapping(path: Path) -> dict[str, Any]:
     try:
         data = load_yaml(text)
     except yaml.YAMLError as err:
-        raise ConfigError(str(path), "", f"malformed YAML: {err}") from err
+        mark = getattr(err, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        problem = getattr(err, "problem", None) or str(err).splitlines()[0]
+        raise ConfigError(str(path), "", f"malformed YAML{where}: {problem}") from err
     if data is None:
         return {}
     if not isinstance(data, dict):

@@ -8,6 +8,7 @@ the file and key in the message.
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -354,8 +355,11 @@ def _build_task(name: str, folder: Path, spec: TaskSpec, m: mujoco.MjModel, sour
     start_robot = [spec.start.qpos[int(layout.qpos_of(j)[0])] for j in robot_ids]
     check_inside(start_robot, ctrl[:, 0].tolist(), ctrl[:, 1].tolist(), "start.qpos (robot joint)", "ctrlrange", source)
     offset = state_difference(layout, start_qpos, start_qvel, goal_qpos, goal_qvel)
-    if not (weights * offset.square()).sum() > 0:
+    start_distance = float((weights * offset.square()).sum())
+    if not start_distance > 0:
         raise ConfigError(source, "goal", "the start already is the goal under distance_weights (distance 0)")
+    if not math.isfinite(start_distance):
+        raise ConfigError(source, "distance_weights", "d(start, goal)^2 overflows float32: the weights are too large")
 
     ctrl_range = torch.tensor(m.actuator_ctrlrange[actuators], dtype=torch.float32).reshape(nu, 2)
     return Task(

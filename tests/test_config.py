@@ -6,7 +6,17 @@ from dataclasses import dataclass
 
 import pytest
 
-from jacta_warp.config import Bounds, ConfigError, FieldError, Validated, bounded, parse, parse_value
+from jacta_warp.config import (
+    Bounds,
+    ConfigError,
+    FieldError,
+    Validated,
+    bounded,
+    load_yaml,
+    parse,
+    parse_value,
+    read_yaml_mapping,
+)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -55,3 +65,10 @@ def test_parse_value_accepts_only_true_or_false_for_a_flag() -> None:
     for bad in ("fals", 0, 2, None):
         with pytest.raises(ConfigError, match="command line: quiet: expected true or false"):
             parse_value(bool, bad, "command line", "quiet")
+
+
+def test_yaml_reads_scientific_notation_as_numbers_and_refuses_repeated_keys(tmp_path) -> None:
+    assert load_yaml("[1e-4, 1.0e30, -2E3, .5e2, 1e, e5]") == [1e-4, 1e30, -2000.0, 50.0, "1e", "e5"]
+    (tmp_path / "a.yaml").write_text("horizon: 75\nmodel: scene.xml\nhorizon: 80\n")
+    with pytest.raises(ConfigError, match=r"a\.yaml: malformed YAML at line 3, column 1: key 'horizon' is given twice"):
+        read_yaml_mapping(tmp_path / "a.yaml")

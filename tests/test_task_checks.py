@@ -98,6 +98,12 @@ def test_all_zero_distance_weights_say_so(box_push) -> None:
         load_task("copy")
 
 
+def test_weights_whose_start_distance_overflows_float32_are_refused(box_push) -> None:
+    box_push(lambda s: (s["distance_weights"].update(object_position=[3e38]), s["goal"].update(qpos=[0.0, 2.0])))
+    with refused(r"task\.yaml: distance_weights: d\(start, goal\)\^2 overflows float32"):
+        load_task("copy")
+
+
 def test_start_equal_to_the_goal_under_the_weights_is_refused(box_push) -> None:
     box_push(lambda s: s["goal"].update(qpos=[1.0, 0.5]))  # only the pusher moves; its weight is 0
     with refused(r"task\.yaml: goal: the start already is the goal"):

@@ -79,8 +79,11 @@ def parse_overrides(items: list[str]) -> dict[str, Any]:
         if "=" not in item:
             raise ConfigError("command line", item, "expected key=value")
         key, value = item.split("=", 1)
+        key = key.strip()
+        if key in out:
+            raise ConfigError("command line", key, "given twice")
         try:
-            out[key.strip()] = load_yaml(value)
+            out[key] = load_yaml(value)
         except yaml.YAMLError as err:
             raise ConfigError("command line", key, f"cannot parse value {value!r}") from err
     return out

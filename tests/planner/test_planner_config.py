@@ -8,7 +8,7 @@ import typing
 import pytest
 
 from jacta_warp.config import ConfigError, field_bounds
-from jacta_warp.planner.config import PlannerConfig, load_planner_config
+from jacta_warp.planner.config import PlannerConfig, load_planner_config, parse_overrides
 
 
 def test_every_numeric_key_declares_its_range() -> None:
@@ -43,3 +43,9 @@ def test_out_of_range_values_are_refused_at_parse_time(overrides: dict, match: s
 
 def test_zero_regularisation_of_the_goal_action_is_honoured() -> None:
     assert load_planner_config({"goal_action_regularization": 0.0}).goal_action_regularization == 0.0
+
+
+def test_command_line_keys_given_twice_are_refused_and_1e_notation_is_a_number() -> None:
+    with pytest.raises(ConfigError, match=r"command line: max_nodes: given twice"):
+        parse_overrides(["max_nodes=10", "max_nodes=20"])
+    assert load_planner_config(parse_overrides(["jacobian_eps=1e-4"])).jacobian_eps == 1e-4
