@@ -107,6 +107,8 @@ def load_tensordict(path: Path) -> TensorDict:
     path = Path(path)
     if not path.is_dir():
         raise DataFileError(path, "missing (expected a folder written by save_tensordict)")
+    if not (path / "meta.json").is_file():
+        raise DataFileError(path, "holds no meta.json: not a memory-mapped TensorDict folder")
     _check_memmap_files(path)
     try:
         mapped = TensorDict.load_memmap(path, **_READ_ONLY)

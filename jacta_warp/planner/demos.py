@@ -156,6 +156,8 @@ def load_demos(path: Path, task: Task | None = None) -> TensorDict:
     """Demos saved by ``save_demos``, checked by ``check_demos``; with ``task``, they must have been planned for
     it (same name and content digest). Anything else is a ``DataFileError`` naming the folder."""
     path = Path(path)
+    if (path / "demos" / DEMO_TASK_FILE).is_file():
+        raise DataFileError(path, f"is a jacta-plan run folder: give its demonstrations, {path / 'demos'}")
     demos = load_tensordict(path)
     meta = read_json(path / DEMO_TASK_FILE)
     if not isinstance(meta, dict) or not isinstance(meta.get("task"), str) or "task_digest" not in meta:

@@ -67,6 +67,8 @@ def test_demos_of_another_task_or_other_task_files_are_refused(tmp_path: Path) -
     edited = dataclasses.replace(cached_task("box_push"), digest="0" * 64)
     with pytest.raises(DataFileError, match=r"demos: was planned with other task files than those of 'box_push'"):
         load_demos(path, edited)
+    with pytest.raises(DataFileError, match=r"is a jacta-plan run folder: give its demonstrations, .*/demos"):
+        load_demos(tmp_path, cached_task("box_push"))
     (path / "task.json").unlink()
     with pytest.raises(DataFileError, match=r"demos/task\.json: missing"):
         load_demos(path, cached_task("box_push"))
