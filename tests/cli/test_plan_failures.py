@@ -37,7 +37,8 @@ def test_every_reward_non_finite_is_a_failure() -> None:
 
 
 def test_a_run_without_demonstrations_says_so_on_its_last_line(tmp_path: Path, capsys) -> None:
-    args = ["task=box_push", *SMALL, "max_nodes=1", "capacity=1", f"out={tmp_path / 'run'}"]
+    budget = [a for a in SMALL if not a.startswith(("max_nodes=", "capacity="))] + ["max_nodes=1", "capacity=1"]
+    args = ["task=box_push", *budget, f"out={tmp_path / 'run'}"]
     assert main(args) == 0
     last = capsys.readouterr().out.strip().splitlines()[-1]
     assert last.startswith("jacta-plan: box_push: no demonstrations:")
