@@ -73,15 +73,14 @@ class PlannerConfig(Validated):
 
 
 def parse_overrides(items: list[str]) -> dict[str, Any]:
-    """``key=value`` strings -> dict; values are YAML scalars (``3``, ``0.5``, ``true``, ``cuda``)."""
+    """``key=value`` strings -> dict; values are YAML scalars (``3``, ``0.5``, ``1e-4``, ``true``, ``cuda``). A key
+    given twice takes its last value, so a script can override a base list of keys."""
     out: dict[str, Any] = {}
     for item in items:
         if "=" not in item:
             raise ConfigError("command line", item, "expected key=value")
         key, value = item.split("=", 1)
         key = key.strip()
-        if key in out:
-            raise ConfigError("command line", key, "given twice")
         try:
             out[key] = load_yaml(value)
         except yaml.YAMLError as err:
