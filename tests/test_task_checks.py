@@ -86,7 +86,8 @@ def test_non_finite_negative_and_out_of_range_numbers_name_file_and_key(box_push
         ('damping="1"', 'damping="nan"', r"joint 'pusher_x': dof_damping is not finite"),
     ],
 )
-def test_non_finite_numbers_in_the_mjcf_name_the_element(box_push, old, new, match) -> None:
+def test_non_finite_numbers_in_the_mjcf_name_the_element(box_push, old, new, match, tmp_path, monkeypatch) -> None:
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes its NaN warning to MUJOCO_LOG.TXT in the working folder
     box_push(scene=lambda xml: xml.replace(old, new, 1))
     with refused(r"copy/scene\.xml \(with its includes\): " + match):
         load_task("copy")
