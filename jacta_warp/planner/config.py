@@ -36,12 +36,20 @@ class PlannerConfig(Validated):
     n_goals: int = bounded(30, ge=1)
     """n_g: goals sampled per search; after the last one the task goal is kept."""
     iterations_per_goal: int = bounded(30, ge=1)
-    """n_i: chains started in a tree before its goal is resampled."""
+    """n_i: chains started in a tree before its goal is resampled (nodes added, with goal_switch_after
+    extensions)."""
+    goal_switch_after: Literal["chains", "extensions"] = "chains"
+    """What iterations_per_goal counts: chains started (Alg. 1's n_i iterations) or extensions, i.e. nodes
+    added to the tree over all its chains (the sub-goal ratio ablation's extensions per goal)."""
     beta_min: float = bounded(0.2, gt=0)
+    """β_min; β varies in [β_min, β_max] (Alg. 2). Set β_min = β_max for a fixed β (the Pareto ablation)."""
     beta_max: float = bounded(1.2, gt=0)
     """β range of the selection softmax (beta_min <= beta_max)."""
     extension_horizon_max: float = bounded(10.0, ge=1)
     """n_e,max."""
+    fixed_extension_horizon: int | None = bounded(None, ge=1)
+    """Every chain takes exactly this many extensions (the extension-horizon ablation); None varies n_e
+    in [1, n_e,max] by Alg. 2."""
     k_max: int = bounded(3, ge=1)
     """Largest action step scale: k ~ U{1..k_max}."""
     reachability_min: float = bounded(1e-3, gt=0)
@@ -50,6 +58,13 @@ class PlannerConfig(Validated):
     """μ in (B_o B_oᵀ + μ I)⁻¹ (not given in the paper; 0 would make the solve singular out of contact)."""
     goal_action_regularization: float = bounded(1e-2, ge=0)
     """R = r I of the goal-directed action's one-step problem (not given in the paper)."""
+    action_distribution: list[float] | None = bounded(None, ge=0)
+    """p_a over (random, continuation, proximity, goal-directed), 4 non-negative weights, not all zero;
+    None takes the task's (task.yaml planner.action_distribution). The action-type ablation sets it."""
+    proximity_scale: float = bounded(1.0, ge=0)
+    """Factor on the task's proximity weight Q_p (the reward-scaling ablation); 1 keeps the task's."""
+    reachability_scale: float = bounded(1.0, ge=0)
+    """Factor on the task's reachability weight q_m (the reward-scaling ablation); 1 keeps the task's."""
     jacobian_eps: float = bounded(1e-3, gt=0)
     """Finite-difference step, joint units."""
     goal_candidates: int = bounded(16, ge=1)
@@ -69,6 +84,12 @@ class PlannerConfig(Validated):
             raise FieldError(
                 "capacity",
                 f"{self.capacity} nodes per tree cannot hold max_nodes={self.max_nodes}: set capacity >= max_nodes",
+            )
+        p_a = self.action_distribution
+        if p_a is not None and (len(p_a) != 4 or sum(p_a) <= 0):
+            raise FieldError(
+                "action_distribution",
+                f"must be 4 weights (random, continuation, proximity, goal-directed), not all zero, got {p_a}",
             )
 
 

@@ -58,11 +58,25 @@ def reachability_reward(measure: torch.Tensor, weight: float, m_min: float) -> t
 
 
 def node_rewards(
-    task: Task, qpos, qvel, sensor, jacobian, goal_qpos, goal_qvel, *, mu: float, m_min: float
+    task: Task,
+    qpos,
+    qvel,
+    sensor,
+    jacobian,
+    goal_qpos,
+    goal_qvel,
+    *,
+    mu: float,
+    m_min: float,
+    proximity_weight: float | None = None,
+    reachability_weight: float | None = None,
 ) -> dict[str, torch.Tensor]:
-    """All three terms and their sum for nodes [...] and goals broadcastable to them."""
+    """All three terms and their sum for nodes [...] and goals broadcastable to them; the weights Q_p = w I
+    and q_m default to the task's."""
+    w_p = task.spec.proximity.weight if proximity_weight is None else proximity_weight
+    w_m = task.spec.reachability_weight if reachability_weight is None else reachability_weight
     r_d = distance_reward(task, qpos, qvel, goal_qpos, goal_qvel)
-    r_p = proximity_reward(sensor, task.spec.proximity.weight)
+    r_p = proximity_reward(sensor, w_p)
     m = reachability_measure(task, qpos, goal_qpos.expand_as(qpos), jacobian, mu)
-    r_m = reachability_reward(m, task.spec.reachability_weight, m_min)
+    r_m = reachability_reward(m, w_m, m_min)
     return {"reward": r_d + r_p + r_m, "reward_distance": r_d, "reward_proximity": r_p, "reward_reachability": r_m}

@@ -78,10 +78,12 @@ class Search:
         self.task = task = task.to(self.device)
         self.config = config
         t, s = config.n_trees, config.batch_per_tree
-        p_a = task.spec.planner.action_distribution
-        self.with_jacobians = bool(
-            task.spec.reachability_weight > 0 or p_a[A.PROXIMITY] > 0 or p_a[A.GOAL_DIRECTED] > 0
-        )
+        p_a = config.action_distribution or task.spec.planner.action_distribution
+        self.proximity_weight = task.spec.proximity.weight * config.proximity_scale
+        """Q_p = proximity_weight I: the task's weight times config.proximity_scale."""
+        self.reachability_weight = task.spec.reachability_weight * config.reachability_scale
+        """q_m: the task's weight times config.reachability_scale."""
+        self.with_jacobians = bool(self.reachability_weight > 0 or p_a[A.PROXIMITY] > 0 or p_a[A.GOAL_DIRECTED] > 0)
         """Jacobians are simulated only if the reachability reward or a gradient-based action uses them."""
         self.worlds_per_slot = worlds_per_node(task.nu, centred=False) if self.with_jacobians else 1
         self.sim = BatchedSim(task, t * s * self.worlds_per_slot, self.device, max_action_steps=config.k_max)
@@ -95,7 +97,7 @@ class Search:
         self.task_goal_qvel = task.goal_qvel.expand(t, -1).clone()
         self.generator = torch.Generator(self.device)
         self._alpha_max = task.action_magnitude.to(self.device)
-        self._p_a = torch.tensor(task.spec.planner.action_distribution, device=self.device)
+        self._p_a = torch.tensor(p_a, device=self.device)
         self._q = task.distance_weights.to(self.device)
         root = start_state(task, 1, self.device)
         self.start_distance = float(
@@ -111,10 +113,11 @@ class Search:
         i64 = torch.int64
         return {
             "beta": torch.full((t,), self.config.beta_max, device=dev),
-            "n_e": torch.ones(t, device=dev),
+            "n_e": torch.full((t,), float(self.config.fixed_extension_horizon or 1), device=dev),
             "goal_qpos": self.task_goal_qpos.clone(),
             "goal_qvel": self.task_goal_qvel.clone(),
             "goals_used": torch.zeros(t, dtype=i64, device=dev),
+            # [T] chains started (goal_switch_after extensions: nodes added) since the tree's goal was set
             "chains_on_goal": torch.zeros(t, dtype=i64, device=dev),
             "best_reward": torch.full((t,), -torch.inf, device=dev),
             "best_node": torch.zeros(t, dtype=i64, device=dev),
@@ -180,6 +183,8 @@ class Search:
             self.goal_qvel[:, None],
             mu=self.config.reachability_regularization,
             m_min=self.config.reachability_min,
+            proximity_weight=self.proximity_weight,
+            reachability_weight=self.reachability_weight,
         )
 
     def _new_nodes(self, base: TensorDict, jac: TensorDict, setpoint: torch.Tensor, parent: torch.Tensor) -> TensorDict:
@@ -223,6 +228,8 @@ class Search:
         index = self.tree.append(nodes, done)
         improved = self._update_bests(nodes, index, done)
         self._update_search_parameters(done, improved, nodes["valid"])
+        if self.config.goal_switch_after == "extensions":
+            self.chains_on_goal += (done & (index < self.tree.capacity)).sum(dim=1)
         self.slot_node = torch.where(done, index, self.slot_node)
         self._launch(done)
         self.ticks += 1
@@ -251,13 +258,15 @@ class Search:
         self.chain_left = torch.where(done & ~valid, 0, self.chain_left)  # no chain continues from a failed node
         improved_tree = improved.any(dim=1)
         position = (self.chain_pos * improved).sum(dim=1).float()
+        varying = cfg.fixed_extension_horizon is None
         self.beta = torch.where(improved_tree, torch.full_like(self.beta, cfg.beta_max), self.beta)
-        self.n_e = torch.where(improved_tree, 0.95 * self.n_e + 0.05 * (position + 1), self.n_e)
+        self.n_e = torch.where(improved_tree & varying, 0.95 * self.n_e + 0.05 * (position + 1), self.n_e)
         self.chain_improved = self.chain_improved | improved
         ended_flat = done & (self.chain_left <= 0) & ~self.chain_improved
         ended = ended_flat.sum(dim=1)
         self.beta = torch.maximum(self.beta * 0.99 ** ended.float(), torch.full_like(self.beta, cfg.beta_min))
-        self.n_e = torch.clamp(self.n_e + 0.05 * ended.float(), max=cfg.extension_horizon_max)
+        if varying:
+            self.n_e = torch.clamp(self.n_e + 0.05 * ended.float(), max=cfg.extension_horizon_max)
 
     def _launch(self, idle: torch.Tensor) -> None:
         """Start the next action in every idle slot [T, S]: continue its chain or select a new node."""
@@ -267,7 +276,10 @@ class Search:
         self._switch_goals()
         selected = select_nodes(self.tree.selectable_rewards(), self.beta, s, self.generator)
         self.slot_node = torch.where(fresh, selected, self.slot_node)
-        horizon = torch.round(self.n_e).long().clamp_min(1)[:, None].expand(t, s)
+        if cfg.fixed_extension_horizon is not None:
+            horizon = torch.full((t, s), cfg.fixed_extension_horizon, dtype=torch.int64, device=self.device)
+        else:
+            horizon = torch.round(self.n_e).long().clamp_min(1)[:, None].expand(t, s)
         self.chain_left = torch.where(fresh, horizon, self.chain_left)
         self.chain_pos = torch.where(fresh, 0, self.chain_pos)
         self.chain_improved = torch.where(fresh, False, self.chain_improved)
@@ -283,7 +295,8 @@ class Search:
         states, actions, ks = self._expand(flat, self.slot_action.reshape(t * s, -1), self.slot_k.reshape(-1))
         mask = idle.reshape(t * s, 1).expand(t * s, p).reshape(-1)
         self.sim.start(states, actions, ks, mask)
-        self.chains_on_goal += fresh.sum(dim=1)
+        if cfg.goal_switch_after == "chains":
+            self.chains_on_goal += fresh.sum(dim=1)
 
     def _actions(self, node: TensorDict) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
         """Action [T, S, nu], direction [T, S, nu], type and goal-directed fallback [T, S] for each slot's node,

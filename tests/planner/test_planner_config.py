@@ -47,3 +47,29 @@ def test_zero_regularisation_of_the_goal_action_is_honoured() -> None:
 
 def test_1e_notation_on_the_command_line_is_a_number() -> None:
     assert load_planner_config(parse_overrides(["jacobian_eps=1e-4"])).jacobian_eps == 1e-4
+
+
+def test_ablation_keys_default_to_the_papers_search() -> None:
+    config = load_planner_config()
+    assert config.fixed_extension_horizon is None and config.action_distribution is None
+    assert (config.proximity_scale, config.reachability_scale, config.goal_switch_after) == (1.0, 1.0, "chains")
+    tuned = PlannerConfig(fixed_extension_horizon=4, action_distribution=[1.0, 0.0, 0.0, 1.0], proximity_scale=0.0)
+    assert tuned.fixed_extension_horizon == 4 and tuned.proximity_scale == 0.0
+
+
+@pytest.mark.parametrize(
+    ("overrides", "match"),
+    [
+        ({"fixed_extension_horizon": 0}, r"fixed_extension_horizon: must be >= 1"),
+        ({"fixed_extension_horizon": 2.5}, r"fixed_extension_horizon: expected an integer"),
+        ({"action_distribution": [1.0, 1.0, 1.0]}, r"action_distribution: must be 4 weights"),
+        ({"action_distribution": [1.0, -1.0, 1.0, 1.0]}, r"action_distribution\[1\]: must be >= 0"),
+        ({"action_distribution": [0.0, 0.0, 0.0, 0.0]}, r"action_distribution: .*not all zero"),
+        ({"proximity_scale": -1.0}, r"proximity_scale: must be >= 0"),
+        ({"reachability_scale": float("inf")}, r"reachability_scale: expected a finite number"),
+        ({"goal_switch_after": "goals"}, r"goal_switch_after: expected one of"),
+    ],
+)
+def test_out_of_range_ablation_keys_are_refused(overrides: dict, match: str) -> None:
+    with pytest.raises(ConfigError, match=match):
+        load_planner_config(overrides)

@@ -135,3 +135,58 @@ def test_no_jacobian_worlds_when_no_reward_or_action_needs_them(tmp_path: Path, 
     assert (search.tree.count > 1).all()
     assert (search.tree.data["reward_reachability"] == 0).all()
     assert set(search.tree.data["action_type"][search.tree.in_use()].tolist()) <= {0, 1}
+
+
+def test_fixed_extension_horizon_gives_every_chain_that_many_extensions() -> None:
+    search = small_search(n_trees=1, batch_per_tree=4, fixed_extension_horizon=3, seed=2)
+    longest = 0
+    for _ in range(30):
+        search.tick()
+        # an idle slot starts a fresh chain of exactly 3 extensions; n_e is not adapted
+        assert ((search.chain_left >= 1) & (search.chain_left <= 3)).all()
+        longest = max(longest, int(search.chain_pos.max()))
+        assert search.n_e.tolist() == [3.0]
+    assert longest == 2  # chains did continue from their own new nodes, up to the third extension
+    varying = small_search(n_trees=1, batch_per_tree=4, seed=2)
+    for _ in range(30):
+        varying.tick()
+    assert varying.n_e.item() != 1.0  # the default still adapts n_e (Alg. 2)
+
+
+def test_equal_beta_bounds_hold_beta_fixed() -> None:
+    search = small_search(beta_min=0.5, beta_max=0.5, seed=1)
+    for _ in range(20):
+        search.tick()
+    assert search.beta.tolist() == [0.5, 0.5]
+
+
+def test_action_distribution_overrides_the_tasks() -> None:
+    search = small_search(action_distribution=[0.0, 0.0, 1.0, 0.0], seed=1)
+    for _ in range(10):
+        search.tick()
+    data, used = search.tree.data, search.tree.in_use() & (search.tree.data["depth"] > 0)
+    assert set(data["action_type"][used].tolist()) == {2}  # proximity only (task box_push: [1, 1, 2, 2])
+    # random and continuation only, and no reachability reward: no Jacobian worlds are simulated
+    plain = small_search(action_distribution=[1.0, 1.0, 0.0, 0.0], reachability_scale=0.0)
+    assert not plain.with_jacobians and plain.sim.nworld == 2 * 4
+
+
+def test_reward_scales_multiply_the_task_weights() -> None:
+    base = small_search(seed=1)
+    scaled = small_search(seed=1, proximity_scale=4.0, reachability_scale=3.0)
+    root, root_scaled = base.tree.data[:, 0], scaled.tree.data[:, 0]
+    assert (root["reward_proximity"] < 0).all() and (root["reward_reachability"] < 0).all()
+    torch.testing.assert_close(root_scaled["reward_proximity"], 2.0 * root["reward_proximity"])  # sqrt(4 Q_p)
+    torch.testing.assert_close(root_scaled["reward_reachability"], 3.0 * root["reward_reachability"])
+    torch.testing.assert_close(root_scaled["reward_distance"], root["reward_distance"])
+
+
+def test_goals_switch_after_a_number_of_extensions() -> None:
+    search = small_search(
+        n_trees=1, batch_per_tree=1, goal_bias=0.0, iterations_per_goal=5, goal_switch_after="extensions"
+    )
+    for _ in range(40):
+        search.tick()
+        extensions = int(search.tree.count[0]) - 1  # nodes added besides the root
+        assert int(search.goals_used[0]) == extensions // 5
+    assert extensions >= 10
