@@ -1,0 +1,122 @@
+"""``python -m benchmarks.paper <experiment> [options]``: see benchmarks/paper/__init__.py."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+from typing import Any
+
+import torch
+
+import benchmarks.paper as package
+from benchmarks.paper import learning, planning, runner, tables
+from benchmarks.paper.options import DEFAULT_TASKS, Options
+from jacta_warp.config import ConfigError, parse
+from jacta_warp.planner.config import PlannerConfig, load_planner_config, parse_overrides
+from jacta_warp.sim import warp_quietly
+
+TABLES = {"table_timing": tables.run_timing, "table_lengths": tables.run_lengths}
+NAMES = [*planning.EXPERIMENTS, *learning.EXPERIMENTS, *TABLES]
+PLAN_ONLY_KEYS = {"quiet", "render", "out", "resume"}
+
+
+def _nodes(text: str) -> int | dict[str, int]:
+    """``2000`` or ``box_push=2000,planar_hand=12000``."""
+    try:
+        if "=" not in text:
+            return int(text)
+        return {k.strip(): int(v) for k, v in (item.split("=", 1) for item in text.split(","))}
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(f"expected N or task=N,task=N, got {text!r}") from err
+
+
+def _keys(items: list[str], option: str) -> dict[str, Any]:
+    try:
+        return parse_overrides(items)
+    except ConfigError as err:
+        raise SystemExit(f"{option}: {err}") from err
+
+
+def parse_args(argv: list[str]) -> tuple[str, Options]:
+    parser = argparse.ArgumentParser(
+        prog="python -m benchmarks.paper", description=package.__doc__, formatter_class=argparse.RawTextHelpFormatter
+    )
+    parser.add_argument("experiment", choices=NAMES)
+    parser.add_argument("--tasks", default=",".join(DEFAULT_TASKS), help="comma-separated task names")
+    parser.add_argument("--seeds", type=int, default=5, help="seeds 0 .. N-1 (default 5, as in the paper)")
+    parser.add_argument("--device", default="cpu", help="cpu, cuda or auto (default cpu)")
+    parser.add_argument("--nodes", type=_nodes, help="node budget per tree: N, or task=N,task=N")
+    parser.add_argument("--batch-per-tree", type=int, help="chains per tree of planner units (fig2: 8, ablations: 1)")
+    parser.add_argument("--values", help="comma-separated values the experiment varies, or learning settings")
+    parser.add_argument(
+        "--planner", nargs="*", default=[], metavar="KEY=VALUE", help="PlannerConfig keys, every search"
+    )
+    parser.add_argument("--plan", nargs="*", default=[], metavar="KEY=VALUE", help="jacta-plan keys, demo planning")
+    parser.add_argument("--train", nargs="*", default=[], metavar="KEY=VALUE", help="jacta-train keys, every training")
+    parser.add_argument("--epochs", type=int, help="jacta-train epochs (default: the task's, paper Table 4)")
+    parser.add_argument("--imitation-steps", type=int, default=2000, help="pre-training updates of 'imitation'")
+    parser.add_argument("--jobs", type=int, default=1, help="demo-planning / training processes at once")
+    parser.add_argument("--runs", type=Path, default=Path("runs/paper"), help="unit folder (default runs/paper)")
+    parser.add_argument("--out", type=Path, default=Path("benchmarks/results/paper"), help="results folder")
+    parser.add_argument("--tag", help="result file suffix (default: the device type)")
+    parser.add_argument("--quiet", action="store_true", help="no progress bars")
+    args = parser.parse_args(argv)
+    if args.seeds < 1 or args.jobs < 1:
+        parser.error("--seeds and --jobs must be >= 1")
+    planner, plan, train = _keys(args.planner, "--planner"), _keys(args.plan, "--plan"), _keys(args.train, "--train")
+    _check_keys(planner, plan, train)
+    options = Options(
+        argv=list(argv),
+        tasks=tuple(t for t in args.tasks.split(",") if t),
+        seeds=tuple(range(args.seeds)),
+        device=args.device,
+        nodes=args.nodes,
+        batch_per_tree=args.batch_per_tree,
+        values=tuple(v for v in args.values.split(",") if v) if args.values else None,
+        planner=planner,
+        plan=plan,
+        train=train,
+        epochs=args.epochs,
+        imitation_steps=args.imitation_steps,
+        jobs=args.jobs,
+        runs=args.runs,
+        out=args.out,
+        tag=args.tag,
+        quiet=args.quiet,
+    )
+    return args.experiment, options
+
+
+def _check_keys(planner: dict, plan: dict, train: dict) -> None:
+    """Fail before any unit runs on a key that jacta-plan, jacta-train or PlannerConfig would refuse."""
+    from jacta_rl.train import TrainConfig
+
+    fields = set(PlannerConfig.__dataclass_fields__)
+    for option, keys in (("--planner", planner), ("--plan", plan)):
+        bad = sorted(set(keys) - fields - (PLAN_ONLY_KEYS if option == "--plan" else set()))
+        if bad:
+            raise SystemExit(f"{option}: unknown key {bad[0]} (PlannerConfig keys: see jacta_warp/planner/config.py)")
+    try:
+        load_planner_config(planner)
+        load_planner_config({k: v for k, v in plan.items() if k not in PLAN_ONLY_KEYS})
+        parse(TrainConfig, train, "--train")
+    except ConfigError as err:
+        raise SystemExit(str(err)) from err
+
+
+def main(argv: list[str] | None = None) -> dict:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    name, options = parse_args(argv)
+    warp_quietly()
+    torch.set_num_threads(int(os.environ.get("OMP_NUM_THREADS", "1")))  # 2-core machines: leave a core to warp
+    if name in planning.EXPERIMENTS:
+        return runner.run_planner_experiment(planning.EXPERIMENTS[name], options)
+    if name in learning.EXPERIMENTS:
+        return runner.run_learning_experiment(learning.EXPERIMENTS[name], options)
+    return TABLES[name](options)
+
+
+if __name__ == "__main__":
+    main()
