@@ -6,10 +6,9 @@ trees (every tree's best path is a demo). Pure DDPG and HER use none. Units run 
 this process, or ``--jobs N`` at a time, each in its own process.
 
 The x-axis of the paper's Fig. 3 is "the total actions taken", planner actions included, "for
-comparability with the planner" (Sec. 5 B): here the online env steps of the run (``env_steps`` of its
-metrics: the steps of its online episodes) plus, for settings that use demos, every node the
-demo-planning search added (one planner action each, all trees, as the x-axis of Fig. 2 counts them).
-Both parts are kept in the result, so other counts can be derived.
+comparability with the planner" (Sec. 5 B): here the online env steps of the run plus, for settings
+that use demos, every node the demo-planning search expanded (one planner action each, all trees, the
+roots not counted; the x-axis of Fig. 2 counts the same nodes). Both parts are kept in the result.
 """
 
 from __future__ import annotations
@@ -203,7 +202,11 @@ def run_units(tasks: list[Task], settings: list[TrainSetting], options: Options)
 
 
 def total_actions(row: dict, planner_actions: int) -> float:
-    """Actions taken up to a metrics row: the run's online env steps plus the planner's actions."""
+    """Actions taken up to a metrics row: online env steps plus the planner's node expansions behind the
+    run's demos. Rows that carry jacta-train's own counts (``online_env_steps``, ``planner_actions``) are
+    read as they are; rows of the older count (``env_steps``: the online steps used) get ``planner_actions``."""
+    if "online_env_steps" in row:
+        return float(row["online_env_steps"]) + float(row["planner_actions"])
     return float(row["env_steps"]) + planner_actions
 
 
@@ -216,7 +219,7 @@ def run_record(task: Task, setting: TrainSetting, seed: int, options: Options) -
     plan = None
     if setting.demos:
         plan = plan_folder(task, seed, options)
-        planner_actions = int(sum(read_json(plan / "summary.json")["nodes"]))
+        planner_actions = sum(n - 1 for n in read_json(plan / "summary.json")["nodes"])  # every tree's root is given
     return {
         "task": task.name,
         "setting": setting.name,

@@ -32,13 +32,14 @@ def test_fig3_runs_demos_imitation_and_ddpg_over_total_actions(folders: list[str
     assert [s["name"] for s in written["settings"]] == ["demos25", "imitation", "ddpg"]
     runs = {r["setting"]: r for r in written["runs"]}
     plan = json.loads((Path(runs["demos25"]["plan_folder"]) / "summary.json").read_text())
-    nodes = sum(plan["nodes"])
-    assert len(plan["nodes"]) == 2 and 2 < nodes <= 300
+    nodes = sum(plan["nodes"]) - 2  # node expansions: the roots are not actions
+    assert len(plan["nodes"]) == 2 and 0 < nodes < 300
     # total actions: online env steps plus every node the demo-planning search added, for demo settings only
     for name, planner in (("demos25", nodes), ("imitation", nodes), ("ddpg", 0)):
         run = runs[name]
         assert run["planner_actions"] == planner
-        assert run["actions"] == [row["env_steps"] + planner for row in run["history"]]
+        steps = [row.get("online_env_steps", row.get("env_steps")) for row in run["history"]]
+        assert run["actions"] == [s + planner for s in steps]
         assert len(run["history"]) == 1 and run["config"]["epochs"] == 1
     assert runs["imitation"]["config"]["imitation_steps"] == 5 and runs["ddpg"]["config"]["demos"] is None
     assert written["summary"]["box_push"]["ddpg"]["runs"] == 1
