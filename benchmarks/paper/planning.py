@@ -22,12 +22,13 @@ n_e mean the same in both layouts; only the varying baselines differ in when the
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-from benchmarks.paper.store import digest, read_json, say, task_fingerprint
+from benchmarks.paper.store import device_name, digest, git_commit, now, read_json, say, task_fingerprint
 from jacta_warp.cli.plan import solution_progress, time_to_solution
 from jacta_warp.files import write_json
 from jacta_warp.planner.config import config_dict, load_planner_config
@@ -246,9 +247,12 @@ def run_search_unit(task: Task, config, path: Path, label: str, show_progress: b
     search = Search(task, config)
     status = search.run(progress_bar=show_progress)
     solved = time_to_solution(search.history, solution_progress(task))[0]
+    started = {"date": now(), "git_commit": git_commit(), "load_average_at_start": os.getloadavg()[0]}
     record = {
         "task": task.name,
         "task_fingerprint": task_fingerprint(task),
+        **started,
+        "device_name": device_name(search.device),
         "setting": label,
         "seed": config.seed,
         "config": config_dict(config),

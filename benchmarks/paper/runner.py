@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from benchmarks.paper import figures, learning, planning
 from benchmarks.paper.options import Options
-from benchmarks.paper.store import provenance, say
+from benchmarks.paper.store import finished, provenance, say
 from jacta_warp.files import write_json
 from jacta_warp.task import load_task
 
@@ -13,6 +13,7 @@ PLOTS = {"curves": figures.progress_curves, "bars": figures.setting_bars, "heatm
 
 def run_planner_experiment(experiment: planning.PlannerExperiment, options: Options) -> dict:
     """Every (task, setting, seed) search unit of ``experiment``, then the result files."""
+    started = provenance(options.argv, options.torch_device)
     tasks = [load_task(name) for name in options.tasks]
     values = list(options.values or experiment.default_values)
     budgets = {t.name: planning.node_budget(t.name, options.nodes, experiment.nodes) for t in tasks}
@@ -37,7 +38,8 @@ def run_planner_experiment(experiment: planning.PlannerExperiment, options: Opti
         "paper": experiment.paper,
         "notes": "\n\n".join(d for d in (planning.__doc__, experiment.settings.__doc__) if d),
         "metric": "mean over node counts 1..budget of the best node's search progress (planning.mean_progress)",
-        **provenance(options.argv, options.torch_device),
+        **started,
+        **finished(),
         "tasks": list(options.tasks),
         "seeds": list(options.seeds),
         "budgets": budgets,
@@ -62,6 +64,7 @@ def run_planner_experiment(experiment: planning.PlannerExperiment, options: Opti
 
 def run_learning_experiment(experiment: learning.LearningExperiment, options: Options) -> dict:
     """Every demo-planning and training unit of ``experiment``, then the result files."""
+    started = provenance(options.argv, options.torch_device)
     tasks = [load_task(name) for name in options.tasks]
     names = list(options.values or experiment.settings)
     unknown = [n for n in names if n not in learning.TRAIN_SETTINGS]
@@ -75,7 +78,8 @@ def run_learning_experiment(experiment: learning.LearningExperiment, options: Op
         "title": experiment.title,
         "paper": experiment.paper,
         "notes": learning.__doc__,
-        **provenance(options.argv, options.torch_device),
+        **started,
+        **finished(),
         "tasks": list(options.tasks),
         "seeds": list(options.seeds),
         "settings": [

@@ -78,10 +78,14 @@ def git_commit() -> str:
     return head.stdout.strip() + ("+dirty" if dirty.stdout.strip() else "")
 
 
+def now() -> str:
+    return dt.datetime.now(dt.UTC).isoformat(timespec="seconds")
+
+
 def provenance(argv: list[str], device: torch.device) -> dict[str, Any]:
-    """What a result file says about where and how it was made."""
+    """What a result file says about where and how it was made (taken when the experiment starts)."""
     return {
-        "date": dt.datetime.now(dt.UTC).isoformat(timespec="seconds"),
+        "date": now(),
         "command": shlex.join(["python", "-m", "benchmarks.paper", *argv]),
         "device": str(device),
         "device_name": device_name(device),
@@ -92,6 +96,11 @@ def provenance(argv: list[str], device: torch.device) -> dict[str, Any]:
         # 1-minute load average when the experiment began: above the core count, timings were taken under load
         "load_average_at_start": os.getloadavg()[0],
     }
+
+
+def finished() -> dict[str, Any]:
+    """When an experiment's last unit was done, and the load then."""
+    return {"finished": now(), "load_average_at_end": os.getloadavg()[0]}
 
 
 def read_json(path: Path) -> Any:

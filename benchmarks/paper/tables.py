@@ -25,7 +25,7 @@ import torch
 from benchmarks.paper.learning import TRAIN_SETTINGS, plan_folder, run_record, run_units, train_folder
 from benchmarks.paper.options import Options
 from benchmarks.paper.planning import EXPERIMENTS, Setting, node_budget, search_unit, unit_overrides
-from benchmarks.paper.store import provenance, read_json, say
+from benchmarks.paper.store import finished, provenance, read_json, say
 from jacta_warp.files import write_json, write_text
 from jacta_warp.planner.demos import load_demos
 from jacta_warp.task import Task, load_task
@@ -79,6 +79,7 @@ def single_solution_seconds(task: Task, options: Options, position: str) -> list
 
 
 def run_timing(options: Options) -> dict:
+    started = provenance(options.argv, options.torch_device)
     tasks = [load_task(name) for name in options.tasks]
     demos25 = TRAIN_SETTINGS["demos25"]
     run_units(tasks, [demos25], options)
@@ -113,7 +114,8 @@ def run_timing(options: Options) -> dict:
         "title": "Wall-clock times and dimensions of planning and policy learning",
         "paper": "Appendix C.3.2 Timing comparison (Table 6, tab:timings)",
         "notes": __doc__,
-        **provenance(options.argv, options.torch_device),
+        **started,
+        **finished(),
         "tasks": list(options.tasks),
         "seeds": list(options.seeds),
         "rows": rows,
@@ -133,7 +135,8 @@ def run_timing(options: Options) -> dict:
     caption = (
         f"Ours on {result['device_name']} (mean over seeds {list(options.seeds)}), the paper's in brackets. "
         f"Made by `{result['command']}` on {result['date']}, commit {result['git_commit']}; "
-        f"load average {result['load_average_at_start']:.1f} at the start."
+        f"load average {result['load_average_at_start']:.1f} at the start, "
+        f"{result['load_average_at_end']:.1f} at the end."
     )
     _write(options, "table_timing", result, "\n".join([*lines, "", caption, ""]))
     return result
@@ -169,6 +172,7 @@ def policy_solution_steps(run: Path, task: Task, episodes: int, seed: int) -> li
 
 
 def run_lengths(options: Options, episodes: int = 10) -> dict:
+    started = provenance(options.argv, options.torch_device)
     tasks = [load_task(name) for name in options.tasks]
     demos25 = TRAIN_SETTINGS["demos25"]
     run_units(tasks, [demos25], options)
@@ -200,7 +204,8 @@ def run_lengths(options: Options, episodes: int = 10) -> dict:
         "title": "Solution lengths (steps) of the planner and the trained policy",
         "paper": "Appendix C.3.2 Solution length comparison (Table 5, tab:trajlengths)",
         "notes": __doc__,
-        **provenance(options.argv, options.torch_device),
+        **started,
+        **finished(),
         "tasks": list(options.tasks),
         "seeds": list(options.seeds),
         "rows": rows,
