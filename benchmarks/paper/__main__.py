@@ -57,7 +57,9 @@ def parse_args(argv: list[str]) -> tuple[str, Options]:
     parser.add_argument("--train", nargs="*", default=[], metavar="KEY=VALUE", help="jacta-train keys, every training")
     parser.add_argument("--epochs", type=int, help="jacta-train epochs (default: the task's, paper Table 4)")
     parser.add_argument("--imitation-steps", type=int, default=2000, help="pre-training updates of 'imitation'")
-    parser.add_argument("--jobs", type=int, default=1, help="demo-planning / training processes at once")
+    parser.add_argument(
+        "--jobs", type=int, default=1, help="units at once, each in its own process (2 on a 2-core CPU)"
+    )
     parser.add_argument("--runs", type=Path, default=Path("runs/paper"), help="unit folder (default runs/paper)")
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results/paper"), help="results folder")
     parser.add_argument("--tag", help="result file suffix (default: the device type)")

@@ -37,7 +37,7 @@ class Options:
     """jacta-train epochs; None: the task's (the paper's Table 4)."""
     imitation_steps: int = 2000
     jobs: int = 1
-    """Demo-planning and training units run at once (each its own process)."""
+    """Units run at once, each in its own process (warp runs a search on one core)."""
     runs: Path = Path("runs/paper")
     out: Path = Path("benchmarks/results/paper")
     tag: str | None = None

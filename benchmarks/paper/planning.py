@@ -21,6 +21,7 @@ n_e mean the same in both layouts; only the varying baselines differ in when the
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 from collections.abc import Callable
@@ -28,12 +29,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
+import torch
+
 from benchmarks.paper.store import device_name, digest, git_commit, now, read_json, say, task_fingerprint
 from jacta_warp.cli.plan import solution_progress, time_to_solution
 from jacta_warp.files import write_json
 from jacta_warp.planner.config import config_dict, load_planner_config
 from jacta_warp.planner.search import Search
-from jacta_warp.task import Task
+from jacta_warp.sim import warp_quietly
+from jacta_warp.task import Task, load_task
 
 NODES = {"box_push": 2000, "box_push_2d": 4000, "planar_hand": 12000, "floating_hand": 6000}
 """Default node budget per tree (and per demo-planning tree): the budgets of the committed CPU planner and
@@ -288,6 +292,24 @@ def search_unit(
         f"{record['nodes']} nodes, {record['search_seconds']:.1f} s ({record['stop_reason']})"
     )
     return record
+
+
+@functools.cache
+def _task(name: str) -> Task:
+    return load_task(name)
+
+
+def named_search_unit(
+    task: str, overrides: dict[str, Any], label: str, runs: Path, show_progress: bool, position: str
+) -> dict:
+    """``search_unit`` of a task given by name (loaded once per process): what ``--jobs`` workers run."""
+    return search_unit(_task(task), overrides, label, runs, show_progress, position)
+
+
+def quiet_worker() -> None:
+    """A ``--jobs`` worker process: warp without its banner, torch on one thread."""
+    warp_quietly()
+    torch.set_num_threads(1)
 
 
 def unit_overrides(

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import multiprocessing
+from concurrent.futures import ProcessPoolExecutor
+
 from benchmarks.paper import figures, learning, planning
 from benchmarks.paper.options import Options
 from benchmarks.paper.store import finished, provenance, say
@@ -23,14 +26,29 @@ def run_planner_experiment(experiment: planning.PlannerExperiment, options: Opti
         for setting in experiment.settings(values, budgets[task.name] - 1)
         for seed in options.seeds
     ]
-    units = []
-    for i, (task, setting, seed) in enumerate(plan):
-        keys = planning.unit_overrides(
-            experiment, setting, seed, budgets[task.name], options.device, options.batch_per_tree, options.planner
+    calls = [
+        (
+            task.name,
+            planning.unit_overrides(
+                experiment, setting, seed, budgets[task.name], options.device, options.batch_per_tree, options.planner
+            ),
+            setting.label,
+            options.runs,
+            not options.quiet and options.jobs == 1,
+            f"[{experiment.name} {i + 1}/{len(plan)}]",
         )
-        position = f"[{experiment.name} {i + 1}/{len(plan)}]"
-        record = planning.search_unit(task, keys, setting.label, options.runs, not options.quiet, position)
-        units.append({"task": task.name, "setting": setting.label, "seed": seed, "record": record})
+        for i, (task, setting, seed) in enumerate(plan)
+    ]
+    if options.jobs > 1:  # warp's CPU kernels use one thread: one search process per core
+        context = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(options.jobs, mp_context=context, initializer=planning.quiet_worker) as pool:
+            records = list(pool.map(planning.named_search_unit, *zip(*calls, strict=True)))
+    else:
+        records = [planning.named_search_unit(*call) for call in calls]
+    units = [
+        {"task": task.name, "setting": setting.label, "seed": seed, "record": record}
+        for (task, setting, seed), record in zip(plan, records, strict=True)
+    ]
     settings = experiment.settings(values, budgets[tasks[0].name] - 1) if tasks else []
     result = {
         "experiment": experiment.name,

@@ -104,3 +104,12 @@ def test_bad_options_are_one_line_errors(tmp_path: Path) -> None:
         main(["fig2", "--planner", "beta_min=-1", "--runs", str(tmp_path)])
     with pytest.raises(SystemExit, match="--train"):
         main(["fig3", "--train", "epoch=3", "--runs", str(tmp_path)])
+
+
+@pytest.mark.slow  # two spawned worker processes import torch and warp
+def test_jobs_run_units_in_worker_processes_with_the_same_results(tmp_path: Path) -> None:
+    argv = ["ablation_horizon", "--tasks", "box_push", "--seeds", "2", "--nodes", "15", "--values", "2", "--quiet"]
+    one = main([*argv, "--runs", str(tmp_path / "a"), "--out", str(tmp_path / "a")])
+    two = main([*argv, "--jobs", "2", "--runs", str(tmp_path / "b"), "--out", str(tmp_path / "b")])
+    traces = [[u["record"]["trace"]["progress"] for u in r["units"]] for r in (one, two)]
+    assert traces[0] == traces[1] and len(traces[0]) == 4  # a search is deterministic in any process
