@@ -23,7 +23,8 @@ from typing import Any
 
 from benchmarks.paper.options import Options
 from benchmarks.paper.planning import node_budget
-from benchmarks.paper.store import digest, python_module, read_json, run_logged, say, task_fingerprint
+from benchmarks.paper.store import digest, python_module, run_logged, say
+from jacta_warp.files import read_json
 from jacta_warp.task import Task
 
 PLAN_LAYOUT = {"n_trees": 16, "batch_per_tree": 8, "max_seconds": 900.0}
@@ -113,7 +114,7 @@ def plan_keys(task: Task, seed: int, options: Options) -> dict[str, Any]:
 
 
 def plan_folder(task: Task, seed: int, options: Options) -> Path:
-    key = digest({"task": task_fingerprint(task), "keys": plan_keys(task, seed, options)})
+    key = digest({"task": task.digest, "keys": plan_keys(task, seed, options)})
     return options.runs / "plan" / task.name / f"s{seed}-{key}"
 
 
@@ -128,7 +129,7 @@ def train_keys(task: Task, setting: TrainSetting, seed: int, options: Options) -
 
 def train_folder(task: Task, setting: TrainSetting, seed: int, options: Options) -> Path:
     demos = plan_folder(task, seed, options).name if setting.demos else None
-    key = digest({"task": task_fingerprint(task), "keys": train_keys(task, setting, seed, options), "demos": demos})
+    key = digest({"task": task.digest, "keys": train_keys(task, setting, seed, options), "demos": demos})
     return options.runs / "train" / task.name / f"{setting.name}-s{seed}-{key}"
 
 

@@ -31,9 +31,9 @@ from typing import Any, Literal
 
 import torch
 
-from benchmarks.paper.store import device_name, digest, git_commit, now, read_json, say, task_fingerprint
+from benchmarks.paper.store import device_name, digest, git_commit, now, say
 from jacta_warp.cli.plan import solution_progress, time_to_solution
-from jacta_warp.files import write_json
+from jacta_warp.files import read_json, write_json
 from jacta_warp.planner.config import config_dict, load_planner_config
 from jacta_warp.planner.search import Search
 from jacta_warp.sim import warp_quietly
@@ -254,7 +254,7 @@ def run_search_unit(task: Task, config, path: Path, label: str, show_progress: b
     started = {"date": now(), "git_commit": git_commit(), "load_average_at_start": os.getloadavg()[0]}
     record = {
         "task": task.name,
-        "task_fingerprint": task_fingerprint(task),
+        "task_digest": task.digest,
         **started,
         "device_name": device_name(search.device),
         "setting": label,
@@ -279,7 +279,7 @@ def search_unit(
 ) -> dict:
     """The unit of ``overrides`` (complete PlannerConfig keys): read if already run, else searched now."""
     config = load_planner_config(overrides)
-    key = digest({"task": task_fingerprint(task), "config": config_dict(config)})
+    key = digest({"task": task.digest, "config": config_dict(config)})
     path = runs / "planner" / task.name / f"{key}.json"
     if path.is_file():
         record = read_json(path)

@@ -1,15 +1,15 @@
 """Resumable experiment units and the provenance every result file carries.
 
 A unit is one (task, setting, seed) run: a planner search, a jacta-plan demo run or a jacta-train run.
-Its folder under the runs root is named by a digest of everything that determines it (the task as
-loaded, its full configuration, the device), so an experiment that asks for a unit another experiment
-already ran reuses it, and a changed task or configuration gets a new unit instead of a stale one.
+Its folder under the runs root is named by a digest of everything that determines it (the task's
+content digest ``Task.digest``, its full configuration, the device), so an experiment that asks for a
+unit another experiment already ran reuses it, and a changed task or configuration gets a new unit
+instead of a stale one.
 Code changes do not change digests: after a planner or learner fix, start from a fresh ``--runs`` folder.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import datetime as dt
 import hashlib
 import json
@@ -22,10 +22,7 @@ from pathlib import Path
 from typing import Any
 
 import mujoco
-import numpy as np
 import torch
-
-from jacta_warp.task import Task
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -34,15 +31,6 @@ def digest(data: Any) -> str:
     """Short stable hash of JSON-able ``data`` (key order does not matter)."""
     text = json.dumps(data, sort_keys=True, default=str)
     return hashlib.sha1(text.encode()).hexdigest()[:10]
-
-
-def task_fingerprint(task: Task) -> str:
-    """Hash of the task as loaded: its compiled MuJoCo model and its task.yaml contents."""
-    model = task.mj_model
-    buffer = np.zeros(mujoco.mj_sizeModel(model), dtype=np.uint8)
-    mujoco.mj_saveModel(model, None, buffer)
-    spec = json.dumps(dataclasses.asdict(task.spec), sort_keys=True)
-    return hashlib.sha1(buffer.tobytes() + spec.encode()).hexdigest()[:10]
 
 
 def versions() -> dict[str, str]:
@@ -101,10 +89,6 @@ def provenance(argv: list[str], device: torch.device) -> dict[str, Any]:
 def finished() -> dict[str, Any]:
     """When an experiment's last unit was done, and the load then."""
     return {"finished": now(), "load_average_at_end": os.getloadavg()[0]}
-
-
-def read_json(path: Path) -> Any:
-    return json.loads(Path(path).read_text())
 
 
 def say(text: str) -> None:

@@ -25,8 +25,8 @@ import torch
 from benchmarks.paper.learning import TRAIN_SETTINGS, plan_folder, run_record, run_units, train_folder
 from benchmarks.paper.options import Options
 from benchmarks.paper.planning import EXPERIMENTS, Setting, node_budget, search_unit, unit_overrides
-from benchmarks.paper.store import finished, provenance, read_json, say
-from jacta_warp.files import write_json, write_text
+from benchmarks.paper.store import finished, provenance, say
+from jacta_warp.files import read_json, write_json, write_text
 from jacta_warp.planner.demos import load_demos
 from jacta_warp.task import Task, load_task
 
