@@ -34,7 +34,7 @@ import torch
 from benchmarks.paper.store import device_name, digest, git_commit, now, say
 from jacta_warp.cli.plan import solution_progress, time_to_solution
 from jacta_warp.files import read_json, write_json
-from jacta_warp.planner.config import config_dict, load_planner_config
+from jacta_warp.planner.config import PlannerConfig, config_dict, load_planner_config
 from jacta_warp.planner.search import Search
 from jacta_warp.sim import warp_quietly
 from jacta_warp.task import Task, load_task
@@ -246,12 +246,12 @@ def improvement_trace(history: list) -> dict[str, list]:
     return {"nodes": nodes, "progress": progress, "seconds": seconds}
 
 
-def run_search_unit(task: Task, config, path: Path, label: str, show_progress: bool) -> dict:
+def run_search_unit(task: Task, config: PlannerConfig, path: Path, label: str, show_progress: bool) -> dict:
     """One search to its budget; the unit record is written to ``path`` (write, then rename)."""
+    started = {"date": now(), "git_commit": git_commit(), "load_average_at_start": os.getloadavg()[0]}
     search = Search(task, config)
     status = search.run(progress_bar=show_progress)
     solved = time_to_solution(search.history, solution_progress(task))[0]
-    started = {"date": now(), "git_commit": git_commit(), "load_average_at_start": os.getloadavg()[0]}
     record = {
         "task": task.name,
         "task_digest": task.digest,
