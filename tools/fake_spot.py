@@ -1,16 +1,17 @@
-"""A fake Spot: a real gRPC server (TLS, bosdyn-api services) on 127.0.0.1 for testing deploy_spot.py.
+"""A fake Spot: a real gRPC server (TLS, bosdyn-api services) on 127.0.0.1 for testing jacta-deploy-spot.
 
     python tools/fake_spot.py --port 50051 --cert-dir /tmp/fake_spot     # serves until Ctrl-C
 
-It serves what bosdyn-client's ``Robot`` and deploy_spot.py call: robot id, auth, directory, time
+It serves what bosdyn-client's ``Robot`` and ``jacta_rl.deploy`` call: robot id, auth, directory, time
 sync (the robot clock runs ``clock_skew_s`` ahead of the host's), lease, E-stop status, power,
 robot state (unary and stream), robot command (stand, sit, safe power off, joint-control
 activation, arm joint moves, gripper) and the joint-control command stream. Its 19 joints follow
 each message's position reference with a first-order lag while the message's ``end_time`` (robot
 time) lies ahead; past it the joints freeze (a stalled stream stops the robot). It records every
-stream message with its arrival time, every command, and lease / power / E-stop events, and can be
-E-stopped or shut down mid-run. The TLS certificate for ``*.spot.robot`` and its CA are generated
-at start (``cryptography``); clients load the CA with ``Sdk.load_robot_cert``.
+stream message with its arrival time, every command, and login / lease / power / E-stop events, and
+can be E-stopped or shut down mid-run, or made to fail returning the lease. The TLS certificate for
+``*.spot.robot`` and its CA are generated at start (``cryptography``); clients load the CA with
+``Sdk.load_robot_cert``.
 """
 
 from __future__ import annotations
@@ -153,7 +154,8 @@ class FakeSpotState:
     messages: list[StreamMessage] = field(default_factory=list)
     commands: list[tuple[float, robot_command_pb2.RobotCommand]] = field(default_factory=list)
     events: list[tuple[float, str]] = field(default_factory=list)
-    """(host time, event): lease acquired/returned, power on/off, stand, sit, joint control, estop, expired."""
+    """(host time, event): login, lease acquired/returned/return failed, power on/off, stand, sit, joint control,
+    estop, expired."""
     stream_errors: list[str] = field(default_factory=list)
 
 
@@ -168,6 +170,7 @@ class FakeSpot:
         clock_skew_s: robot clock minus host clock, s.
         state_rate_hz: rate of the robot state stream and of the joint model.
         lag_s: time constant of the joints' first-order tracking of the reference, s.
+        fail_lease_return: answer ReturnLease with gRPC UNAVAILABLE (the lease stays taken).
     """
 
     def __init__(
@@ -182,11 +185,13 @@ class FakeSpot:
         clock_skew_s: float = 2.5,
         state_rate_hz: float = 200.0,
         lag_s: float = 0.03,
+        fail_lease_return: bool = False,
     ):
         self.ca_path, key, cert = make_certificates(Path(cert_dir))
         self.username, self.password = username, password
         self.n = 19 if arm else 12
         self.estop_endpoint, self.skew, self.rate, self.lag = estop_endpoint, clock_skew_s, state_rate_hz, lag_s
+        self.fail_lease_return = fail_lease_return
         self.state = FakeSpotState()
         self.lock = threading.Lock()
         self._done = threading.Event()
@@ -310,6 +315,7 @@ class _RobotId(_Service, robot_id_service_pb2_grpc.RobotIdServiceServicer):
 class _Auth(_Service, auth_service_pb2_grpc.AuthServiceServicer):
     def GetAuthToken(self, request, context):
         response = auth_pb2.GetAuthTokenResponse()
+        self.fake.event("login")
         if request.username == self.fake.username and request.password == self.fake.password:
             response.status, response.token = auth_pb2.GetAuthTokenResponse.STATUS_OK, "fake-token"
         else:
@@ -377,6 +383,9 @@ class _Lease(_Service, lease_service_pb2_grpc.LeaseServiceServicer):
         return _header(self.fake, request, response)
 
     def ReturnLease(self, request, context):
+        if self.fake.fail_lease_return:
+            self.fake.event("lease return failed")
+            context.abort(grpc.StatusCode.UNAVAILABLE, "lease service unavailable")
         with self.fake.lock:
             self.fake.state.lease_holder = None
         self.fake.event("lease returned")

@@ -6,18 +6,16 @@ from __future__ import annotations
 import threading
 import time
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Any, Protocol
 
 import mujoco
 import numpy as np
 
-from spot_deploy.deployment import (
-    SPOT_JOINTS,
-    DeployError,
-    Deployment,
-    Safety,
-)
-from spot_deploy.schedule import Setpoint
+from jacta_rl.deploy.deployment import SPOT_JOINTS, Deployment
+from jacta_rl.deploy.errors import DeployError
+from jacta_rl.deploy.guard import CommandGuard, command_range
+from jacta_rl.deploy.schedule import Setpoint
+from jacta_rl.deploy.settings import Safety
 
 
 @dataclass
@@ -40,11 +38,14 @@ class ObjectState:
 
 
 class Link(Protocol):
-    """One robot (or its twin) as the loop sees it."""
+    """One robot (or its twin) as the loop sees it. Each tick the loop builds every robot's command (checked
+    by its guard, raising ``UnsafeCommand``) before it sends any."""
 
     def state(self) -> JointState: ...
 
-    def send(self, setpoint: Setpoint, joints: np.ndarray, tick: int) -> None: ...
+    def command(self, setpoint: Setpoint, tick: int) -> Any: ...
+
+    def send(self, command: Any, tick: int) -> None: ...
 
     def failure(self) -> str | None: ...
 
@@ -58,7 +59,7 @@ class Twin:
         substeps = 1.0 / (rate_hz * task.timestep)
         if abs(substeps - round(substeps)) > 1e-6 or round(substeps) < 1:
             raise DeployError(f"the twin needs 1 / rate_hz to be a multiple of the physics step {task.timestep} s")
-        self.dep, self.substeps = dep, round(substeps)
+        self.dep, self.rate, self.substeps = dep, rate_hz, round(substeps)
         self.model = task.mj_model
         self.data = mujoco.MjData(self.model)
         self.data.qpos[:] = task.start_qpos.double().numpy()
@@ -110,20 +111,40 @@ class TwinLink:
         position[sdk], velocity[sdk] = q[self.joints], v[self.joints]
         return JointState(position, velocity, np.zeros(len(SPOT_JOINTS)), time.perf_counter())
 
-    def send(self, setpoint: Setpoint, joints: np.ndarray, tick: int) -> None:
-        s = setpoint.gain_scale
-        self.record.append(
-            {
-                "tick": tick,
-                "phase": setpoint.phase,
-                "position": setpoint.positions[joints].tolist(),
-                "load_at_full_gain": setpoint.load[joints].tolist(),
-                "k_q_p": (s * self.dep.kp[joints]).tolist(),
-                "k_qd_p": (s * self.dep.kv[joints]).tolist(),
-                "end_time_ahead_s": self.safety.command_horizon_s,
-                "velocity_safety_limit": self.safety.velocity_limit,
-            }
+    def command(self, setpoint: Setpoint, tick: int) -> dict:
+        """The message this robot would be sent (policy joints only), checked by the guard."""
+        joints, s = self.joints, setpoint.gain_scale
+        if tick == 0:
+            start = self.state().position[self.dep.sdk_index[joints]]
+            lower, upper = command_range(self.dep, joints, start)
+            speed = np.full(joints.size, self.safety.max_joint_speed)
+            names = [self.dep.policy.metadata["robot_joints"][j] for j in joints]
+            self.guard = CommandGuard(
+                names, lower, upper, speed, self.dep.kp[joints], self.dep.kv[joints], start, self.safety
+            )
+        message = {
+            "tick": tick,
+            "phase": setpoint.phase,
+            "position": setpoint.positions[joints].tolist(),
+            "load_at_full_gain": setpoint.load[joints].tolist(),
+            "k_q_p": (s * self.dep.kp[joints]).tolist(),
+            "k_qd_p": (s * self.dep.kv[joints]).tolist(),
+            "end_time_ahead_s": self.safety.command_horizon_s,
+            "velocity_safety_limit": self.safety.velocity_limit,
+        }
+        self.guard.check(
+            np.array(message["position"]),
+            1.0 / self.twin.rate,
+            kp=np.array(message["k_q_p"]),
+            kd=np.array(message["k_qd_p"]),
+            load=np.array(message["load_at_full_gain"]),
+            velocity_limit=message["velocity_safety_limit"],
+            ahead_s=message["end_time_ahead_s"],
         )
+        return message
+
+    def send(self, command: dict, tick: int) -> None:
+        self.record.append(command)
 
     def failure(self) -> str | None:
         return None

@@ -9,11 +9,9 @@ from typing import Literal
 
 import numpy as np
 
-from spot_deploy.deployment import (
-    DeployError,
-    Deployment,
-    Safety,
-)
+from jacta_rl.deploy.deployment import Deployment
+from jacta_rl.deploy.errors import DeployError
+from jacta_rl.deploy.settings import Safety
 
 
 @dataclass

@@ -12,12 +12,10 @@ import mujoco
 import numpy as np
 import torch
 
+from jacta_rl.deploy.deployment import Deployment
+from jacta_rl.deploy.errors import DeployError
+from jacta_rl.deploy.twin import ObjectState
 from jacta_warp.state import quat_conjugate, quat_multiply, quat_to_rotvec
-from spot_deploy.deployment import (
-    DeployError,
-    Deployment,
-)
-from spot_deploy.twin import ObjectState
 
 
 def tangent_difference(joint_type: int, q: np.ndarray, q0: np.ndarray) -> np.ndarray:

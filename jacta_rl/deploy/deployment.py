@@ -1,5 +1,5 @@
 """The deployment plan: the checkpoint checked against its task, its joints mapped onto Spot SDK joints
-and robots, the MJCF gains and the command limits; the safety settings and the robots' addresses."""
+and robots, the MJCF gains and the command limits; the robots' addresses."""
 
 from __future__ import annotations
 
@@ -8,6 +8,8 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
+from jacta_rl.deploy.errors import DeployError
+from jacta_rl.deploy.settings import Safety
 from jacta_rl.policy import Policy
 from jacta_warp.task import Task, load_task
 
@@ -18,33 +20,6 @@ SPOT_JOINTS = (
 """Spot's joints in the SDK's streaming order (``bosdyn.api.spot.spot_constants_pb2.JOINT_INDEX_*``)."""
 ARM_JOINTS = SPOT_JOINTS[12:18]
 """The six joints of ``ArmJointPosition`` (sh0 .. wr1); the gripper arm0.f1x is a separate command."""
-
-
-class DeployError(RuntimeError):
-    """The tool refuses to start (mismatched checkpoint, task or robot) or the robot refused a step."""
-
-
-# ----------------------------------------------------------------------------- configuration
-@dataclass(frozen=True, kw_only=True)
-class Safety:
-    max_joint_speed: float = 1.0
-    """Largest commanded position change per second, rad/s (each message moves at most this / rate)."""
-    velocity_limit: float = 3.0
-    """``velocity_safety_limit`` sent in every update, rad/s: beyond it the robot faults itself."""
-    gain_ramp_s: float = 1.0
-    """Gains rise linearly from 0 to full over this time after activation, s."""
-    command_horizon_s: float = 0.1
-    """``end_time`` of each message is this far ahead, s: a stream that stalls longer stops the robot."""
-    state_timeout_s: float = 0.1
-    """Joint state older than this stops the run, s."""
-    object_timeout_s: float = 0.3
-    """Object pose older than this stops the run, s."""
-    limit_margin: float = 0.02
-    """Commands stay this far inside the model's joint ranges, rad."""
-    move_speed: float = 0.3
-    """Speed of the move from the activation pose to the task's start pose, rad/s."""
-    estop_poll_s: float = 0.05
-    """Period of the E-stop status check on the robot, s."""
 
 
 @dataclass(frozen=True)
@@ -58,11 +33,18 @@ class Robot:
 
 
 def parse_hostname(value: str) -> Robot:
-    """``[PREFIX=]HOST[:PORT]``, PREFIX without its trailing slash (e.g. ``spot1=192.168.80.3``)."""
+    """``[PREFIX=]HOST[:PORT]``, PREFIX without its trailing slash (e.g. ``spot1=192.168.80.3``).
+
+    Raises ``ValueError`` for an empty host or a port that is not a whole number in 1..65535.
+    """
     prefix, _, address = value.rpartition("=")
     host, colon, port = address.rpartition(":")
     if not colon:
         host, port = address, ""
+    if not host:
+        raise ValueError(f"{value!r} names no host (expected [PREFIX=]HOST[:PORT])")
+    if port and not (port.isdigit() and 1 <= int(port) <= 65535):
+        raise ValueError(f"{value!r}: port {port!r} is not a whole number in 1..65535")
     return Robot(f"{prefix}/" if prefix else "", host, int(port) if port else None)
 
 

@@ -1,0 +1,121 @@
+"""The control loop on the MuJoCo twin: the watchdog's stops, and an unsafe command that is withheld."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from jacta_rl.deploy.deployment import prepare
+from jacta_rl.deploy.errors import UnsafeCommand
+from jacta_rl.deploy.loop import run
+from jacta_rl.deploy.schedule import Schedule, Setpoint
+from jacta_rl.deploy.settings import Safety
+from jacta_rl.deploy.twin import Twin, TwinLink
+from jacta_rl.policy import load_policy
+
+SAFETY = Safety(gain_ramp_s=0.05)
+BAD_TICK = 12
+
+
+def dry_run(policy, monkeypatch: pytest.MonkeyPatch | None = None, corrupt=None, n_links: int = 1):
+    """A two-action dry run; ``corrupt(setpoint, dep)`` replaces the setpoint of tick BAD_TICK."""
+    dep = prepare(policy, None, SAFETY)
+    if corrupt is not None:
+        setpoint = Schedule.setpoint
+
+        def corrupted(self, tick: int, with_load: bool = True) -> Setpoint:
+            good = setpoint(self, tick, with_load)
+            return corrupt(good, dep) if tick == BAD_TICK else good
+
+        monkeypatch.setattr(Schedule, "setpoint", corrupted)
+    schedule = Schedule(dep, 100.0, SAFETY, n_actions=2)
+    twin = Twin(dep, 100.0)
+    links = [TwinLink(twin, dep, SAFETY, 0) for _ in range(n_links)]
+    return run(dep, schedule, links, twin, SAFETY, twin, twin_is_robot=True), schedule, links, dep
+
+
+def test_watchdog_stops_on_non_finite_policy_output(run_dir: Path):
+    policy = load_policy(run_dir)
+    with torch.no_grad():
+        policy.actor.mlp[-1].bias.fill_(float("nan"))
+    summary, schedule, links, _ = dry_run(policy)
+    assert summary["stop_reason"] == "non-finite policy output" and not summary["completed"]
+    assert summary["ticks_sent"] == len(links[0].record) == schedule.policy_start  # the action's tick is not sent
+    assert summary["actions"] == 0 and summary["success"] is False
+
+
+def _nan_position(s: Setpoint, dep) -> Setpoint:
+    return Setpoint(np.where(np.arange(dep.nu) == 1, np.nan, s.positions), s.gain_scale, s.load, s.phase)
+
+
+def _beyond_limit(s: Setpoint, dep) -> Setpoint:
+    return Setpoint(np.maximum(s.positions, dep.upper + 0.1), s.gain_scale, s.load, s.phase)
+
+
+def _jump(s: Setpoint, dep) -> Setpoint:
+    return Setpoint(s.positions + 0.05, s.gain_scale, s.load, s.phase)
+
+
+def _nan_load(s: Setpoint, dep) -> Setpoint:
+    return Setpoint(s.positions, s.gain_scale, np.full(dep.nu, np.nan), s.phase)
+
+
+def _gain_above_full(s: Setpoint, dep) -> Setpoint:
+    return Setpoint(s.positions, 1.5, s.load, s.phase)
+
+
+@pytest.mark.parametrize(
+    ("corrupt", "message"),
+    [
+        (_nan_position, "arm0.sh1 position not finite: nan"),
+        (_beyond_limit, "position .* outside its limits"),
+        (_jump, "rad in 0.01 s, beyond the rate limit 1 rad/s"),
+        (_nan_load, "load not finite"),
+        (_gain_above_full, "k_q_p outside \\[0, full gain\\]"),
+    ],
+)
+def test_an_unsafe_command_is_withheld_and_stops_the_run(run_dir: Path, monkeypatch, corrupt, message):
+    summary, _, links, dep = dry_run(load_policy(run_dir), monkeypatch, corrupt)
+    assert summary["stop_reason"].startswith(f"unsafe command withheld at tick {BAD_TICK}: ")
+    assert re.search(message, summary["stop_reason"]), summary["stop_reason"]
+    record = links[0].record
+    assert len(record) == summary["ticks_sent"] == BAD_TICK
+    positions = np.array([m["position"] for m in record])
+    assert np.isfinite(positions).all() and (positions <= dep.upper + 1e-9).all()
+    assert np.abs(np.diff(positions, axis=0)).max() <= 1.0 / 100.0 + 1e-9
+
+
+def test_a_command_unsafe_for_one_robot_reaches_none(run_dir: Path):
+    """Every robot's command of a tick is built and checked before any is sent."""
+
+    class Refusing(TwinLink):
+        def command(self, setpoint: Setpoint, tick: int) -> dict:
+            message = super().command(setpoint, tick)
+            if tick == BAD_TICK:
+                raise UnsafeCommand("refused by the test")
+            return message
+
+    dep = prepare(load_policy(run_dir), None, SAFETY)
+    schedule, twin = Schedule(dep, 100.0, SAFETY, n_actions=2), Twin(dep, 100.0)
+    first, second = TwinLink(twin, dep, SAFETY, 0), Refusing(twin, dep, SAFETY, 0)
+    summary = run(dep, schedule, [first, second], twin, SAFETY, twin, twin_is_robot=True)
+    assert summary["stop_reason"] == f"unsafe command withheld at tick {BAD_TICK}: refused by the test"
+    assert len(first.record) == len(second.record) == BAD_TICK
+
+
+def test_a_stop_before_the_first_tick_is_reported(run_dir: Path):
+    """A robot failing before the schedule began (on main: AttributeError 'Schedule' has no 'total')."""
+
+    class Failed(TwinLink):
+        def failure(self) -> str | None:
+            return "robot state stream ended"
+
+    dep = prepare(load_policy(run_dir), None, SAFETY)
+    schedule, twin = Schedule(dep, 100.0, SAFETY, n_actions=2), Twin(dep, 100.0)
+    summary = run(dep, schedule, [Failed(twin, dep, SAFETY, 0)], twin, SAFETY, twin, twin_is_robot=True)
+    assert summary["stop_reason"] == "robot state stream ended"
+    assert summary["ticks_sent"] == 0 and summary["planned_ticks"] is None and summary["goal_distance_ratio"] is None
