@@ -253,6 +253,7 @@ def deploy(argv: list[str] | None = None) -> dict:
 def main(argv: list[str] | None = None) -> int:
     """``jacta-deploy-spot``: exit code 0 completed and safely stopped, 1 stopped or safe stop unconfirmed,
     2 refused to start (one line on stderr), 130 interrupted before the control loop."""
+    os.environ.setdefault("GRPC_VERBOSITY", "ERROR")  # gRPC's core logs a failed TLS handshake at INFO otherwise
     try:
         summary = deploy(argv)
     except DeployError as err:
