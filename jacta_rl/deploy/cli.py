@@ -165,7 +165,7 @@ def deploy(argv: list[str] | None = None) -> dict:
         raise DeployError(f"--checkpoint: {err}") from err
     robots = [r.prefix for r in args.hostname] if args.execute else None
     dep = prepare(policy, robots, safety)
-    schedule = Schedule(dep, args.rate_hz, safety, args.actions or dep.task.horizon)
+    schedule = Schedule(dep, args.rate_hz, safety, dep.task.horizon if args.actions is None else args.actions)
     twin = Twin(dep, args.rate_hz) if args.object_source == "sim" or not args.execute else None
     label = "execute" if args.execute else "dry_run"
     out = report_folder(args, label)

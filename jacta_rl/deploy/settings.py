@@ -23,6 +23,9 @@ MAX_LIMIT_MARGIN = 0.5
 
 @dataclass(frozen=True, kw_only=True)
 class Safety:
+    """The safety settings of a deployment (the command's numeric flags of the same names); the command
+    checks them with ``check_safety`` before it loads or connects anything."""
+
     max_joint_speed: float = 1.0
     """Largest commanded position change per second, rad/s (each message moves at most this / rate)."""
     velocity_limit: float = 3.0
