@@ -5,7 +5,8 @@ spot_box_grasp checkpoint in a thread, and after 60 stream messages either E-sto
 its server down. Per repeat it records, relative to that event (host clock, s): when the control loop
 stopped (``stopped_at``), when the tool closed its command stream, when the last message arrived, and
 the last message's ``end_time`` (where the robot stops by itself, whatever the client does). The JSON
-gives every repeat and the median and maximum of each.
+gives every repeat, the median and maximum of each, and the host's load average before and after
+(other processes share the CPU).
 
     python tools/measure_deploy_stops.py --repeats 10 --out benchmarks/results/deploy_stops_cpu_DATE.json
 """
@@ -79,6 +80,7 @@ def main() -> None:
     args = p.parse_args()
     os.environ.setdefault("BOSDYN_CLIENT_USERNAME", "user")
     os.environ.setdefault("BOSDYN_CLIENT_PASSWORD", "password")
+    load_before = os.getloadavg()
     with tempfile.TemporaryDirectory() as tmp:
         run_dir = Path(tmp) / "run"
         Trainer(TASK, TrainConfig(epochs=1, device="cpu", rollouts=1, eval_episodes=1), run_dir).save(
@@ -101,6 +103,7 @@ def main() -> None:
             "date": dt.datetime.now().isoformat(timespec="seconds"),
             "command": shlex.join([sys.executable, *sys.argv]),
             "host": {"machine": platform.machine(), "cpus": os.cpu_count(), "python": platform.python_version()},
+            "load_average_1_5_15_min": {"before": load_before, "after": os.getloadavg()},
             "versions": {n: importlib.metadata.version(n) for n in ("bosdyn-client", "grpcio", "torch", "mujoco")},
             "settings": {"rate_hz": 100.0, "estop_poll_s": 0.05, "command_horizon_s": 0.1, "repeats": args.repeats},
             "stats": stats,

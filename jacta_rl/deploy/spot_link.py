@@ -73,7 +73,7 @@ def credentials() -> tuple[str, str]:
 
 def describe_rpc_error(err: Exception) -> str:
     """One line for a bosdyn-client error: its class and, for a failed RPC, gRPC's own detail."""
-    detail = getattr(getattr(err, "error", None), "details", None)
+    detail = getattr(getattr(err, "error", None) or err, "details", None)  # bosdyn wraps gRPC's error
     text = detail() if callable(detail) else str(err)
     return f"{type(err).__name__}: {' '.join(str(text).split())}"
 
@@ -264,7 +264,7 @@ class SpotLink:
                     return
             self._fail("robot state stream ended")
         except Exception as err:
-            self._fail(f"robot state stream failed: {type(err).__name__}: {err}")
+            self._fail(f"robot state stream failed: {describe_rpc_error(err)}")
 
     def _poll_state(self) -> None:
         period = min(0.02, self.safety.state_timeout_s / 4)
@@ -272,7 +272,7 @@ class SpotLink:
             try:
                 joints = self.state_client.get_robot_state(timeout=self.safety.state_timeout_s).kinematic_state
             except Exception as err:
-                self._fail(f"robot state request failed: {type(err).__name__}: {err}")
+                self._fail(f"robot state request failed: {describe_rpc_error(err)}")
                 return
             js = joints.joint_states
             state = JointState(
@@ -292,7 +292,7 @@ class SpotLink:
             try:
                 level = self.estop_client.get_status(timeout=max(4 * self.safety.estop_poll_s, 0.2)).stop_level
             except Exception as err:
-                self._fail(f"E-stop status unavailable: {type(err).__name__}: {err}")
+                self._fail(f"E-stop status unavailable: {describe_rpc_error(err)}")
                 return
             if level != estop_pb2.ESTOP_LEVEL_NONE:
                 self._fail(f"E-stop ({estop_pb2.EstopStopLevel.Name(level)})")
@@ -405,8 +405,8 @@ class SpotLink:
                 self._stream_end = f"ended: {status.Name(response.status)} {response.message}".strip()
                 self._fail(f"robot closed the command stream: {response.message or status.Name(response.status)}")
             except Exception as err:
-                self._stream_end = f"failed: {type(err).__name__}: {err}"
-                self._fail(f"command stream failed: {type(err).__name__}: {err}")
+                self._stream_end = f"failed: {describe_rpc_error(err)}"
+                self._fail(f"command stream failed: {describe_rpc_error(err)}")
 
         self._stream_thread = threading.Thread(target=stream, daemon=True)
         self._stream_thread.start()
