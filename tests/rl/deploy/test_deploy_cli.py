@@ -17,6 +17,7 @@ import pytest
 import torch
 from fake_robot import FAST, TASK, robot_args, start_fake
 
+from jacta_rl.deploy import cli
 from jacta_rl.deploy.cli import deploy, main
 from jacta_rl.train import TrainConfig, Trainer
 from jacta_warp.task import load_task
@@ -195,3 +196,13 @@ runpy.run_path({str(REPO / "tools" / "deploy_spot.py")!r}, run_name="__main__")
     assert result.returncode == 0, result.stderr[-2000:]
     assert "jacta-deploy-spot: --execute needs bosdyn-client: pip install 'jacta-warp[spot]'" in result.stderr
     assert json.loads((tmp_path / "dry" / "summary.json").read_text())["completed"]
+
+
+def test_ctrl_c_before_the_loop_exits_130_and_writes_nothing(run_dir: Path, fake, tmp_path: Path, monkeypatch, capsys):
+    def interrupted() -> tuple[str, str]:
+        raise KeyboardInterrupt  # Ctrl-C at the password prompt
+
+    monkeypatch.setattr(cli, "credentials", interrupted)
+    assert main(robot_args(run_dir, fake, tmp_path / "out")) == 130
+    assert "interrupted before the control loop" in capsys.readouterr().err
+    assert fake.events() == [] and not (tmp_path / "out").exists()
