@@ -7,10 +7,11 @@ from collections.abc import Callable
 from pathlib import Path
 
 import pytest
-from fake_robot import TASK, robot_args, start_fake
 
 from jacta_rl.deploy.cli import deploy
 from jacta_rl.train import TrainConfig, Trainer
+
+from .fake_robot import TASK, robot_args, start_fake
 
 
 @pytest.fixture(scope="session")

@@ -15,12 +15,13 @@ import fake_spot
 import numpy as np
 import pytest
 import torch
-from fake_robot import FAST, TASK, robot_args, start_fake
 
 from jacta_rl.deploy import cli
 from jacta_rl.deploy.cli import deploy, main
 from jacta_rl.train import TrainConfig, Trainer
 from jacta_warp.task import load_task
+
+from .fake_robot import FAST, TASK, robot_args, start_fake
 
 REPO = Path(__file__).parents[3]
 

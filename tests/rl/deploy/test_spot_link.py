@@ -18,7 +18,6 @@ import fake_spot
 import numpy as np
 import pytest
 from bosdyn.api.spot import spot_constants_pb2
-from fake_robot import FAST, execute_in_thread, robot_args, start_fake, wait_for_messages
 
 from jacta_rl.deploy.cli import deploy, main
 from jacta_rl.deploy.deployment import SPOT_JOINTS, prepare
@@ -28,6 +27,8 @@ from jacta_rl.deploy.spot_link import ARM_POINTS
 from jacta_rl.policy import load_policy
 from jacta_rl.train import TrainConfig, Trainer
 from jacta_warp.task import load_task
+
+from .fake_robot import FAST, execute_in_thread, robot_args, start_fake, wait_for_messages
 
 STOP_BOUND_S = 0.3
 """Largest time from an E-stop or a lost server to the tool's stop (E-stop poll 50 ms + one RPC + ticks)."""
