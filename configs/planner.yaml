@@ -17,3 +17,4 @@ reachability_min: 0.001
 demo_mode: best
 seed: 0
 device: auto
+backend: auto

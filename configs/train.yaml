@@ -18,4 +18,5 @@ demo_ratio: 0.25
 her_fraction: 0.0
 goal_bias: 1.0
 device: auto
+backend: auto
 seed: 0

@@ -22,14 +22,15 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
+from jacta_warp.backends import make_sim
 from jacta_warp.planner.goals import GoalSampler
 from jacta_warp.planner.rewards import weighted_distance
-from jacta_warp.sim import BatchedSim, resolve_device, start_state
+from jacta_warp.simulator import resolve_device, start_state
 from jacta_warp.task import Task, load_task
 
 
 class JactaEnv(EnvBase):
-    """Goal-conditioned batched env over a ``BatchedSim``.
+    """Goal-conditioned batched env over a simulator of either backend.
 
     Args:
         task: a Task or a task name.
@@ -38,6 +39,7 @@ class JactaEnv(EnvBase):
         goal_bias: probability that a reset uses the task goal; otherwise a non-penetrating goal is
             drawn uniformly from the task's state bounds (as the planner's goal sampling).
         seed: seed of the env's random generator.
+        backend: simulator backend, ``warp``, ``mujoco`` (CPU) or ``auto`` (``jacta_warp.backends``).
     """
 
     def __init__(
@@ -48,6 +50,7 @@ class JactaEnv(EnvBase):
         *,
         goal_bias: float = 1.0,
         seed: int = 0,
+        backend: str = "auto",
     ):
         device = resolve_device(device)
         super().__init__(device=device, batch_size=torch.Size([num_envs]))
@@ -55,8 +58,8 @@ class JactaEnv(EnvBase):
         self.task = task.to(device)
         self.num_envs = num_envs
         self.goal_bias = goal_bias
-        self.sim = BatchedSim(self.task, num_envs, device, max_action_steps=1)
-        self._goals = GoalSampler(self.task, num_envs, 16, 1e-3, device) if goal_bias < 1.0 else None
+        self.sim = make_sim(self.task, num_envs, device, backend, max_action_steps=1)
+        self._goals = GoalSampler(self.task, num_envs, 16, 1e-3, device, backend) if goal_bias < 1.0 else None
         self._generator = torch.Generator(device).manual_seed(seed)
         n_state = task.nq + task.nv
         self._alpha = self.task.action_magnitude

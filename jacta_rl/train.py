@@ -38,7 +38,7 @@ from jacta_warp.config import Validated, bounded
 from jacta_warp.errors import RunFailed
 from jacta_warp.files import write_json
 from jacta_warp.planner.demos import load_demos
-from jacta_warp.sim import resolve_device
+from jacta_warp.simulator import resolve_device
 from jacta_warp.task import Task, load_task
 
 CHECKPOINT_VERSION = 2
@@ -92,6 +92,9 @@ class TrainConfig(Validated):
     """> 0: the imitation baseline, pre-training π_IL and the critic on successful demos for this many
     updates, then acting with the better of π and π_IL under the critic (needs ``demos``)."""
     device: str = "auto"
+    backend: Literal["warp", "mujoco", "auto"] = "auto"
+    """Simulator of the envs: MuJoCo Warp, MuJoCo's threaded C rollout (CPU only), or auto (warp on CUDA,
+    mujoco on the CPU: jacta_warp/backends.py)."""
     seed: int = bounded(0, ge=0)
 
 
@@ -144,9 +147,16 @@ class Trainer:
         torch.manual_seed(seed)
         self.generator = torch.Generator(self.device).manual_seed(seed)
         task = self.task
-        self.env = JactaEnv(task, config.rollouts, self.device, goal_bias=config.goal_bias, seed=seed)
+        self.env = JactaEnv(
+            task, config.rollouts, self.device, goal_bias=config.goal_bias, seed=seed, backend=config.backend
+        )
         self.eval_env = JactaEnv(
-            task, config.eval_episodes, self.device, goal_bias=config.goal_bias, seed=config.seed + 1
+            task,
+            config.eval_episodes,
+            self.device,
+            goal_bias=config.goal_bias,
+            seed=config.seed + 1,
+            backend=config.backend,
         )
         state_dim = task.nq + task.nv
         self.actor, self.critic = make_actor_critic(state_dim, task.nu)

@@ -2,7 +2,7 @@
 
 For N nodes with nu actuators, ``expand_for_jacobian`` lays out P = 1 + nu (forward) or 1 + 2 nu
 (centred) worlds per node: the nominal action, then ``+eps e_i`` (and ``-eps e_i``). After one
-``BatchedSim.rollout`` of those worlds (possibly concatenated with other worlds of the same call),
+simulator rollout of those worlds (possibly concatenated with other worlds of the same call),
 ``jacobian_from_rollout`` takes differences in tangent space:
 
     B      [N, 2 nv, nu]         ∂(qpos ⊖, qvel) at the end of the action / ∂action
@@ -10,7 +10,9 @@ For N nodes with nu actuators, ``expand_for_jacobian`` lays out P = 1 + nu (forw
 
 Choice of eps: MuJoCo Warp runs in float32, so the rounding error of a difference is about
 1e-7·|s| / eps while the truncation error of a forward difference grows like eps; eps = 1e-3 (joint
-units: mm or mrad) balances the two for states of order one (see tests/test_jacobian.py).
+units: mm or mrad) balances the two for states of order one (see tests/test_jacobian.py). The mujoco
+backend simulates in float64 and hands out float32 unless built with ``dtype=torch.float64``, so a
+planner's Jacobians have the same rounding on both backends.
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ from __future__ import annotations
 import torch
 from tensordict import TensorDict
 
-from jacta_warp.sim import BatchedSim
+from jacta_warp.simulator import Simulator
 from jacta_warp.state import state_difference
 from jacta_warp.task import Task
 
@@ -78,7 +80,7 @@ def jacobian_from_rollout(
 
 
 def control_jacobian(
-    sim: BatchedSim,
+    sim: Simulator,
     state: TensorDict,
     action: torch.Tensor,
     k: torch.Tensor,

@@ -1,16 +1,15 @@
-"""The same action step on plain MuJoCo (float64, CPU threads): ground truth for tests, baseline for benchmarks.
+"""The reference implementation's view of an action step on plain MuJoCo, for tests and benchmarks.
 
-``BatchedSim.rollout`` must agree with ``mujoco_action_step`` within float32 tolerance. Because the
-first-order-hold reference depends only on the start state, the control sequence of a whole action
-is known in advance and ``mujoco.rollout`` can run it open loop on all cores, which is how a user of
-plain MuJoCo would batch this work.
+``foh_controls`` lays out the first-order-hold controls of one action for a plain ``mj_step`` loop
+(the tests' independent oracle of the mujoco backend, the benchmark's sequential baseline);
+``one_step_transition`` and ``chained_one_step_jacobian`` are the reference's one-step linearisation
+and its approximation of the action-step Jacobian, which the benchmark compares with the exact one.
 """
 
 from __future__ import annotations
 
 import mujoco
 import numpy as np
-from mujoco import rollout as mj_rollout
 
 from jacta_warp.task import Task
 
@@ -25,62 +24,6 @@ def foh_controls(task: Task, qpos: np.ndarray, setpoint: np.ndarray, action: np.
     ctrl_model = np.zeros((*ctrl.shape[:2], task.mj_model.nu))
     ctrl_model[..., task.actuators.numpy()] = ctrl
     return np.repeat(ctrl_model, task.control_substeps, axis=1)
-
-
-class MujocoActionStep:
-    """Batched action steps on plain MuJoCo with a persistent thread pool (``nthread`` 0: calling thread)."""
-
-    def __init__(self, task: Task, nthread: int = 0):
-        self.task = task
-        self.nthread = nthread
-        self._pool = mj_rollout.Rollout(nthread=nthread)
-        self._datas = [mujoco.MjData(task.mj_model) for _ in range(max(nthread, 1))]
-        m = task.mj_model
-        self._spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
-        self._nstate = mujoco.mj_stateSize(m, self._spec)
-        self._template = np.zeros(self._nstate)
-        mujoco.mj_getState(m, self._datas[0], self._template, self._spec)
-        # FULLPHYSICS is TIME, QPOS, QVEL, ACT, ... in mjtState bit order.
-        self._qpos = slice(1, 1 + m.nq)
-        self._qvel = slice(self._qpos.stop, self._qpos.stop + m.nv)
-        self._act = slice(self._qvel.stop, self._qvel.stop + m.na)
-
-    def close(self) -> None:
-        self._pool.close()
-
-    def __call__(
-        self,
-        qpos: np.ndarray,
-        qvel: np.ndarray,
-        act: np.ndarray,
-        setpoint: np.ndarray,
-        action: np.ndarray,
-        k: int,
-        *,
-        all_steps: bool = False,
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Run one action of ``k`` base steps from each of B states.
-
-        Returns qpos [B, nq], qvel [B, nv], act [B, na] at the end, or with ``all_steps`` at every
-        physics step ([B, n_physics, ...]).
-        """
-        b = qpos.shape[0]
-        state0 = np.tile(self._template, (b, 1))
-        state0[:, 0] = 0.0
-        state0[:, self._qpos] = qpos
-        state0[:, self._qvel] = qvel
-        state0[:, self._act] = act
-        ctrl = foh_controls(self.task, qpos, setpoint, action, k)
-        states, _ = self._pool.rollout(
-            self.task.mj_model,
-            self._datas,
-            state0,
-            ctrl,
-            initial_warmstart=np.zeros((b, self.task.nv)),
-        )
-        if not all_steps:
-            states = states[:, -1]
-        return states[..., self._qpos], states[..., self._qvel], states[..., self._act]
 
 
 def one_step_transition(task: Task, data: mujoco.MjData, eps: float, centred: bool) -> tuple[np.ndarray, np.ndarray]:

@@ -1,25 +1,11 @@
-"""BatchedSim: many MuJoCo Warp worlds of one task, stepped with first-order-hold position commands.
+"""BatchedSim: the MuJoCo Warp backend of ``Simulator`` (float32, CPU or CUDA; same kernels on both).
 
-State in and out is a TensorDict ``[nworld]`` with
-
-    qpos      [nworld, nq]   joint positions
-    qvel      [nworld, nv]   joint velocities
-    act       [nworld, na]   actuator activations
-    setpoint  [nworld, nu]   last commanded absolute position of each actuator
-
-``rollout(state, action, k)`` applies a relative position action ``[nworld, nu]`` for ``k[w]`` base
-action steps (``task.action_time_step`` each) in world ``w``. The position reference is the
-first-order hold of the paper's Appendix A: it moves linearly from the last setpoint to
-``qpos_robot + action`` (clamped to the actuator's ctrlrange) over the whole ``k[w]`` steps and is
-updated every ``task.control_substeps`` physics steps. The substep loop of one base step is
-captured once as a warp graph (CUDA graph on the GPU) and replayed; worlds whose action is shorter
-keep holding their final setpoint while the longer ones finish, and their end state is recorded at
-their own ``k``.
-
-A world whose state turns non-finite, leaves the sanity bounds or overflows a contact/constraint
-buffer is flagged ``valid=False`` and reset to its start state at once, so it cannot disturb the
-other worlds (each world's physics is independent; the contact pool is shared, and its overflow
-flags every world, since any of them may have lost contacts).
+The interface, state layout and control law are those of ``jacta_warp.simulator``. The substep loop
+of one base step is captured once as a warp graph (CUDA graph on the GPU) and replayed; worlds whose
+action is shorter keep holding their final setpoint while the longer ones finish, and their end
+state is recorded at their own ``k``. Validity is checked after every reference update; an invalid
+world is put back to its start state at once (each world's physics is independent; the contact
+pool is shared, and its overflow flags every world, since any of them may have lost contacts).
 """
 
 from __future__ import annotations
@@ -32,6 +18,7 @@ import torch
 import warp as wp
 from tensordict import TensorDict
 
+from jacta_warp.simulator import Simulator, action_start, resolve_device
 from jacta_warp.task import Task
 
 _CAPACITY_OVERFLOW = int(mjw.OverflowType.ALL) & ~int(mjw.OverflowType.ITERATIONS | mjw.OverflowType.LS_ITERATIONS)
@@ -177,33 +164,8 @@ def warp_quietly() -> None:
     wp.config.log_level = wp.LOG_WARNING
 
 
-def resolve_device(device: str | torch.device | None) -> torch.device:
-    """``None`` or ``"auto"`` -> cuda if available, else cpu."""
-    if device is None or device == "auto":
-        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    device = torch.device(device)
-    if device.type == "cuda" and device.index is None:
-        device = torch.device("cuda", torch.cuda.current_device())
-    return device
-
-
-def start_state(task: Task, n: int, device: str | torch.device = "cpu") -> TensorDict:
-    """The task's start state repeated ``n`` times, TensorDict [n]; setpoint = robot joint positions."""
-    qpos = task.start_qpos.to(device).expand(n, -1).clone()
-    return TensorDict(
-        {
-            "qpos": qpos,
-            "qvel": task.start_qvel.to(device).expand(n, -1).clone(),
-            "act": torch.zeros(n, task.mj_model.na, device=device),
-            "setpoint": qpos[:, task.robot_qpos.to(device)].clone(),
-        },
-        batch_size=[n],
-        device=device,
-    )
-
-
-class BatchedSim:
-    """``nworld`` MuJoCo Warp worlds of one task on one device.
+class BatchedSim(Simulator):
+    """``nworld`` MuJoCo Warp worlds of one task on one device (see ``Simulator``).
 
     Args:
         task: the task whose model is simulated.
@@ -214,6 +176,8 @@ class BatchedSim:
             ``capacity`` key, else MuJoCo Warp's heuristic.
         use_graph: replay a captured graph per base step (default on; off runs the same launches).
     """
+
+    backend = "warp"
 
     def __init__(
         self,
@@ -226,14 +190,7 @@ class BatchedSim:
         njmax: int | None = None,
         use_graph: bool = True,
     ):
-        if nworld < 1:
-            raise ValueError(f"nworld must be >= 1, got {nworld}")
-        if max_action_steps < 1:
-            raise ValueError(f"max_action_steps must be >= 1, got {max_action_steps}")
-        self.task = task
-        self.nworld = nworld
-        self.device = resolve_device(device)
-        self.max_action_steps = max_action_steps
+        super().__init__(task, nworld, resolve_device(device), max_action_steps)
         self.use_graph = use_graph
         capacity = task.spec.capacity
         if nconmax is None and capacity is not None:
@@ -284,105 +241,40 @@ class BatchedSim:
         self._graph = None
 
         t = wp.to_torch
-        self.qpos: torch.Tensor = t(d.qpos)
-        """[nworld, nq] live view of the simulator's joint positions."""
-        self.qvel: torch.Tensor = t(d.qvel)
-        """[nworld, nv] live view of the joint velocities."""
-        self.act: torch.Tensor = t(d.act)
-        """[nworld, na] live view of the actuator activations."""
+        self._qpos, self._qvel, self._act = t(d.qpos), t(d.qvel), t(d.act)
         self.setpoint = torch.zeros(nworld, nu, device=self.device)
-        """[nworld, nu] last commanded absolute position of each actuator."""
         self._ctrl = t(d.ctrl)
         self._qacc_warmstart = t(d.qacc_warmstart)
         self._time = t(d.time)
         self._overflow = t(d.overflow)
         self._site_xpos = t(d.site_xpos)
-        self._robot_qpos = task.robot_qpos.to(self.device)
-        self._start_qpos = task.start_qpos.to(self.device)
-        self._ctrl_lower = task.ctrl_lower.to(self.device)
-        self._ctrl_upper = task.ctrl_upper.to(self.device)
         self.reset()
 
     # ------------------------------------------------------------------------- state access
-    def default_state(self, n: int | None = None) -> TensorDict:
-        """The task's start state repeated ``n`` (default nworld) times."""
-        return start_state(self.task, self.nworld if n is None else n, self.device)
+    @property
+    def qpos(self) -> torch.Tensor:
+        """[nworld, nq] live view of the simulator's joint positions."""
+        return self._qpos
 
-    def reset(self) -> None:
-        """Put every world at the task's start state."""
-        self.set_state(self.default_state())
+    @property
+    def qvel(self) -> torch.Tensor:
+        """[nworld, nv] live view of the joint velocities."""
+        return self._qvel
 
-    def get_state(self, index: torch.Tensor | slice | None = None) -> TensorDict:
-        """Copy of the state of the worlds selected by ``index`` (indices, bool mask or slice; all if None)."""
-        index = slice(None) if index is None else index
-        n = self.qpos[index].shape[0]
-        return TensorDict(
-            {
-                "qpos": self.qpos[index].clone(),
-                "qvel": self.qvel[index].clone(),
-                "act": self.act[index].clone(),
-                "setpoint": self.setpoint[index].clone(),
-            },
-            batch_size=[n],
-            device=self.device,
-        )
+    @property
+    def act(self) -> torch.Tensor:
+        """[nworld, na] live view of the actuator activations."""
+        return self._act
 
-    def set_state(self, state: TensorDict, index: torch.Tensor | slice | None = None) -> None:
-        """Write ``state`` into the worlds selected by ``index`` (all if None), in place."""
-        index = slice(None) if index is None else index
-        n = self.qpos[index].shape[0]
-        self._check_state(state, n)
-        self.qpos[index] = state["qpos"]
-        self.qvel[index] = state["qvel"]
-        self.act[index] = state["act"]
-        self.setpoint[index] = state["setpoint"]
+    def _write_state(self, state: TensorDict, index: torch.Tensor | slice) -> None:
+        self._qpos[index] = state["qpos"]
+        self._qvel[index] = state["qvel"]
+        self._act[index] = state["act"]
 
-    def _check_state(self, state: TensorDict, n: int) -> None:
-        expected = {
-            "qpos": self.task.nq,
-            "qvel": self.task.nv,
-            "act": self.task.mj_model.na,
-            "setpoint": self.task.nu,
-        }
-        for key, width in expected.items():
-            if key not in state.keys():
-                raise KeyError(f"state is missing {key!r} (needs {sorted(expected)})")
-            shape = tuple(state[key].shape)
-            if shape != (n, width):
-                raise ValueError(f"state[{key!r}] has shape {list(shape)}, expected [{n}, {width}]")
-
-    # ------------------------------------------------------------------------- rollout
-    def rollout(
-        self,
-        state: TensorDict,
-        action: torch.Tensor,
-        k: torch.Tensor | int = 1,
-        *,
-        k_max: int | None = None,
-        record_steps: bool = False,
-    ) -> TensorDict:
-        """Apply relative position actions for ``k`` base steps in every world.
-
-        Args:
-            state: start states, TensorDict [nworld] (qpos, qvel, act, setpoint).
-            action: [nworld, nu] relative position command, joint units.
-            k: [nworld] int base action steps per world (1..max_action_steps), or one int for all.
-            k_max: the largest value in ``k``, if the caller knows it (saves a device sync).
-            record_steps: also return the state after each base step under ``"steps"``.
-
-        Returns:
-            TensorDict [nworld] with the end states (qpos, qvel, act, setpoint), ``sensor``
-            [nworld, n_sensors] proximity distances (m) at the end state, ``valid`` [nworld] bool,
-            and with ``record_steps`` a TensorDict ``steps`` [nworld, k_max] of the same keys
-            (entries past a world's own k are undefined).
-        """
-        k, k_max = self._check_k(k, k_max)
-        self.start(state, action, k)
-        self.advance(k_max)
-        out = self.end_state()
-        if record_steps:
-            t = wp.to_torch
-            out["steps"] = TensorDict(
+    def _recorded_steps(self, k_max: int) -> TensorDict:
+        t = wp.to_torch
+        with self._on_sim_stream():
+            return TensorDict(
                 {
                     "qpos": t(self._steps_qpos)[:, :k_max].clone(),
                     "qvel": t(self._steps_qvel)[:, :k_max].clone(),
@@ -394,28 +286,11 @@ class BatchedSim:
                 batch_size=[self.nworld, k_max],
                 device=self.device,
             )
-        return out
 
     # ------------------------------------------------------------------------- continuous batching
-    def start(
-        self, state: TensorDict, action: torch.Tensor, k: torch.Tensor | int, mask: torch.Tensor | None = None
-    ) -> None:
-        """Begin new actions in the worlds selected by ``mask`` ([nworld] bool; all if None).
-
-        ``state`` [nworld], ``action`` [nworld, nu] and ``k`` [nworld] are full-size; rows outside
-        the mask are ignored and those worlds go on with the action they are in. Together with
-        ``advance`` and ``finished`` this lets a caller restart each world as soon as its own action
-        ends, so no world idles while longer actions finish.
-        """
-        n = self.nworld
-        self._check_state(state, n)
-        if tuple(action.shape) != (n, self.task.nu):
-            raise ValueError(f"action has shape {list(action.shape)}, expected [{n}, {self.task.nu}]")
-        k, _ = self._check_k(k, self.max_action_steps if mask is not None else None)
-        if mask is not None and (tuple(mask.shape) != (n,) or mask.dtype != torch.bool):
-            raise ValueError(f"mask must be a bool tensor of shape [{n}], got {mask.dtype} {list(mask.shape)}")
+    def _begin(self, state: TensorDict, action: torch.Tensor, k: torch.Tensor, mask: torch.Tensor | None) -> None:
         with self._on_sim_stream():
-            self._load(state, action.to(self.device, torch.float32), k.to(self.device), mask)
+            self._load(state, action, k, mask)
 
     def advance(self, base_steps: int = 1) -> None:
         """Run every world for ``base_steps`` base action steps (captured graph replays)."""
@@ -498,8 +373,8 @@ class BatchedSim:
 
     def restore(self, snapshot: TensorDict) -> None:
         """Put the worlds back exactly as ``snapshot`` recorded them."""
-        if snapshot.batch_size != torch.Size([self.nworld]):
-            raise ValueError(f"snapshot is for {list(snapshot.batch_size)} worlds, this sim has {self.nworld}")
+        keys = (*(name.lstrip("_") for name in self._SNAPSHOT), "qpos", "qvel", "act", "qacc_warmstart")
+        self._check_snapshot(snapshot, keys)
         t = wp.to_torch
         with self._on_sim_stream():
             for name in self._SNAPSHOT:
@@ -508,21 +383,6 @@ class BatchedSim:
             self.qvel.copy_(snapshot["qvel"])
             self.act.copy_(snapshot["act"])
             self._qacc_warmstart.copy_(snapshot["qacc_warmstart"])
-
-    def _check_k(self, k: torch.Tensor | int, k_max: int | None) -> tuple[torch.Tensor, int]:
-        n = self.nworld
-        if isinstance(k, int):
-            k_max = k
-            k = torch.full((n,), k, dtype=torch.int32, device=self.device)
-        elif tuple(k.shape) != (n,) or k.dtype.is_floating_point:
-            raise ValueError(f"k must be an int tensor of shape [{n}], got {k.dtype} {list(k.shape)}")
-        if k_max is None:
-            k_min, k_max = (int(v) for v in torch.aminmax(k))
-        else:
-            k_min = 1
-        if k_min < 1 or k_max > self.max_action_steps:
-            raise ValueError(f"k must lie in [1, {self.max_action_steps}], got [{k_min}, {k_max}]")
-        return k, k_max
 
     def _load(self, state: TensorDict, action: torch.Tensor, k: torch.Tensor, mask: torch.Tensor | None) -> None:
         t = wp.to_torch
@@ -533,12 +393,8 @@ class BatchedSim:
             else:
                 buffer.copy_(torch.where(mask.view(-1, *([1] * (buffer.dim() - 1))), value, buffer))
 
-        qpos, qvel, act = state["qpos"], state["qvel"], state["act"]
-        finite = torch.isfinite(qpos).all(1) & torch.isfinite(qvel).all(1) & torch.isfinite(act).all(1)
-        # Non-finite start states are invalid; they simulate the task's start state instead.
-        qpos = torch.where(finite[:, None], qpos, self._start_qpos)
-        qvel = torch.where(finite[:, None], qvel, 0.0)
-        act = torch.where(finite[:, None], act, 0.0)
+        begin = action_start(self.task, state, action, torch.float32)
+        qpos, qvel, act = begin.qpos, begin.qvel, begin.act
         for buffer, value in (
             (self.qpos, qpos),
             (self.qvel, qvel),
@@ -548,19 +404,14 @@ class BatchedSim:
             (t(self._act_start), act),
         ):
             put(buffer, value)
-        setpoint = state["setpoint"]
-        # A world with a non-finite command is invalid from the start and holds its old setpoint.
-        commanded = finite & torch.isfinite(action).all(dim=1) & torch.isfinite(setpoint).all(dim=1)
-        start = torch.where(commanded[:, None], setpoint, qpos[:, self._robot_qpos])
-        target = torch.clamp(qpos[:, self._robot_qpos] + action, self._ctrl_lower, self._ctrl_upper)
-        put(t(self._setpoint_from), start)
-        put(t(self._setpoint_to), torch.where(commanded[:, None], target, start))
+        put(t(self._setpoint_from), begin.setpoint_from)
+        put(t(self._setpoint_to), begin.setpoint_to)
         put(t(self._action_steps), k.int())
         put(t(self._control_total), k.int() * self.task.control_steps)
         zeros = torch.zeros(self.nworld, dtype=torch.int32, device=self.device)
         put(t(self._control_count), zeros)
         put(t(self._recorded), zeros)
-        put(t(self._valid), commanded.int())
+        put(t(self._valid), begin.commanded.int())
         put(self._overflow, zeros)
         put(self._qacc_warmstart, torch.zeros_like(self._qacc_warmstart))
         self._time.zero_()

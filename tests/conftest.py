@@ -4,16 +4,24 @@ from __future__ import annotations
 
 import functools
 
+import mujoco
+import numpy as np
 import pytest
 import torch
 import warp as wp
+from tensordict import TensorDict
 
+from jacta_warp.mujoco_sim import MujocoSim
+from jacta_warp.reference import foh_controls
 from jacta_warp.sim import BatchedSim
+from jacta_warp.simulator import Simulator
 from jacta_warp.task import Task, load_task
 
 wp.config.quiet = True
 
 PLANAR_TASKS = ["box_push", "box_push_2d", "planar_hand", "floating_hand"]
+BACKENDS = ["warp", "mujoco"]
+"""Parametrisation for tests of the simulator interface: both backends must pass them."""
 
 
 @functools.cache
@@ -22,8 +30,45 @@ def cached_task(name: str) -> Task:
 
 
 @functools.cache
-def cached_sim(name: str, nworld: int, device: str = "cpu") -> BatchedSim:
+def cached_sim(name: str, nworld: int, device: str = "cpu", backend: str = "warp") -> Simulator:
+    if backend == "mujoco":
+        return MujocoSim(cached_task(name), nworld, device)
     return BatchedSim(cached_task(name), nworld, device)
+
+
+@functools.cache
+def reference_sim(name: str, nworld: int) -> MujocoSim:
+    """The float64 mujoco backend: the reference the warp backend is held to."""
+    return MujocoSim(cached_task(name), nworld, dtype=torch.float64)
+
+
+def plain_mujoco_rollout(task: Task, state: TensorDict, action: torch.Tensor, k: torch.Tensor) -> dict[str, np.ndarray]:
+    """Float64 ``mj_step`` in a Python loop, one world and one physics step at a time: the independent
+    oracle of the mujoco backend. Returns the end ``qpos`` [n, nq], ``qvel`` [n, nv], ``sensor``
+    [n, n_sensors] and ``steps_qpos`` [n, max k, nq] (the state after each base step; zeros past k)."""
+    m, d = task.mj_model, mujoco.MjData(task.mj_model)
+    s = {key: state[key].double().numpy() for key in ("qpos", "qvel", "act", "setpoint")}
+    a, n, per_step = action.double().numpy(), action.shape[0], task.physics_steps_per_action
+    out = {
+        "qpos": np.zeros((n, m.nq)),
+        "qvel": np.zeros((n, m.nv)),
+        "sensor": np.zeros((n, task.n_sensors)),
+        "steps_qpos": np.zeros((n, int(k.max()), m.nq)),
+    }
+    for w in range(n):
+        mujoco.mj_resetData(m, d)
+        d.qpos[:], d.qvel[:], d.act[:] = s["qpos"][w], s["qvel"][w], s["act"][w]
+        controls = foh_controls(task, s["qpos"][w : w + 1], s["setpoint"][w : w + 1], a[w : w + 1], int(k[w]))[0]
+        for i, u in enumerate(controls):
+            d.ctrl[:] = u
+            mujoco.mj_step(m, d)
+            if (i + 1) % per_step == 0:
+                out["steps_qpos"][w, i // per_step] = d.qpos
+        mujoco.mj_kinematics(m, d)
+        out["qpos"][w], out["qvel"][w] = d.qpos, d.qvel
+        for j, (robot, obj) in enumerate(task.sensor_sites.tolist()):
+            out["sensor"][w, j] = np.linalg.norm(d.site_xpos[robot] - d.site_xpos[obj])
+    return out
 
 
 DEVICES = ["cpu", pytest.param("cuda", marks=pytest.mark.gpu)]

@@ -1,4 +1,5 @@
-"""Action-step Jacobians from perturbation worlds against float64 MuJoCo finite differences."""
+"""Action-step Jacobians from perturbation worlds: warp against the float64 mujoco backend, that against
+finite differences of a plain mj_step loop."""
 
 from __future__ import annotations
 
@@ -10,11 +11,12 @@ import numpy as np
 import pytest
 import torch
 import yaml
-from conftest import DEVICES, cached_task
+from conftest import DEVICES, PLANAR_TASKS, cached_task, plain_mujoco_rollout, reference_sim
 
 from jacta_warp.jacobian import DEFAULT_EPS, control_jacobian, expand_for_jacobian, worlds_per_node
-from jacta_warp.reference import MujocoActionStep, one_step_transition
-from jacta_warp.sim import BatchedSim, start_state
+from jacta_warp.reference import one_step_transition
+from jacta_warp.sim import BatchedSim
+from jacta_warp.simulator import start_state
 from jacta_warp.state import state_difference
 from jacta_warp.task import Task, load_task
 
@@ -22,6 +24,9 @@ from jacta_warp.task import Task, load_task
 # same eps, over a whole 0.4 s action (40-80 physics steps). Rounding in float32 is ~1e-7 |s| / eps
 # per entry, amplified by the dynamics; measured 4e-5 to 3.3e-4 across the four planar tasks.
 REL_TOL = 2e-3
+REL_TOL_FLOAT64 = 1e-5
+"""The float64 mujoco backend against a plain mj_step loop: the same arithmetic but for the solver's warm
+start at the first step (each base step starts from zero there)."""
 
 
 def nodes(name: str, n: int):
@@ -43,51 +48,52 @@ def nodes(name: str, n: int):
     return task, state, action, torch.ones(n, dtype=torch.int32)
 
 
-def float64_jacobian(task: Task, state, action, eps: float, k: int = 1) -> tuple[np.ndarray, np.ndarray]:
-    """Forward differences of the plain-MuJoCo action step: B [N, 2nv, nu], dsensor [N, ns, nu]."""
-    ref = MujocoActionStep(task)
-    s = [state[key].double().numpy() for key in ("qpos", "qvel", "act", "setpoint")]
-    a = action.double().numpy()
-    base = ref(*s, a, k)
-    b = np.zeros((a.shape[0], 2 * task.nv, task.nu))
-    ds = np.zeros((a.shape[0], task.n_sensors, task.nu))
-    base_sensor = site_distances(task, base[0])
+def loop_jacobian(task: Task, state, action, eps: float) -> tuple[np.ndarray, np.ndarray]:
+    """Forward differences of a plain float64 mj_step loop (k = 1): B [N, 2nv, nu], dsensor [N, ns, nu]."""
+    k = torch.ones(action.shape[0], dtype=torch.int32)
+    base = plain_mujoco_rollout(task, state, action.double(), k)
+    b = np.zeros((action.shape[0], 2 * task.nv, task.nu))
+    ds = np.zeros((action.shape[0], task.n_sensors, task.nu))
     for i in range(task.nu):
-        ap = a.copy()
-        ap[:, i] += eps
-        q, v, _ = ref(*s, ap, k)
-        diff = state_difference(task.layout, *map(torch.from_numpy, (q, v, base[0], base[1])))
+        plus = action.double().clone()
+        plus[:, i] += eps
+        out = plain_mujoco_rollout(task, state, plus, k)
+        diff = state_difference(
+            task.layout, *map(torch.from_numpy, (out["qpos"], out["qvel"], base["qpos"], base["qvel"]))
+        )
         b[:, :, i] = diff.numpy() / eps
-        ds[:, :, i] = (site_distances(task, q) - base_sensor) / eps
-    ref.close()
+        ds[:, :, i] = (out["sensor"] - base["sensor"]) / eps
     return b, ds
 
 
-def site_distances(task: Task, qpos: np.ndarray) -> np.ndarray:
-    m, d = task.mj_model, mujoco.MjData(task.mj_model)
-    out = np.zeros((qpos.shape[0], task.n_sensors))
-    for w in range(qpos.shape[0]):
-        d.qpos[:] = qpos[w]
-        mujoco.mj_kinematics(m, d)
-        for s, (r, o) in enumerate(task.sensor_sites.tolist()):
-            out[w, s] = np.linalg.norm(d.site_xpos[r] - d.site_xpos[o])
-    return out
+def assert_jacobians_close(jac, b_ref: np.ndarray, ds_ref: np.ndarray, rel_tol: float) -> None:
+    scale = np.abs(b_ref).max()
+    assert scale > 0.1, "the action must move the state"
+    assert np.abs(jac["B"].numpy() - b_ref).max() <= rel_tol * scale
+    ds_scale = max(np.abs(ds_ref).max(), 1e-3)
+    assert np.abs(jac["dsensor"].numpy() - ds_ref).max() <= rel_tol * ds_scale + rel_tol / 2
 
 
 @pytest.mark.parametrize("device", DEVICES)
-@pytest.mark.parametrize("name", ["box_push", "box_push_2d", "planar_hand", "floating_hand"])
-def test_action_step_jacobian_matches_float64_finite_difference(name: str, device: str) -> None:
+@pytest.mark.parametrize("name", PLANAR_TASKS)
+def test_warp_action_step_jacobian_matches_the_float64_mujoco_backend(name: str, device: str) -> None:
     n = 2
     task, state, action, k = nodes(name, n)
     sim = BatchedSim(task, n * worlds_per_node(task.nu, False), device)
     jac = control_jacobian(sim, state.to(sim.device), action.to(sim.device), k.to(sim.device)).cpu()
-    b64, ds64 = float64_jacobian(task, state, action, DEFAULT_EPS)
-    assert jac["valid"].all()
-    scale = np.abs(b64).max()
-    assert scale > 0.1, "the action must move the state"
-    assert np.abs(jac["B"].numpy() - b64).max() <= REL_TOL * scale
-    ds_scale = max(np.abs(ds64).max(), 1e-3)
-    assert np.abs(jac["dsensor"].numpy() - ds64).max() <= REL_TOL * ds_scale + 1e-3
+    ref = control_jacobian(reference_sim(name, n * worlds_per_node(task.nu, False)), state, action, k)
+    assert jac["valid"].all() and ref["valid"].all()
+    assert_jacobians_close(jac, ref["B"].numpy(), ref["dsensor"].numpy(), REL_TOL)
+
+
+@pytest.mark.parametrize("name", PLANAR_TASKS)
+def test_mujoco_action_step_jacobian_matches_a_plain_mj_step_loop(name: str) -> None:
+    n = 2
+    task, state, action, k = nodes(name, n)
+    jac = control_jacobian(reference_sim(name, n * worlds_per_node(task.nu, False)), state, action, k)
+    b64, ds64 = loop_jacobian(task, state, action, DEFAULT_EPS)
+    assert jac["valid"].all() and jac["B"].dtype == torch.float64
+    assert_jacobians_close(jac, b64, ds64, REL_TOL_FLOAT64)
 
 
 def test_centred_jacobian_agrees_with_forward_on_smooth_motion() -> None:

@@ -1,14 +1,14 @@
-"""BatchedSim against plain MuJoCo (float64), per-world independence, mixed k, invalid worlds."""
+"""The simulator interface on both backends; the warp backend against the float64 mujoco backend."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 import torch
-from conftest import DEVICES, PLANAR_TASKS, cached_sim, cached_task
+from conftest import BACKENDS, DEVICES, PLANAR_TASKS, cached_sim, cached_task, plain_mujoco_rollout, reference_sim
 
-from jacta_warp.reference import MujocoActionStep
-from jacta_warp.sim import BatchedSim, start_state
+from jacta_warp.sim import BatchedSim
+from jacta_warp.simulator import start_state
 
 NWORLD = 6
 
@@ -43,47 +43,37 @@ def scenario(name: str, n: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tenso
     return state, action, k
 
 
-def mujoco_end_state(name: str, state, action, k) -> tuple[np.ndarray, np.ndarray]:
-    """Plain-MuJoCo float64 end states, one group of equal k at a time."""
-    ref = MujocoActionStep(cached_task(name))
-    qpos = np.zeros(tuple(state["qpos"].shape))
-    qvel = np.zeros(tuple(state["qvel"].shape))
-    as64 = {key: state[key].double().numpy() for key in ("qpos", "qvel", "act", "setpoint")}
-    for kk in torch.unique(k).tolist():
-        idx = (k == kk).numpy()
-        q, v, _ = ref(
-            *(as64[key][idx] for key in ("qpos", "qvel", "act", "setpoint")), action.double().numpy()[idx], kk
-        )
-        qpos[idx], qvel[idx] = q, v
-    ref.close()
-    return qpos, qvel
-
-
 @pytest.mark.parametrize("device", DEVICES)
 @pytest.mark.parametrize("name", PLANAR_TASKS)
-def test_rollout_matches_mujoco_float64(name: str, device: str) -> None:
+def test_warp_rollout_matches_the_float64_mujoco_backend(name: str, device: str) -> None:
     state, action, k = scenario(name, NWORLD)
     sim = cached_sim(name, NWORLD, device)
-    out = sim.rollout(state.to(sim.device), action.to(sim.device), k.to(sim.device)).cpu()
-    qpos, qvel = mujoco_end_state(name, state, action, k)
-    assert out["valid"].all()
-    np.testing.assert_allclose(out["qpos"].numpy(), qpos, atol=QPOS_TOL, rtol=0)
-    np.testing.assert_allclose(out["qvel"].numpy(), qvel, atol=QVEL_TOL, rtol=0)
-    assert (np.abs(qpos - state["qpos"].numpy()).max()) > 0.01, "scenario must actually move"
+    out = sim.rollout(state.to(sim.device), action.to(sim.device), k.to(sim.device), record_steps=True).cpu()
+    ref = reference_sim(name, NWORLD).rollout(state, action, k, record_steps=True)
+    assert out["valid"].all() and ref["valid"].all()
+    np.testing.assert_allclose(out["qpos"].numpy(), ref["qpos"].numpy(), atol=QPOS_TOL, rtol=0)
+    np.testing.assert_allclose(out["qvel"].numpy(), ref["qvel"].numpy(), atol=QVEL_TOL, rtol=0)
+    np.testing.assert_allclose(out["sensor"].numpy(), ref["sensor"].numpy(), atol=QPOS_TOL, rtol=0)
+    recorded = torch.arange(int(k.max()))[None] < k[:, None]  # [n, k_max] steps inside each world's action
+    for key in ("qpos", "setpoint", "sensor"):
+        np.testing.assert_allclose(out["steps"][key][recorded], ref["steps"][key][recorded], atol=QPOS_TOL, rtol=0)
+    assert (np.abs(ref["qpos"].numpy() - state["qpos"].numpy()).max()) > 0.01, "scenario must actually move"
 
 
-def test_box_is_pushed_not_pulled() -> None:
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_box_is_pushed_not_pulled(backend: str) -> None:
     state, action, k = scenario("box_push", NWORLD)
-    out = cached_sim("box_push", NWORLD).rollout(state, action, k)
+    out = cached_sim("box_push", NWORLD, backend=backend).rollout(state, action, k)
     assert (out["qpos"][:, 1] > 0.5 + 1e-3).all()
     state["qpos"][:, 0] = 0.28
-    back = cached_sim("box_push", NWORLD).rollout(state, -action, k)
+    back = cached_sim("box_push", NWORLD, backend=backend).rollout(state, -action, k)
     torch.testing.assert_close(back["qpos"][:, 1], torch.full((NWORLD,), 0.5), atol=1e-6, rtol=0)
 
 
-def test_setpoint_and_recorded_steps_follow_first_order_hold() -> None:
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_setpoint_and_recorded_steps_follow_first_order_hold(backend: str) -> None:
     state, action, k = scenario("box_push", NWORLD)
-    out = cached_sim("box_push", NWORLD).rollout(state, action, k, record_steps=True)
+    out = cached_sim("box_push", NWORLD, backend=backend).rollout(state, action, k, record_steps=True)
     target = state["qpos"][:, :1] + action
     torch.testing.assert_close(out["setpoint"], target)
     steps = out["steps"]
@@ -94,20 +84,14 @@ def test_setpoint_and_recorded_steps_follow_first_order_hold() -> None:
         torch.testing.assert_close(steps["setpoint"][w, :kw], expected)
         torch.testing.assert_close(steps["qpos"][w, kw - 1], out["qpos"][w])
     # the recorded intermediate states agree with MuJoCo stopped at the same physics step
-    task = cached_task("box_push")
-    ref = MujocoActionStep(task)
-    w = int(torch.nonzero(k == 3)[0])
-    s64 = {key: state[key][w : w + 1].double().numpy() for key in ("qpos", "qvel", "act", "setpoint")}
-    q_all, _, _ = ref(
-        s64["qpos"], s64["qvel"], s64["act"], s64["setpoint"], action[w : w + 1].double().numpy(), 3, all_steps=True
-    )
-    every = task.physics_steps_per_action
-    np.testing.assert_allclose(steps["qpos"][w].numpy(), q_all[0, every - 1 :: every], atol=QPOS_TOL)
-    ref.close()
+    loop = plain_mujoco_rollout(cached_task("box_push"), state, action, k)
+    recorded = torch.arange(3)[None] < k[:, None]
+    np.testing.assert_allclose(steps["qpos"][recorded].numpy(), loop["steps_qpos"][recorded.numpy()], atol=QPOS_TOL)
 
 
-def test_world_does_not_depend_on_other_worlds() -> None:
-    sim = cached_sim("planar_hand", NWORLD)
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_world_does_not_depend_on_other_worlds(backend: str) -> None:
+    sim = cached_sim("planar_hand", NWORLD, backend=backend)
     state, action, k = scenario("planar_hand", NWORLD)
     first = sim.rollout(state, action, k)
     other_state, other_action = state.clone(), action.clone()
@@ -120,19 +104,22 @@ def test_world_does_not_depend_on_other_worlds() -> None:
     torch.testing.assert_close(second["qvel"][0], first["qvel"][0], atol=1e-5, rtol=0)
 
 
-def test_mixed_k_equals_uniform_k() -> None:
-    sim = cached_sim("box_push_2d", NWORLD)
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_mixed_k_equals_uniform_k(backend: str) -> None:
+    sim = cached_sim("box_push_2d", NWORLD, backend=backend)
     state, action, k = scenario("box_push_2d", NWORLD)
     mixed = sim.rollout(state, action, k)
     for kk in (1, 2, 3):
         uniform = sim.rollout(state, action, kk)
         idx = k == kk
         torch.testing.assert_close(mixed["qpos"][idx], uniform["qpos"][idx], atol=1e-6, rtol=0)
+        torch.testing.assert_close(mixed["sensor"][idx], uniform["sensor"][idx], atol=1e-6, rtol=0)
 
 
+@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("poison", ["nan_qvel", "huge_qvel", "nan_action"])
-def test_invalid_world_is_flagged_and_does_not_poison_others(poison: str) -> None:
-    sim = cached_sim("planar_hand", NWORLD)
+def test_invalid_world_is_flagged_and_does_not_poison_others(poison: str, backend: str) -> None:
+    sim = cached_sim("planar_hand", NWORLD, backend=backend)
     state, action, k = scenario("planar_hand", NWORLD)
     clean = sim.rollout(state, action, k)
     bad = 2
@@ -142,8 +129,8 @@ def test_invalid_world_is_flagged_and_does_not_poison_others(poison: str) -> Non
         state["qvel"][bad, 6] = 1e4
     else:
         action[bad, 0] = float("nan")
-    out = sim.rollout(state, action, k)
-    assert not out["valid"][bad]
+    out = sim.rollout(state, action, k, record_steps=True)
+    assert not out["valid"][bad] and not out["steps"]["valid"][bad, : int(k[bad])].any()
     others = torch.arange(NWORLD) != bad
     assert out["valid"][others].all()
     torch.testing.assert_close(out["qpos"][others], clean["qpos"][others], atol=1e-6, rtol=0)
@@ -158,8 +145,9 @@ def test_contact_capacity_overflow_is_flagged() -> None:
     assert not out["valid"].any()
 
 
-def test_bad_shapes_are_clear_errors() -> None:
-    sim = cached_sim("box_push", NWORLD)
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_bad_shapes_are_clear_errors(backend: str) -> None:
+    sim = cached_sim("box_push", NWORLD, backend=backend)
     state, action, _ = scenario("box_push", NWORLD)
     with pytest.raises(ValueError, match="action has shape"):
         sim.rollout(state, action[:3], 1)
@@ -169,8 +157,10 @@ def test_bad_shapes_are_clear_errors() -> None:
         sim.rollout(state[:2], action, 1)
 
 
-def test_get_and_set_subsets_of_worlds() -> None:
-    sim = BatchedSim(cached_task("box_push"), 4, "cpu")
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_get_and_set_subsets_of_worlds(backend: str) -> None:
+    sim = cached_sim("box_push", 4, backend=backend)
+    sim.reset()
     part = sim.get_state(torch.tensor([1, 3]))
     part["qpos"][:, 1] = torch.tensor([0.9, 1.1])
     sim.set_state(part, torch.tensor([1, 3]))
@@ -179,9 +169,10 @@ def test_get_and_set_subsets_of_worlds() -> None:
     torch.testing.assert_close(sim.get_state(mask)["qpos"][:, 1], torch.tensor([0.5, 1.1]))
 
 
-def test_restarting_finished_worlds_gives_the_same_result_as_a_fresh_rollout() -> None:
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_restarting_finished_worlds_gives_the_same_result_as_a_fresh_rollout(backend: str) -> None:
     """Continuous batching: a world restarted mid-batch computes what a fresh rollout computes."""
-    sim = cached_sim("box_push_2d", NWORLD)
+    sim = cached_sim("box_push_2d", NWORLD, backend=backend)
     state, action, _ = scenario("box_push_2d", NWORLD)
     k = torch.tensor([1, 3, 2, 1, 3, 2], dtype=torch.int32)
     sim.start(state, action, k)
@@ -200,3 +191,19 @@ def test_restarting_finished_worlds_gives_the_same_result_as_a_fresh_rollout() -
     fresh_second = sim.rollout(restart_state, second_action, second_k)
     torch.testing.assert_close(out["qpos"][done], fresh_second["qpos"][done], atol=1e-6, rtol=0)
     torch.testing.assert_close(out["qpos"][~done], fresh_first["qpos"][~done], atol=1e-6, rtol=0)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_snapshot_resumes_mid_action_exactly(backend: str) -> None:
+    sim = cached_sim("planar_hand", NWORLD, backend=backend)
+    state, action, k = scenario("planar_hand", NWORLD)
+    sim.start(state, action, k)
+    sim.advance()
+    saved = sim.snapshot()
+    sim.advance(2)
+    expected = sim.end_state()
+    sim.start(start_state(cached_task("planar_hand"), NWORLD), -action, 1)  # overwrite everything
+    sim.advance()
+    sim.restore(saved)
+    sim.advance(2)
+    assert (sim.end_state() == expected).all()

@@ -1,10 +1,14 @@
-"""Scaling benchmark: throughput versus the number of parallel worlds, against plain MuJoCo.
+"""Scaling benchmark: throughput versus the number of parallel worlds, per simulator backend.
+
+The sim, jacobian, planner, env and solution sections run every backend of ``--backends`` (default:
+warp on CUDA; warp and mujoco on the CPU, side by side in one run, with the mujoco / warp ratio of
+each configuration under ``backend_ratio``).
 
 Sections (``--sections``, comma separated):
-  sim       action steps/s and physics steps/s of ``BatchedSim.rollout`` versus nworld, next to the raw
-            graph-captured ``mujoco_warp.step`` loop of the same length on the same worlds (the physics
-            ceiling), and the same action steps on plain MuJoCo (``mujoco.rollout`` on all cores).
-            Also GPU memory per world.
+  sim       action steps/s and physics steps/s of ``Simulator.rollout`` versus nworld, next to the raw
+            physics loop of the same length on the same worlds (the backend's ceiling: a graph-captured
+            ``mujoco_warp.step`` loop, or one ``mujoco.rollout`` call), and the same action steps on
+            plain MuJoCo with ``--baseline-threads`` threads. Also GPU memory per world.
   jacobian  exact action-step Jacobians/s (N·(1+nu) perturbation worlds in one rollout) versus N, next
             to the reference's node-by-node one-step ``mjd_transitionFD`` + Σ AᵏB approximation on the
             CPU, and that approximation's error against the exact float64 Jacobian.
@@ -49,18 +53,20 @@ import torch
 import torch.multiprocessing as mp
 import torchrl
 import warp as wp
+from mujoco import rollout as mj_rollout
 from tensordict import TensorDict
 from tqdm import tqdm
 
 from jacta_warp import distributed
+from jacta_warp.backends import make_sim, resolve_backend
 from jacta_warp.cli import plan as plan_cli
 from jacta_warp.files import save_figure, write_json
-from jacta_warp.jacobian import expand_for_jacobian, jacobian_from_rollout, worlds_per_node
+from jacta_warp.jacobian import control_jacobian, expand_for_jacobian, jacobian_from_rollout, worlds_per_node
+from jacta_warp.mujoco_sim import MujocoSim
 from jacta_warp.planner.config import PlannerConfig
 from jacta_warp.planner.search import Search
-from jacta_warp.reference import MujocoActionStep, chained_one_step_jacobian, foh_controls, one_step_transition
-from jacta_warp.sim import BatchedSim, resolve_device, start_state
-from jacta_warp.state import state_difference
+from jacta_warp.reference import chained_one_step_jacobian, foh_controls, one_step_transition
+from jacta_warp.simulator import Simulator, resolve_device, start_state
 from jacta_warp.task import Task, load_task
 
 matplotlib.use("Agg")
@@ -105,21 +111,13 @@ def random_actions(task: Task, n: int, device: torch.device, seed: int = 0) -> t
 
 
 def sample_nodes(task: Task, n: int, n_actions: int = 4, seed: int = 0) -> TensorDict:
-    """Search-like node states: the end of ``n_actions`` random actions from the start (plain MuJoCo)."""
-    ref = MujocoActionStep(task)
+    """Search-like node states: the end of ``n_actions`` random actions from the start (float64 MuJoCo)."""
+    sim = MujocoSim(task, n, dtype=torch.float64)
     state = start_state(task, n)
-    arrays = [state[key].double().numpy() for key in ("qpos", "qvel", "act", "setpoint")]
     for i in range(n_actions):
-        action = random_actions(task, n, torch.device("cpu"), seed=seed + i).double().numpy()
-        target = np.clip(
-            arrays[0][:, task.robot_qpos.numpy()] + action, task.ctrl_lower.numpy(), task.ctrl_upper.numpy()
-        )
-        qpos, qvel, act = ref(*arrays, action, 1)
-        arrays = [qpos, qvel, act, target]
-    ref.close()
-    for key, value in zip(("qpos", "qvel", "act", "setpoint"), arrays, strict=True):
-        state[key] = torch.from_numpy(value).float()
-    return state
+        out = sim.rollout(state, random_actions(task, n, torch.device("cpu"), seed=seed + i), 1)
+        state = out.select("qpos", "qvel", "act", "setpoint")
+    return state.float()
 
 
 def gpu_memory_bytes(device: torch.device) -> int:
@@ -130,9 +128,9 @@ def gpu_memory_bytes(device: torch.device) -> int:
 
 
 # ----------------------------------------------------------------------------- sim section
-def bench_sim_size(task: Task, nworld: int, device: torch.device, repeats: int, warmup: int) -> dict:
+def bench_sim_size(task: Task, nworld: int, device: torch.device, backend: str, repeats: int, warmup: int) -> dict:
     before = gpu_memory_bytes(device)
-    sim = BatchedSim(task, nworld, device)
+    sim = make_sim(task, nworld, device, backend)
     state = sim.default_state()
     action = random_actions(task, nworld, device)
     sim.rollout(state, action, 1, k_max=1)  # compiles and captures
@@ -141,11 +139,12 @@ def bench_sim_size(task: Task, nworld: int, device: torch.device, repeats: int, 
 
     rollout_s = median_seconds(lambda: sim.rollout(state, action, 1, k_max=1), device, repeats, warmup)
 
-    # Raw physics ceiling: the same number of mjw.step calls on the same worlds, one captured graph.
+    # Raw physics ceiling: the same number of physics steps on the same worlds.
     sim.set_state(state)
     raw_rate = raw_step_rate(sim, n_phys, device, repeats)
     return {
         "task": task.name,
+        "backend": sim.backend,
         "nworld": nworld,
         "physics_steps_per_action": n_phys,
         "rollout_action_steps_per_s": nworld / rollout_s,
@@ -153,19 +152,18 @@ def bench_sim_size(task: Task, nworld: int, device: torch.device, repeats: int, 
         "raw_physics_steps_per_s": raw_rate,
         "rollout_over_raw": nworld * n_phys / rollout_s / raw_rate,
         "memory_bytes_per_world": memory / nworld if device.type == "cuda" else None,
-        "nconmax": sim.nconmax,
-        "njmax": sim.njmax,
+        "nconmax": getattr(sim, "nconmax", None),
+        "njmax": getattr(sim, "njmax", None),
+        "nthread": getattr(sim, "nthread", None),
     }
 
 
 def bench_mujoco_baseline(task: Task, nbatch: int, nthread: int, repeats: int) -> dict:
-    """Plain MuJoCo action steps with ``mujoco.rollout`` on ``nthread`` threads (float64)."""
-    ref = MujocoActionStep(task, nthread=nthread)
-    s = start_state(task, nbatch)
-    args = [s[key].double().numpy() for key in ("qpos", "qvel", "act", "setpoint")]
-    action = random_actions(task, nbatch, torch.device("cpu")).double().numpy()
-    seconds = median_seconds(lambda: ref(*args, action, 1), torch.device("cpu"), repeats, 1)
-    ref.close()
+    """Plain MuJoCo action steps (the mujoco backend) on ``nthread`` threads, float64."""
+    sim = MujocoSim(task, nbatch, nthread=nthread, dtype=torch.float64)
+    state = start_state(task, nbatch)
+    action = random_actions(task, nbatch, torch.device("cpu"))
+    seconds = median_seconds(lambda: sim.rollout(state, action, 1), torch.device("cpu"), repeats, 1)
     return {
         "task": task.name,
         "nbatch": nbatch,
@@ -178,10 +176,10 @@ def bench_mujoco_baseline(task: Task, nbatch: int, nthread: int, repeats: int) -
 
 # ----------------------------------------------------------------------------- jacobian section
 def bench_exact_jacobian(
-    task: Task, n_nodes: int, centred: bool, device: torch.device, repeats: int, warmup: int
+    task: Task, n_nodes: int, centred: bool, device: torch.device, backend: str, repeats: int, warmup: int
 ) -> dict:
     p = worlds_per_node(task.nu, centred)
-    sim = BatchedSim(task, n_nodes * p, device)
+    sim = make_sim(task, n_nodes * p, device, backend)
     state = sample_nodes(task, n_nodes).to(device)
     action = random_actions(task, n_nodes, device)
     k = torch.ones(n_nodes, dtype=torch.int32, device=device)
@@ -193,6 +191,7 @@ def bench_exact_jacobian(
     seconds = median_seconds(jacobian, device, repeats, warmup)
     return {
         "task": task.name,
+        "backend": sim.backend,
         "scheme": "centred" if centred else "forward",
         "nodes": n_nodes,
         "worlds": n_nodes * p,
@@ -220,24 +219,16 @@ def bench_reference_jacobian(task: Task, n_nodes: int, repeats: int) -> dict:
 def approximation_error(task: Task, n_nodes: int = 32, eps: float = 1e-4) -> dict:
     """Relative Frobenius error of the chained one-step Jacobian against the exact float64 one."""
     states = sample_nodes(task, n_nodes)
-    ref = MujocoActionStep(task)
     action = random_actions(task, n_nodes, torch.device("cpu"), seed=100)
-    s = [states[key].double().numpy() for key in ("qpos", "qvel", "act", "setpoint")]
-    a = action.double().numpy()
-    base = ref(*s, a, 1)
-    exact = np.zeros((n_nodes, 2 * task.nv, task.nu))
-    for i in range(task.nu):
-        ap = a.copy()
-        ap[:, i] += eps
-        q, v, _ = ref(*s, ap, 1)
-        diff = state_difference(task.layout, *map(torch.from_numpy, (q, v, base[0], base[1])))
-        exact[:, :, i] = diff.numpy() / eps
-    ref.close()
+    exact_sim = MujocoSim(task, n_nodes * worlds_per_node(task.nu, False), dtype=torch.float64)
+    k = torch.ones(n_nodes, dtype=torch.int32)
+    exact = control_jacobian(exact_sim, states, action, k, eps=eps)["B"].numpy()
+    s = [states[key].double().numpy() for key in ("qpos", "qvel", "setpoint")]
     d = mujoco.MjData(task.mj_model)
     errors = []
     for n in range(n_nodes):
         d.qpos[:], d.qvel[:] = s[0][n], s[1][n]
-        d.ctrl[task.actuators.numpy()] = s[3][n]
+        d.ctrl[task.actuators.numpy()] = s[2][n]
         am, bm = one_step_transition(task, d, eps=1e-6, centred=True)
         approx = chained_one_step_jacobian(task, am, bm)[: 2 * task.nv]
         errors.append(np.linalg.norm(approx - exact[n]) / max(np.linalg.norm(exact[n]), 1e-12))
@@ -250,13 +241,18 @@ def approximation_error(task: Task, n_nodes: int = 32, eps: float = 1e-4) -> dic
 
 
 # ----------------------------------------------------------------------------- planner section
-def bench_planner(task: Task, slots: int, device: torch.device, ticks: int, warmup: int) -> dict:
+def bench_planner(task: Task, slots: int, device: torch.device, backend: str, ticks: int, warmup: int) -> dict:
     """Node expansions/s of the batched search with ``slots`` = n_trees x batch_per_tree chains."""
     n_trees = min(8, slots)
     per_tree = slots // n_trees
     capacity = per_tree * (ticks + warmup) + 16
     config = PlannerConfig(
-        n_trees=n_trees, batch_per_tree=per_tree, capacity=capacity, max_nodes=capacity, device=str(device)
+        n_trees=n_trees,
+        batch_per_tree=per_tree,
+        capacity=capacity,
+        max_nodes=capacity,
+        device=str(device),
+        backend=backend,
     )
     search = Search(task, config)
     for _ in range(warmup):
@@ -277,6 +273,7 @@ def bench_planner(task: Task, slots: int, device: torch.device, ticks: int, warm
     planner_phys = worlds * n_phys * ticks / seconds
     return {
         "task": task.name,
+        "backend": search.sim.backend,
         "slots": slots,
         "n_trees": n_trees,
         "batch_per_tree": per_tree,
@@ -289,8 +286,12 @@ def bench_planner(task: Task, slots: int, device: torch.device, ticks: int, warm
     }
 
 
-def raw_step_rate(sim: BatchedSim, n_phys: int, device: torch.device, repeats: int = 5) -> float:
-    """Physics steps/s of a captured loop of n_phys ``mjw.step`` calls on ``sim``'s worlds."""
+def raw_step_rate(sim: Simulator, n_phys: int, device: torch.device, repeats: int = 5) -> float:
+    """Physics steps/s of n_phys plain physics steps on ``sim``'s worlds from their current state: a
+    captured loop of ``mjw.step`` calls (warp), or one ``mujoco.rollout`` call on the simulator's threads
+    holding the current setpoints (mujoco)."""
+    if sim.backend == "mujoco":
+        return raw_rollout_rate(sim, n_phys, repeats)
     with wp.ScopedDevice(str(device)):
         stream = wp.Stream(str(device)) if device.type == "cuda" else None
         with wp.ScopedStream(stream) if stream else contextlib.nullcontext():
@@ -299,6 +300,27 @@ def raw_step_rate(sim: BatchedSim, n_phys: int, device: torch.device, repeats: i
                     mjw.step(sim.model, sim.data)
         graph = capture.graph
         seconds = median_seconds(lambda: wp.capture_launch(graph, stream=stream), device, repeats, 1)
+    return sim.nworld * n_phys / seconds
+
+
+def raw_rollout_rate(sim: MujocoSim, n_phys: int, repeats: int) -> float:
+    """Physics steps/s of one ``mujoco.rollout`` call of ``n_phys`` steps on the task's own model."""
+    task, m = sim.task, sim.task.mj_model
+    full = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    data = [mujoco.MjData(m) for _ in range(max(sim.nthread, 1))]
+    template = np.zeros(mujoco.mj_stateSize(m, full))
+    mujoco.mj_getState(m, data[0], template, full)
+    state0 = np.tile(template, (sim.nworld, 1))
+    state0[:, 1 : 1 + m.nq] = sim.qpos.double().numpy()  # FULLPHYSICS starts with time, then qpos, qvel
+    state0[:, 1 + m.nq : 1 + m.nq + m.nv] = sim.qvel.double().numpy()
+    ctrl = np.zeros((sim.nworld, 1, m.nu))
+    ctrl[:, 0, task.actuators.numpy()] = sim.setpoint.double().numpy()
+    with mj_rollout.Rollout(nthread=sim.nthread) as pool:
+
+        def run() -> None:
+            pool.rollout(m, data, state0, ctrl, nstep=n_phys)
+
+        seconds = median_seconds(run, torch.device("cpu"), repeats, 1)
     return sim.nworld * n_phys / seconds
 
 
@@ -333,7 +355,9 @@ def bench_reference_search(task: Task, expansions: int = 100, seed: int = 0) -> 
     return {"task": task.name, "expansions": expansions, "node_expansions_per_s": expansions / seconds}
 
 
-def time_to_solution(task: Task, device: torch.device, n_trees: int, per_tree: int, max_seconds: float) -> dict:
+def time_to_solution(
+    task: Task, device: torch.device, backend: str, n_trees: int, per_tree: int, max_seconds: float
+) -> dict:
     """Search until every tree reaches a solution (progress 1 - ε of Eq. 1): setup (JIT, capture) and search
     time separately."""
     solved = plan_cli.solution_progress(task)
@@ -346,6 +370,7 @@ def time_to_solution(task: Task, device: torch.device, n_trees: int, per_tree: i
         max_seconds=max_seconds,
         progress_threshold=solved,
         device=str(device),
+        backend=backend,
     )
     search = Search(task, config)
     synchronize(device)
@@ -355,6 +380,7 @@ def time_to_solution(task: Task, device: torch.device, n_trees: int, per_tree: i
     seconds = [r["seconds"] for r in reached if r is not None]
     return {
         "task": task.name,
+        "backend": search.sim.backend,
         "n_trees": n_trees,
         "batch_per_tree": per_tree,
         "setup_seconds_including_jit": setup,
@@ -371,7 +397,7 @@ def _multi_gpu_rank(
 ) -> None:
     """One process of ``bench_multi_gpu`` (started as torchrun would): its own search on cuda:rank."""
     os.environ.update(MASTER_ADDR="127.0.0.1", MASTER_PORT=str(port), WORLD_SIZE=str(world), RANK=str(rank))
-    os.environ["LOCAL_RANK"] = str(rank)
+    os.environ.update(LOCAL_RANK=str(rank), LOCAL_WORLD_SIZE=str(world))  # the mujoco backend shares the cores
     wp.config.quiet = True
     if device == "cpu":
         torch.set_num_threads(1)
@@ -436,11 +462,11 @@ def bench_multi_gpu(task: Task, processes: int, device: torch.device, slots: int
 
 
 # ----------------------------------------------------------------------------- env section
-def bench_env(task: Task, num_envs: int, device: torch.device, steps: int, warmup: int) -> dict:
+def bench_env(task: Task, num_envs: int, device: torch.device, backend: str, steps: int, warmup: int) -> dict:
     """JactaEnv frames/s (one frame = one 0.4 s env step of one world) with random actions, vs raw mjw.step."""
     from jacta_rl.env import JactaEnv
 
-    env = JactaEnv(task, num_envs=num_envs, device=device)
+    env = JactaEnv(task, num_envs=num_envs, device=device, backend=backend)
     td = env.reset()
 
     def run(n: int) -> None:
@@ -459,6 +485,7 @@ def bench_env(task: Task, num_envs: int, device: torch.device, steps: int, warmu
     raw = raw_step_rate(env.sim, n_phys, device)
     return {
         "task": task.name,
+        "backend": env.sim.backend,
         "num_envs": num_envs,
         "frames_per_s": num_envs * steps / seconds,
         "physics_steps_per_s": num_envs * steps * n_phys / seconds,
@@ -468,6 +495,25 @@ def bench_env(task: Task, num_envs: int, device: torch.device, steps: int, warmu
 
 
 # ----------------------------------------------------------------------------- driver
+def backend_ratios(rows: list[dict], size: str | tuple[str, ...], metric: str) -> list[dict]:
+    """``metric`` of the mujoco backend over warp's for every task and size (key or keys) both ran, in one run."""
+    keys = (size,) if isinstance(size, str) else size
+    by = {(r["task"], *(r[k] for k in keys), r["backend"]): r[metric] for r in rows}
+    out = []
+    for (task, *where, backend), value in by.items():
+        warp = by.get((task, *where, "warp"))
+        if backend == "mujoco" and warp:
+            out.append(
+                {
+                    "task": task,
+                    **dict(zip(keys, where, strict=True)),
+                    "metric": metric,
+                    "mujoco_over_warp": value / warp,
+                }
+            )
+    return out
+
+
 def versions() -> dict:
     return {
         "python": platform.python_version(),
@@ -486,51 +532,64 @@ def device_name(device: torch.device) -> str:
     return f"{platform.processor() or platform.machine()} ({os.cpu_count()} cores)"
 
 
+BACKEND_STYLE = {"warp": "-", "mujoco": "--"}
+"""Line style of each backend in the plots."""
+
+
 def plot(results: dict, path: Path) -> None:
     sections = [s for s in ("sim", "jacobian", "planner") if results["sections"].get(s)]
     if not sections:
         return
     fig, axes = plt.subplots(1, len(sections), figsize=(6.5 * len(sections), 4.5), squeeze=False)
     colors = dict(zip(TASKS + ROBOT_TASKS, plt.rcParams["axes.prop_cycle"].by_key()["color"], strict=False))
+    styles = " and ".join(f"{b} ({'solid' if BACKEND_STYLE[b] == '-' else 'dashed'})" for b in results["backends"])
     for ax, section in zip(axes[0], sections, strict=True):
         data = results["sections"][section]
         for task in dict.fromkeys(r["task"] for r in data["rows"]):
-            rows = [r for r in data["rows"] if r["task"] == task]
             c = colors.get(task)
+            for backend in results["backends"]:
+                rows = [r for r in data["rows"] if r["task"] == task and r.get("backend", "warp") == backend]
+                line = BACKEND_STYLE[backend]
+                if section == "sim":
+                    x = [r["nworld"] for r in rows]
+                    y = [r["rollout_physics_steps_per_s"] for r in rows]
+                    ax.plot(x, y, line + "o", color=c, label=f"{task} {backend}")
+                    ax.plot(x, [r["raw_physics_steps_per_s"] for r in rows], line, color=c, alpha=0.35, linewidth=0.8)
+                elif section == "planner":
+                    x = [r["slots"] for r in rows]
+                    ax.plot(
+                        x, [r["node_expansions_per_s"] for r in rows], line + "o", color=c, label=f"{task} {backend}"
+                    )
+                else:
+                    for scheme, marker, alpha in (("forward", "o", 1.0), ("centred", "s", 0.5)):
+                        sub = [r for r in rows if r.get("scheme", "forward") == scheme]
+                        x, y = [r["nodes"] for r in sub], [r["jacobians_per_s"] for r in sub]
+                        ax.plot(x, y, line + marker, color=c, alpha=alpha, label=f"{task} {backend} {scheme}")
             if section == "sim":
-                x = [r["nworld"] for r in rows]
-                ax.plot(x, [r["rollout_physics_steps_per_s"] for r in rows], "-o", color=c, label=f"{task} rollout")
-                ax.plot(x, [r["raw_physics_steps_per_s"] for r in rows], "--", color=c, alpha=0.6)
                 base = [b for b in data["mujoco_baseline"] if b["task"] == task]
                 if base:
                     ax.axhline(base[0]["physics_steps_per_s"], color=c, linestyle=":", alpha=0.8)
-                ax.set_xlabel("worlds")
-                ax.set_ylabel("physics steps / s")
-                ax.set_title("rollout (solid), raw mjw.step (dashed), plain MuJoCo (dotted)")
-            elif section == "planner":
-                x = [r["slots"] for r in rows]
-                ax.plot(x, [r["node_expansions_per_s"] for r in rows], "-o", color=c, label=task)
-                ref = [b for b in data["reference"] if b["task"] == task]
-                if ref:
-                    ax.axhline(ref[0]["node_expansions_per_s"], color=c, linestyle=":", alpha=0.8)
-                ax.set_xlabel("parallel chains (n_trees x batch_per_tree)")
-                ax.set_ylabel("node expansions / s")
-                ax.set_title("batched search (solid), sequential plain MuJoCo (dotted)")
             else:
-                for scheme, style in (("forward", "-o"), ("centred", "--s")):
-                    sub = [r for r in rows if r.get("scheme", "forward") == scheme]
-                    x = [r["nodes"] for r in sub]
-                    ax.plot(x, [r["jacobians_per_s"] for r in sub], style, color=c, label=f"{task} {scheme}")
                 ref = [b for b in data["reference"] if b["task"] == task]
+                key = "node_expansions_per_s" if section == "planner" else "jacobians_per_s"
                 if ref:
-                    ax.axhline(ref[0]["jacobians_per_s"], color=c, linestyle=":", alpha=0.8)
-                ax.set_xlabel("nodes")
-                ax.set_ylabel("Jacobians / s")
-                ax.set_title("action-step FD: forward (solid), centred (dashed); reference (dotted)")
+                    ax.axhline(ref[0][key], color=c, linestyle=":", alpha=0.8)
+        if section == "sim":
+            ax.set_xlabel("worlds")
+            ax.set_ylabel("physics steps / s")
+            ax.set_title(f"rollout: {styles}; raw steps (thin); plain MuJoCo (dotted)", fontsize=9)
+        elif section == "planner":
+            ax.set_xlabel("parallel chains (n_trees x batch_per_tree)")
+            ax.set_ylabel("node expansions / s")
+            ax.set_title(f"batched search: {styles}; sequential plain MuJoCo (dotted)", fontsize=9)
+        else:
+            ax.set_xlabel("nodes")
+            ax.set_ylabel("Jacobians / s")
+            ax.set_title(f"action-step FD (o forward, s centred): {styles}; reference (dotted)", fontsize=9)
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=7)
+        ax.legend(fontsize=6)
     fig.suptitle(f"{results['device_name']} - {results['date']}")
     fig.tight_layout()
     save_figure(fig, path)
@@ -538,13 +597,20 @@ def plot(results: dict, path: Path) -> None:
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--sections", default="sim,jacobian", help="comma-separated: sim, jacobian")
+    parser.add_argument(
+        "--sections", default="sim,jacobian", help="comma-separated: sim, jacobian, planner, solution, env, multi-gpu"
+    )
     parser.add_argument(
         "--tasks",
         default=",".join(TASKS),
         help=f"comma-separated task names, or 'robot' ({', '.join(ROBOT_TASKS)}) or 'all' (both sets)",
     )
     parser.add_argument("--device", default="auto", help="cpu, cuda or auto")
+    parser.add_argument(
+        "--backends",
+        default=None,
+        help="comma-separated simulator backends (default: warp on cuda, warp,mujoco on cpu)",
+    )
     parser.add_argument("--nworlds", default=None, help="comma-separated world counts (default per device)")
     parser.add_argument("--jacobian-nodes", default=None, help="comma-separated node counts (default per device)")
     parser.add_argument("--planner-slots", default=None, help="comma-separated n_trees x batch_per_tree totals")
@@ -579,6 +645,8 @@ def main(argv: list[str] | None = None) -> dict:
     names = [n for name in args.tasks.split(",") if name.strip() for n in groups.get(name.strip(), [name.strip()])]
     tasks = [load_task(name) for name in names]
     gpu = device.type == "cuda"
+    backends = list(dict.fromkeys(resolve_backend(b.strip(), device) for b in (args.backends or "").split(",") if b))
+    backends = backends or (["warp"] if gpu else ["warp", "mujoco"])
     nworlds = [int(x) for x in args.nworlds.split(",")] if args.nworlds else (GPU_NWORLDS if gpu else CPU_NWORLDS)
     nodes = (
         [int(x) for x in args.jacobian_nodes.split(",")]
@@ -597,6 +665,7 @@ def main(argv: list[str] | None = None) -> dict:
         "date": now.isoformat(timespec="seconds"),
         "command": shlex.join([Path(sys.argv[0]).name, *(argv if argv is not None else sys.argv[1:])]),
         "cpu_count": os.cpu_count(),
+        "backends": backends,
         "versions": versions(),
         "timing": f"median of {repeats} synchronised runs after {warmup} warm-up runs",
         "sections": {},
@@ -607,21 +676,27 @@ def main(argv: list[str] | None = None) -> dict:
 
     if "sim" in sections:
         rows, baseline = [], []
-        jobs = [(t, n) for t in tasks for n in nworlds]
-        for task, n in tqdm(jobs, desc="sim", unit="config"):
-            rows.append(bench_sim_size(task, n, device, repeats, warmup))
+        jobs = [(t, n, b) for t in tasks for n in nworlds for b in backends]
+        for task, n, backend in tqdm(jobs, desc="sim", unit="config"):
+            rows.append(bench_sim_size(task, n, device, backend, repeats, warmup))
         for task in tqdm(tasks, desc="plain MuJoCo", unit="task"):
             baseline.append(bench_mujoco_baseline(task, args.baseline_batch, args.baseline_threads, repeats))
-        results["sections"]["sim"] = {"rows": rows, "mujoco_baseline": baseline}
+        ratio = backend_ratios(rows, "nworld", "rollout_physics_steps_per_s")
+        results["sections"]["sim"] = {"rows": rows, "mujoco_baseline": baseline, "backend_ratio": ratio}
         write_json(out_dir / f"{stem}.json", results)
     if "jacobian" in sections:
         rows = []
-        jobs = [(t, n, c) for t in tasks for c in (False, True) for n in nodes]
-        for task, n, centred in tqdm(jobs, desc="jacobian", unit="config"):
-            rows.append(bench_exact_jacobian(task, n, centred, device, repeats, warmup))
+        jobs = [(t, n, c, b) for t in tasks for c in (False, True) for n in nodes for b in backends]
+        for task, n, centred, backend in tqdm(jobs, desc="jacobian", unit="config"):
+            rows.append(bench_exact_jacobian(task, n, centred, device, backend, repeats, warmup))
         reference = [bench_reference_jacobian(t, 16, repeats) for t in tasks]
         errors = [approximation_error(t) for t in tasks]
-        results["sections"]["jacobian"] = {"rows": rows, "reference": reference, "approximation_error": errors}
+        results["sections"]["jacobian"] = {
+            "rows": rows,
+            "reference": reference,
+            "approximation_error": errors,
+            "backend_ratio": backend_ratios(rows, ("scheme", "nodes"), "jacobians_per_s"),
+        }
         write_json(out_dir / f"{stem}.json", results)
 
     if "planner" in sections:
@@ -631,18 +706,17 @@ def main(argv: list[str] | None = None) -> dict:
             else (GPU_PLANNER_SLOTS if gpu else CPU_PLANNER_SLOTS)
         )
         rows = []
-        jobs = [(t, n) for t in tasks for n in slot_counts]
-        for task, n in tqdm(jobs, desc="planner", unit="config"):
-            rows.append(bench_planner(task, n, device, ticks=args.planner_ticks, warmup=3))
+        jobs = [(t, n, b) for t in tasks for n in slot_counts for b in backends]
+        for task, n, backend in tqdm(jobs, desc="planner", unit="config"):
+            rows.append(bench_planner(task, n, device, backend, ticks=args.planner_ticks, warmup=3))
         reference = [bench_reference_search(t) for t in tasks]
-        results["sections"]["planner"] = {"rows": rows, "reference": reference}
+        ratio = backend_ratios(rows, "slots", "node_expansions_per_s")
+        results["sections"]["planner"] = {"rows": rows, "reference": reference, "backend_ratio": ratio}
         write_json(out_dir / f"{stem}.json", results)
     if "env" in sections:
-        rows = [
-            bench_env(t, n, device, steps=args.env_steps, warmup=3)
-            for t, n in tqdm([(t, n) for t in tasks for n in nworlds], desc="env", unit="config")
-        ]
-        results["sections"]["env"] = {"rows": rows}
+        jobs = [(t, n, b) for t in tasks for n in nworlds for b in backends]
+        rows = [bench_env(t, n, device, b, steps=args.env_steps, warmup=3) for t, n, b in tqdm(jobs, desc="env")]
+        results["sections"]["env"] = {"rows": rows, "backend_ratio": backend_ratios(rows, "num_envs", "frames_per_s")}
         write_json(out_dir / f"{stem}.json", results)
     if "multi-gpu" in sections:
         counts = (
@@ -663,8 +737,9 @@ def main(argv: list[str] | None = None) -> dict:
         write_json(out_dir / f"{stem}.json", results)
     if "solution" in sections:
         per_tree = args.solution_batch or (512 if gpu else 8)
+        jobs = [(t, b) for t in tasks for b in backends]
         results["sections"]["solution"] = [
-            time_to_solution(t, device, 5, per_tree, args.solution_seconds) for t in tqdm(tasks, desc="solution")
+            time_to_solution(t, device, b, 5, per_tree, args.solution_seconds) for t, b in tqdm(jobs, desc="solution")
         ]
         write_json(out_dir / f"{stem}.json", results)
     write_json(out_dir / f"{stem}.json", results)
@@ -677,11 +752,14 @@ def main(argv: list[str] | None = None) -> dict:
 def print_summary(results: dict) -> None:
     sim = results["sections"].get("sim")
     if sim:
-        print(f"\n{'task':<14}{'nworld':>8}{'action/s':>12}{'phys/s':>12}{'raw/s':>12}{'ratio':>7}{'B/world':>9}")
+        print(
+            f"\n{'task':<14}{'backend':>8}{'nworld':>8}{'action/s':>12}{'phys/s':>12}{'raw/s':>12}{'ratio':>7}"
+            f"{'B/world':>9}"
+        )
         for r in sim["rows"]:
             mem = r["memory_bytes_per_world"]
             print(
-                f"{r['task']:<14}{r['nworld']:>8}{r['rollout_action_steps_per_s']:>12.3g}"
+                f"{r['task']:<14}{r.get('backend', 'warp'):>8}{r['nworld']:>8}{r['rollout_action_steps_per_s']:>12.3g}"
                 f"{r['rollout_physics_steps_per_s']:>12.3g}{r['raw_physics_steps_per_s']:>12.3g}"
                 f"{r['rollout_over_raw']:>7.2f}{(f'{mem:.0f}' if mem else '-'):>9}"
             )
@@ -694,15 +772,15 @@ def print_summary(results: dict) -> None:
     if planner:
         for r in planner["rows"]:
             print(
-                f"planner {r['task']:<14} slots={r['slots']:<6} worlds={r['worlds']:<7} "
+                f"planner {r['task']:<14} {r.get('backend', 'warp'):<7} slots={r['slots']:<6} worlds={r['worlds']:<7} "
                 f"{r['node_expansions_per_s']:.3g} nodes/s  efficiency {r['efficiency']:.2f}"
             )
         for r in planner["reference"]:
             print(f"reference sequential search {r['task']:<14} {r['node_expansions_per_s']:.3g} nodes/s (1 thread)")
     for r in results["sections"].get("env", {}).get("rows", []):
         print(
-            f"env {r['task']:<14} num_envs={r['num_envs']:<7} {r['frames_per_s']:.3g} frames/s "
-            f"({r['ratio_to_raw']:.2f} of raw mjw.step)"
+            f"env {r['task']:<14} {r.get('backend', 'warp'):<7} num_envs={r['num_envs']:<7} "
+            f"{r['frames_per_s']:.3g} frames/s ({r['ratio_to_raw']:.2f} of raw physics steps)"
         )
     for r in results["sections"].get("multi-gpu", {}).get("rows", []):
         speedup = r["speedup_over_1"]
@@ -712,11 +790,18 @@ def print_summary(results: dict) -> None:
         )
     for r in results["sections"].get("solution", []):
         median, setup = r["median_seconds_to_solution"], r["setup_seconds_including_jit"]
-        print(f"time to solution {r['task']:<14} median {median} s (setup incl. JIT {setup:.1f} s)")
+        print(f"time to solution {r['task']:<14} {r['backend']:<7} median {median} s (setup incl. JIT {setup:.1f} s)")
+    for name, section in results["sections"].items():
+        for r in section.get("backend_ratio", []) if isinstance(section, dict) else []:
+            where = ", ".join(f"{k}={v}" for k, v in r.items() if k not in ("task", "metric", "mujoco_over_warp"))
+            print(f"mujoco / warp {name:<9} {r['task']:<14} {where:<24} {r['mujoco_over_warp']:.2f}x ({r['metric']})")
     jac = results["sections"].get("jacobian")
     if jac:
         for r in jac["rows"]:
-            print(f"jacobian {r['task']:<14} {r['scheme']:<8} N={r['nodes']:<6} {r['jacobians_per_s']:.3g} /s")
+            print(
+                f"jacobian {r['task']:<14} {r.get('backend', 'warp'):<7} {r['scheme']:<8} N={r['nodes']:<6} "
+                f"{r['jacobians_per_s']:.3g} /s"
+            )
         for r in jac["reference"]:
             print(f"reference one-step {r['task']:<14} {r['jacobians_per_s']:.3g} /s (1 thread)")
         for r in jac["approximation_error"]:

@@ -170,7 +170,9 @@ def plan(
     n_best = int((search.best_task_node > 0).sum())  # demo_targets lists these first
     demo_part = None
     if targets:
-        demos, replay_error = extract_demos(task, search.tree, targets, task.spec.success_threshold, search.device)
+        demos, replay_error = extract_demos(
+            task, search.tree, targets, task.spec.success_threshold, search.device, search.sim.backend
+        )
         demos = demos.cpu()
         demo_part = (demos[:n_best], demos[n_best:], float(replay_error.max()))
     best = int(status.progress.argmax())

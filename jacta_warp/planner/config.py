@@ -75,6 +75,9 @@ class PlannerConfig(Validated):
     """Demos: root -> best node per tree, or root -> closest node for each goal reached."""
     seed: int = bounded(0, ge=0)
     device: str = "auto"
+    backend: Literal["warp", "mujoco", "auto"] = "auto"
+    """Simulator: MuJoCo Warp, MuJoCo's threaded C rollout (CPU only), or auto (warp on CUDA, mujoco on
+    the CPU, where it measured faster: jacta_warp/backends.py)."""
 
     def __post_init__(self) -> None:
         super().__post_init__()

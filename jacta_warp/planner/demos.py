@@ -1,9 +1,10 @@
 """Demonstrations: tree paths split to the base action step, as TorchRL-style TensorDict trajectories.
 
-Each path (root -> target node) is replayed in a BatchedSim, all paths in parallel, with the tree's
-actions and step sizes; a k-step action becomes k base-step transitions whose actions reproduce the
-same first-order-hold reference one base step at a time (segment j of the k-step ramp is exactly the
-one-step ramp from setpoint_{j-1} to setpoint_j, so a_j = setpoint_j - q_robot(start of j)).
+Each path (root -> target node) is replayed on the simulator backend that grew the tree, all paths in
+parallel, with the tree's actions and step sizes; a k-step action becomes k base-step transitions
+whose actions reproduce the same first-order-hold reference one base step at a time (segment j of
+the k-step ramp is exactly the one-step ramp from setpoint_{j-1} to setpoint_j, so
+a_j = setpoint_j - q_robot(start of j)).
 
 Layout, [n_demos, T] with ``mask`` marking the real steps of shorter demos:
 
@@ -30,10 +31,10 @@ from pathlib import Path
 import torch
 from tensordict import TensorDict, pad
 
+from jacta_warp.backends import make_sim
 from jacta_warp.files import DataFileError, load_tensordict, read_json, save_tensordict
 from jacta_warp.planner.rewards import weighted_distance
 from jacta_warp.planner.tree import Tree
-from jacta_warp.sim import BatchedSim
 from jacta_warp.task import Task
 
 
@@ -48,11 +49,17 @@ class DemoTarget:
 
 
 def extract_demos(
-    task: Task, tree: Tree, targets: list[DemoTarget], success_threshold: float, device: torch.device | str = "cpu"
+    task: Task,
+    tree: Tree,
+    targets: list[DemoTarget],
+    success_threshold: float,
+    device: torch.device | str = "cpu",
+    backend: str = "auto",
 ) -> tuple[TensorDict, torch.Tensor]:
     """Replay the paths of ``targets``: the demo TensorDict [n_demos, T] described above, and the
     replay error [n_demos], the largest qpos deviation between the replayed path and the tree's
-    nodes (zero up to float rounding: every world's physics is deterministic).
+    nodes (zero up to float rounding on the backend that grew the tree: every world's physics is
+    deterministic).
     """
     if not targets:
         raise ValueError("no demonstration targets")
@@ -66,7 +73,7 @@ def extract_demos(
     padded = torch.tensor([p + [p[-1]] * (length + 1 - len(p)) for p in paths], device=device)  # [n, L+1]
     steps = torch.tensor([len(p) - 1 for p in paths], device=device)
     nodes = data[rows[:, None].expand_as(padded), padded]  # [n, L+1]
-    sim = BatchedSim(task, n, device, max_action_steps=int(data["k"].max().clamp_min(1)))
+    sim = make_sim(task, n, device, backend, max_action_steps=int(data["k"].max().clamp_min(1)))
     state = nodes[:, 0].select("qpos", "qvel", "act", "setpoint").clone()
     obs, next_obs, actions, setpoints, valid, errors = [], [], [], [], [], torch.zeros(n, device=device)
     alpha = task.action_magnitude.to(device)

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import torch
 
-from jacta_warp.sim import BatchedSim
+from jacta_warp.backends import make_sim
 from jacta_warp.state import normalize_quaternions
 from jacta_warp.task import Task
 
@@ -15,13 +15,21 @@ from jacta_warp.task import Task
 class GoalSampler:
     """Draws goals for ``n_trees`` trees at once from ``candidates`` random states per tree."""
 
-    def __init__(self, task: Task, n_trees: int, candidates: int, max_penetration: float, device: torch.device):
+    def __init__(
+        self,
+        task: Task,
+        n_trees: int,
+        candidates: int,
+        max_penetration: float,
+        device: torch.device,
+        backend: str = "auto",
+    ):
         self.task = task
         self.n_trees = n_trees
         self.candidates = candidates
         self.max_penetration = max_penetration
         self.device = device
-        self._checker = BatchedSim(task, n_trees * candidates, device, max_action_steps=1)
+        self._checker = make_sim(task, n_trees * candidates, device, backend, max_action_steps=1)
         self._lower = torch.cat((task.qpos_lower, task.qvel_lower)).to(device)
         self._upper = torch.cat((task.qpos_upper, task.qvel_upper)).to(device)
 

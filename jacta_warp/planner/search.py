@@ -24,6 +24,7 @@ from pathlib import Path
 import torch
 from tensordict import TensorDict
 
+from jacta_warp.backends import make_sim
 from jacta_warp.config import parse
 from jacta_warp.files import DataFileError, check_layout, load_tensordict, read_json, replace_folder, save_tensordict
 from jacta_warp.jacobian import expand_for_jacobian, jacobian_from_rollout, worlds_per_node
@@ -33,7 +34,7 @@ from jacta_warp.planner.goals import GoalSampler
 from jacta_warp.planner.rewards import node_rewards, weighted_distance
 from jacta_warp.planner.selection import select_nodes
 from jacta_warp.planner.tree import Tree
-from jacta_warp.sim import BatchedSim, resolve_device, start_state
+from jacta_warp.simulator import resolve_device, start_state
 from jacta_warp.state import state_difference
 from jacta_warp.task import Task
 
@@ -86,11 +87,14 @@ class Search:
         self.with_jacobians = bool(self.reachability_weight > 0 or p_a[A.PROXIMITY] > 0 or p_a[A.GOAL_DIRECTED] > 0)
         """Jacobians are simulated only if the reachability reward or a gradient-based action uses them."""
         self.worlds_per_slot = worlds_per_node(task.nu, centred=False) if self.with_jacobians else 1
-        self.sim = BatchedSim(task, t * s * self.worlds_per_slot, self.device, max_action_steps=config.k_max)
+        n_worlds = t * s * self.worlds_per_slot
+        self.sim = make_sim(task, n_worlds, self.device, config.backend, max_action_steps=config.k_max)
         # goals only change (and need sampling with a collision check) when b_g < 1 or per-goal demos are kept
         sampled = config.goal_bias < 1.0 or config.demo_mode == "per_goal"
         self.goals = (
-            GoalSampler(task, t, config.goal_candidates, config.max_goal_penetration, self.device) if sampled else None
+            GoalSampler(task, t, config.goal_candidates, config.max_goal_penetration, self.device, config.backend)
+            if sampled
+            else None
         )
         self.task_goal_qpos = task.goal_qpos.expand(t, -1).clone()
         """[T, nq] the task goal per tree (progress is measured against it)."""

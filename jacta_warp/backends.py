@@ -1,0 +1,50 @@
+"""Choosing a simulator backend: ``warp`` (MuJoCo Warp, ``BatchedSim``), ``mujoco`` (MuJoCo's threaded
+C rollout, ``MujocoSim``) or ``auto``.
+
+``auto`` takes warp on CUDA and ``CPU_DEFAULT`` on the CPU: the backend measured faster there
+(``benchmarks/results/scaling_cpu_backends_*.json``: the sim, jacobian and planner sections of
+``tools/benchmark_scaling.py --backends warp,mujoco`` on a 2-core CPU).
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import torch
+
+from jacta_warp.mujoco_sim import MujocoSim
+from jacta_warp.sim import BatchedSim
+from jacta_warp.simulator import Simulator, resolve_device
+from jacta_warp.task import Task
+
+Backend = Literal["warp", "mujoco", "auto"]
+BACKENDS: tuple[str, ...] = ("warp", "mujoco", "auto")
+CPU_DEFAULT: Literal["warp", "mujoco"] = "mujoco"
+"""The faster backend on the CPU (see the module docstring)."""
+
+
+def resolve_backend(backend: str, device: str | torch.device | None) -> Literal["warp", "mujoco"]:
+    """``auto`` -> warp on CUDA, ``CPU_DEFAULT`` on the CPU; a backend that cannot run on ``device`` is an error."""
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
+    device = resolve_device(device)
+    if backend == "auto":
+        return "warp" if device.type == "cuda" else CPU_DEFAULT
+    if backend == "mujoco" and device.type != "cpu":
+        raise ValueError(f"backend=mujoco runs on the CPU, not {device}: use backend=warp or backend=auto there")
+    return backend
+
+
+def make_sim(
+    task: Task,
+    nworld: int,
+    device: str | torch.device | None = None,
+    backend: str = "auto",
+    *,
+    max_action_steps: int = 3,
+) -> Simulator:
+    """A simulator of ``nworld`` worlds of ``task`` on ``device`` with the chosen ``backend``."""
+    device = resolve_device(device)
+    if resolve_backend(backend, device) == "warp":
+        return BatchedSim(task, nworld, device, max_action_steps=max_action_steps)
+    return MujocoSim(task, nworld, device, max_action_steps=max_action_steps)

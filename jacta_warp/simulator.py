@@ -1,0 +1,295 @@
+"""The simulator interface: what the planner, the Jacobians, ``JactaEnv`` and the benchmark use.
+
+Two backends implement it (``jacta_warp.backends`` picks one): ``BatchedSim`` (MuJoCo Warp, float32,
+CPU or CUDA; ``jacta_warp/sim.py``) and ``MujocoSim`` (MuJoCo's threaded C rollout, float64, CPU;
+``jacta_warp/mujoco_sim.py``). Both compute the same thing. State in and out is a TensorDict
+``[nworld]`` with
+
+    qpos      [nworld, nq]   joint positions
+    qvel      [nworld, nv]   joint velocities
+    act       [nworld, na]   actuator activations
+    setpoint  [nworld, nu]   last commanded absolute position of each actuator
+
+``rollout(state, action, k)`` applies a relative position action ``[nworld, nu]`` for ``k[w]`` base
+action steps (``task.action_time_step`` each) in world ``w``. The position reference is the
+first-order hold of the paper's Appendix A: it moves linearly from the last setpoint to
+``qpos_robot + action`` (clamped to the actuator's ctrlrange) over the whole ``k[w]`` steps and is
+updated every ``task.control_substeps`` physics steps. A world's end state is recorded at its own
+``k``; ``start`` / ``advance`` / ``finished`` / ``end_state`` let a caller restart each world as soon
+as its action ends (continuous batching).
+
+A world whose state turns non-finite, leaves the sanity bounds (checked after every reference
+update) or loses contacts is flagged ``valid=False`` and reset to its start state, never disturbing
+the others. A world whose start state or command is non-finite is invalid from the start: it
+simulates the task's start state holding its setpoint.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import ClassVar
+
+import torch
+from tensordict import TensorDict
+
+from jacta_warp.task import Task
+
+
+def resolve_device(device: str | torch.device | None) -> torch.device:
+    """``None`` or ``"auto"`` -> cuda if available, else cpu."""
+    if device is None or device == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    device = torch.device(device)
+    if device.type == "cuda" and device.index is None:
+        device = torch.device("cuda", torch.cuda.current_device())
+    return device
+
+
+def start_state(task: Task, n: int, device: str | torch.device = "cpu") -> TensorDict:
+    """The task's start state repeated ``n`` times, TensorDict [n]; setpoint = robot joint positions."""
+    qpos = task.start_qpos.to(device).expand(n, -1).clone()
+    return TensorDict(
+        {
+            "qpos": qpos,
+            "qvel": task.start_qvel.to(device).expand(n, -1).clone(),
+            "act": torch.zeros(n, task.mj_model.na, device=device),
+            "setpoint": qpos[:, task.robot_qpos.to(device)].clone(),
+        },
+        batch_size=[n],
+        device=device,
+    )
+
+
+@dataclass(frozen=True)
+class ActionStart:
+    """What a world starts an action from (``action_start``), [nworld, ...] in the backend's dtype."""
+
+    qpos: torch.Tensor
+    """[n, nq] start positions; a non-finite start state is replaced by the task's start state."""
+    qvel: torch.Tensor
+    """[n, nv] start velocities (zero where replaced)."""
+    act: torch.Tensor
+    """[n, na] start activations (zero where replaced)."""
+    setpoint_from: torch.Tensor
+    """[n, nu] where the reference ramp starts: the last setpoint."""
+    setpoint_to: torch.Tensor
+    """[n, nu] where it ends: qpos_robot + action clamped to ctrlrange (the start where not commanded)."""
+    commanded: torch.Tensor
+    """[n] bool: start state, setpoint and action are finite (the world starts valid)."""
+
+
+def action_start(task: Task, state: TensorDict, action: torch.Tensor, dtype: torch.dtype) -> ActionStart:
+    """The first-order-hold start of ``action`` [n, nu] from ``state`` [n], shared by both backends."""
+    device = action.device
+    qpos, qvel, act = (state[key].to(device, dtype) for key in ("qpos", "qvel", "act"))
+    setpoint, action = state["setpoint"].to(device, dtype), action.to(dtype)
+    robot = task.robot_qpos.to(device)
+    finite = torch.isfinite(qpos).all(1) & torch.isfinite(qvel).all(1) & torch.isfinite(act).all(1)
+    qpos = torch.where(finite[:, None], qpos, task.start_qpos.to(device, dtype))
+    qvel = torch.where(finite[:, None], qvel, 0.0)
+    act = torch.where(finite[:, None], act, 0.0)
+    commanded = finite & torch.isfinite(action).all(dim=1) & torch.isfinite(setpoint).all(dim=1)
+    start = torch.where(commanded[:, None], setpoint, qpos[:, robot])
+    lower, upper = task.ctrl_lower.to(device, dtype), task.ctrl_upper.to(device, dtype)
+    target = torch.clamp(qpos[:, robot] + action, lower, upper)
+    return ActionStart(qpos, qvel, act, start, torch.where(commanded[:, None], target, start), commanded)
+
+
+class Simulator(ABC):
+    """``nworld`` worlds of one task stepped with first-order-hold position commands (module docstring).
+
+    Args:
+        task: the task whose model is simulated.
+        nworld: number of worlds.
+        device: the torch device of every tensor in and out.
+        max_action_steps: largest ``k`` a rollout accepts (the planner's k_max).
+    """
+
+    backend: ClassVar[str]
+    """``"warp"`` or ``"mujoco"``."""
+    setpoint: torch.Tensor
+    """[nworld, nu] last commanded absolute position of each actuator."""
+
+    def __init__(self, task: Task, nworld: int, device: torch.device, max_action_steps: int):
+        if nworld < 1:
+            raise ValueError(f"nworld must be >= 1, got {nworld}")
+        if max_action_steps < 1:
+            raise ValueError(f"max_action_steps must be >= 1, got {max_action_steps}")
+        self.task = task
+        self.nworld = nworld
+        self.device = device
+        self.max_action_steps = max_action_steps
+
+    # ------------------------------------------------------------------------- state access
+    @property
+    @abstractmethod
+    def qpos(self) -> torch.Tensor:
+        """[nworld, nq] current joint positions (read only; write with ``set_state``)."""
+
+    @property
+    @abstractmethod
+    def qvel(self) -> torch.Tensor:
+        """[nworld, nv] current joint velocities (read only)."""
+
+    @property
+    @abstractmethod
+    def act(self) -> torch.Tensor:
+        """[nworld, na] current actuator activations (read only)."""
+
+    def default_state(self, n: int | None = None) -> TensorDict:
+        """The task's start state repeated ``n`` (default nworld) times."""
+        return start_state(self.task, self.nworld if n is None else n, self.device)
+
+    def reset(self) -> None:
+        """Put every world at the task's start state."""
+        self.set_state(self.default_state())
+
+    def get_state(self, index: torch.Tensor | slice | None = None) -> TensorDict:
+        """Copy of the state of the worlds selected by ``index`` (indices, bool mask or slice; all if None)."""
+        index = slice(None) if index is None else index
+        qpos = self.qpos[index]
+        return TensorDict(
+            {
+                "qpos": qpos.clone(),
+                "qvel": self.qvel[index].clone(),
+                "act": self.act[index].clone(),
+                "setpoint": self.setpoint[index].clone(),
+            },
+            batch_size=[qpos.shape[0]],
+            device=self.device,
+        )
+
+    def set_state(self, state: TensorDict, index: torch.Tensor | slice | None = None) -> None:
+        """Write ``state`` into the worlds selected by ``index`` (all if None), in place."""
+        index = slice(None) if index is None else index
+        self._check_state(state, self.setpoint[index].shape[0])
+        self._write_state(state, index)
+        self.setpoint[index] = state["setpoint"].to(self.setpoint)
+
+    @abstractmethod
+    def _write_state(self, state: TensorDict, index: torch.Tensor | slice) -> None:
+        """Write qpos, qvel and act of ``state`` (checked) into the worlds at ``index``."""
+
+    # ------------------------------------------------------------------------- rollout
+    def rollout(
+        self,
+        state: TensorDict,
+        action: torch.Tensor,
+        k: torch.Tensor | int = 1,
+        *,
+        k_max: int | None = None,
+        record_steps: bool = False,
+    ) -> TensorDict:
+        """Apply relative position actions for ``k`` base steps in every world.
+
+        Args:
+            state: start states, TensorDict [nworld] (qpos, qvel, act, setpoint).
+            action: [nworld, nu] relative position command, joint units.
+            k: [nworld] int base action steps per world (1..max_action_steps), or one int for all.
+            k_max: the largest value in ``k``, if the caller knows it (saves a device sync).
+            record_steps: also return the state after each base step under ``"steps"``.
+
+        Returns:
+            TensorDict [nworld] with the end states (qpos, qvel, act, setpoint), ``sensor``
+            [nworld, n_sensors] proximity distances (m) at the end state, ``valid`` [nworld] bool,
+            and with ``record_steps`` a TensorDict ``steps`` [nworld, k_max] of the same keys
+            (entries past a world's own k are undefined).
+        """
+        k, k_max = self._check_k(k, k_max)
+        self.start(state, action, k)
+        self.advance(k_max)
+        out = self.end_state()
+        if record_steps:
+            out["steps"] = self._recorded_steps(k_max)
+        return out
+
+    @abstractmethod
+    def _recorded_steps(self, k_max: int) -> TensorDict:
+        """TensorDict [nworld, k_max] of the state after each base step of the last actions (copies)."""
+
+    # ------------------------------------------------------------------------- continuous batching
+    def start(
+        self, state: TensorDict, action: torch.Tensor, k: torch.Tensor | int, mask: torch.Tensor | None = None
+    ) -> None:
+        """Begin new actions in the worlds selected by ``mask`` ([nworld] bool; all if None).
+
+        ``state`` [nworld], ``action`` [nworld, nu] and ``k`` [nworld] are full-size; rows outside
+        the mask are ignored and those worlds go on with the action they are in. Together with
+        ``advance`` and ``finished`` this lets a caller restart each world as soon as its own action
+        ends, so no world idles while longer actions finish.
+        """
+        n = self.nworld
+        self._check_state(state, n)
+        if tuple(action.shape) != (n, self.task.nu):
+            raise ValueError(f"action has shape {list(action.shape)}, expected [{n}, {self.task.nu}]")
+        k, _ = self._check_k(k, self.max_action_steps if mask is not None else None)
+        if mask is not None and (tuple(mask.shape) != (n,) or mask.dtype != torch.bool):
+            raise ValueError(f"mask must be a bool tensor of shape [{n}], got {mask.dtype} {list(mask.shape)}")
+        self._begin(state, action.to(self.device), k.to(self.device), mask)
+
+    @abstractmethod
+    def _begin(self, state: TensorDict, action: torch.Tensor, k: torch.Tensor, mask: torch.Tensor | None) -> None:
+        """Load checked actions into the masked worlds (``action_start`` gives what they start from)."""
+
+    @abstractmethod
+    def advance(self, base_steps: int = 1) -> None:
+        """Run every world for ``base_steps`` base action steps."""
+
+    @abstractmethod
+    def finished(self) -> torch.Tensor:
+        """[nworld] bool: the world's action has ended (its end state is in ``end_state``)."""
+
+    @abstractmethod
+    def end_state(self) -> TensorDict:
+        """End states of the worlds' last finished actions (copies), as returned by ``rollout``;
+        also sets ``setpoint`` to the commanded end of each world's action."""
+
+    @abstractmethod
+    def penetration(self, qpos: torch.Tensor) -> torch.Tensor:
+        """[nworld] deepest contact penetration (m, >= 0) of each world posed at ``qpos`` [nworld, nq].
+
+        May overwrite the worlds' positions; call between actions only.
+        """
+
+    @abstractmethod
+    def snapshot(self) -> TensorDict:
+        """Everything needed to resume the worlds mid-action exactly (copies), TensorDict [nworld]."""
+
+    @abstractmethod
+    def restore(self, snapshot: TensorDict) -> None:
+        """Put the worlds back exactly as ``snapshot`` (of a simulator of the same backend) recorded them."""
+
+    # ------------------------------------------------------------------------- checks
+    def _check_state(self, state: TensorDict, n: int) -> None:
+        expected = {"qpos": self.task.nq, "qvel": self.task.nv, "act": self.task.mj_model.na, "setpoint": self.task.nu}
+        for key, width in expected.items():
+            if key not in state.keys():
+                raise KeyError(f"state is missing {key!r} (needs {sorted(expected)})")
+            shape = tuple(state[key].shape)
+            if shape != (n, width):
+                raise ValueError(f"state[{key!r}] has shape {list(shape)}, expected [{n}, {width}]")
+
+    def _check_k(self, k: torch.Tensor | int, k_max: int | None) -> tuple[torch.Tensor, int]:
+        n = self.nworld
+        if isinstance(k, int):
+            k_max = k
+            k = torch.full((n,), k, dtype=torch.int32, device=self.device)
+        elif tuple(k.shape) != (n,) or k.dtype.is_floating_point:
+            raise ValueError(f"k must be an int tensor of shape [{n}], got {k.dtype} {list(k.shape)}")
+        if k_max is None:
+            k_min, k_max = (int(v) for v in torch.aminmax(k))
+        else:
+            k_min = 1
+        if k_min < 1 or k_max > self.max_action_steps:
+            raise ValueError(f"k must lie in [1, {self.max_action_steps}], got [{k_min}, {k_max}]")
+        return k, k_max
+
+    def _check_snapshot(self, snapshot: TensorDict, keys: tuple[str, ...]) -> None:
+        if snapshot.batch_size != torch.Size([self.nworld]):
+            raise ValueError(f"snapshot is for {list(snapshot.batch_size)} worlds, this sim has {self.nworld}")
+        if set(snapshot.keys()) != set(keys):
+            raise ValueError(
+                f"snapshot keys {sorted(snapshot.keys())} are not those of a {self.backend} simulator "
+                f"({sorted(keys)}): continue with the backend that saved it (backend=warp or backend=mujoco)"
+            )

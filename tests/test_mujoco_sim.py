@@ -1,0 +1,120 @@
+"""The mujoco backend: against a plain mj_step loop, MuJoCo's own instability resets, threads, its model."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+import torch
+from conftest import PLANAR_TASKS, cached_sim, cached_task, plain_mujoco_rollout, reference_sim
+from test_sim import NWORLD, scenario
+
+from jacta_warp.mujoco_sim import MujocoSim, sensing_model
+from jacta_warp.simulator import start_state
+from jacta_warp.task import load_task
+
+# The mujoco backend starts every base step from a zero solver warm start, a plain mj_step loop
+# carries it over: measured differences after three base steps are below 1e-9 on these tasks.
+LOOP_TOL = 1e-7
+
+
+@pytest.mark.parametrize("name", PLANAR_TASKS)
+def test_rollout_matches_a_plain_mj_step_loop(name: str) -> None:
+    state, action, k = scenario(name, NWORLD)
+    out = reference_sim(name, NWORLD).rollout(state, action, k)
+    loop = plain_mujoco_rollout(cached_task(name), state, action, k)
+    assert out["qpos"].dtype == torch.float64 and out["valid"].all()
+    np.testing.assert_allclose(out["qpos"].numpy(), loop["qpos"], atol=LOOP_TOL, rtol=0)
+    np.testing.assert_allclose(out["qvel"].numpy(), loop["qvel"], atol=10 * LOOP_TOL, rtol=0)
+    np.testing.assert_allclose(out["sensor"].numpy(), loop["sensor"], atol=LOOP_TOL, rtol=0)
+
+
+def test_a_world_mujoco_resets_is_flagged_not_accepted(tmp_path: Path, monkeypatch, capfd) -> None:
+    """qvel beyond mjMAXVAL: mj_checkVel resets the world to qpos0 (finite, inside the sanity bounds) and
+    warns; the world must come back invalid at its start state, silently, the others untouched."""
+    monkeypatch.chdir(tmp_path)  # MuJoCo's default warning handler would write MUJOCO_LOG.TXT here
+    handler = mujoco.get_mju_user_warning()
+    sim = reference_sim("planar_hand", NWORLD)
+    state, action, k = scenario("planar_hand", NWORLD)
+    clean = sim.rollout(state, action, k)
+    bad = 4
+    state["qvel"][bad, 5] = 1e11
+    out = sim.rollout(state, action, k, record_steps=True)
+    assert out["valid"].tolist() == [w != bad for w in range(NWORLD)]
+    assert not out["steps"]["valid"][bad, : int(k[bad])].any()
+    torch.testing.assert_close(out["qpos"][bad], state["qpos"][bad].double())  # its start state, not qpos0
+    others = torch.arange(NWORLD) != bad
+    assert torch.equal(out["qpos"][others], clean["qpos"][others])
+    assert "WARNING" not in capfd.readouterr().out and not list(tmp_path.iterdir())
+    assert mujoco.get_mju_user_warning() is handler
+
+
+def test_thread_count_is_honoured() -> None:
+    def threads() -> int:
+        return len(list(Path("/proc/self/task").iterdir()))
+
+    task = cached_task("box_push_2d")
+    before = threads()
+    pooled = MujocoSim(task, NWORLD, nthread=3)
+    assert threads() - before == 3
+    inline = MujocoSim(task, NWORLD, nthread=0)
+    assert threads() - before == 3  # nthread 0 steps on the calling thread
+    state, action, k = scenario("box_push_2d", NWORLD)
+    assert (pooled.rollout(state, action, k) == inline.rollout(state, action, k)).all()
+    del pooled
+    assert threads() == before
+
+
+def test_model_is_the_tasks_plus_sensors() -> None:
+    task = cached_task("planar_hand")
+    model = sensing_model(task)
+    sites = set(task.sensor_sites.flatten().tolist())
+    assert model.nsensordata == task.mj_model.nsensordata + 3 * len(sites) + 1
+    assert (model.nq, model.nv, model.nu, model.ngeom) == (task.nq, task.nv, task.nu, task.mj_model.ngeom)
+    assert model.opt.timestep == task.mj_model.opt.timestep
+
+
+def test_a_model_file_changed_after_loading_is_an_error(tmp_path: Path, monkeypatch) -> None:
+    shutil.copytree(load_task("box_push").folder, tmp_path / "box_push_copy")
+    monkeypatch.setenv("JACTA_ENVS", str(tmp_path))
+    task = load_task("box_push_copy")
+    scene = tmp_path / "box_push_copy" / task.spec.model
+    scene.write_text(scene.read_text().replace('kp="400"', 'kp="300"'))
+    with pytest.raises(ValueError, match="no longer compiles"):
+        MujocoSim(task, 2)
+
+
+def test_penetration_agrees_with_the_warp_backend() -> None:
+    task = cached_task("box_push_2d")
+    n = 32
+    lower, upper = torch.tensor([0.9, -0.1, 0.9, -0.1]), torch.tensor([1.1, 0.1, 1.3, 0.1])  # pusher near the box
+    qpos = lower + torch.rand(n, task.nq) * (upper - lower)
+    warp = cached_sim("box_push_2d", n).penetration(qpos)
+    sim = cached_sim("box_push_2d", n, backend="mujoco")
+    before = sim.get_state()
+    depth = sim.penetration(qpos)
+    assert depth.dtype == torch.float32 and (depth >= 0).all()
+    assert (depth > 1e-3).sum() >= 4 and (depth == 0).sum() >= 4, "some candidates penetrate, some do not"
+    torch.testing.assert_close(depth, warp, atol=1e-5, rtol=0)
+    assert (sim.get_state() == before).all(), "the worlds' own state is untouched"
+
+
+def test_the_cpu_only_backend_refuses_cuda_and_bad_arguments() -> None:
+    task = cached_task("box_push")
+    with pytest.raises(ValueError, match="runs on the CPU"):
+        MujocoSim(task, 2, "cuda:0")
+    with pytest.raises(ValueError, match="nthread"):
+        MujocoSim(task, 2, nthread=-1)
+    with pytest.raises(ValueError, match="dtype"):
+        MujocoSim(task, 2, dtype=torch.float16)
+
+
+def test_outputs_are_float32_by_default_and_inputs_any_float() -> None:
+    sim = cached_sim("box_push", 2, backend="mujoco")
+    state = start_state(cached_task("box_push"), 2).apply(lambda x: x.double())
+    out = sim.rollout(state, torch.zeros(2, 1, dtype=torch.float64), 1, record_steps=True)
+    assert out["qpos"].dtype == out["sensor"].dtype == out["steps"]["qpos"].dtype == torch.float32
+    assert sim.qpos.dtype == sim.get_state()["qvel"].dtype == torch.float32
