@@ -97,7 +97,9 @@ def test_two_process_plan_is_the_union_of_its_one_process_shards(tmp_path: Path)
     # a run of two processes continues with two, and only with two
     assert plan.main([*PLAN, "n_trees=3", f"resume={two}", f"out={tmp_path / 'x'}"]) == 2
     more = tmp_path / "more"
-    torchrun(2, "jacta_warp.cli.plan", [*PLAN, "n_trees=3", "max_nodes=90", f"resume={two}", f"out={more}"])
+    # (no progress threshold: box_push trees may all reach 0.99 before the raised budget)
+    raised = ["max_nodes=90", "progress_threshold=1.0"]
+    torchrun(2, "jacta_warp.cli.plan", [*PLAN, "n_trees=3", *raised, f"resume={two}", f"out={more}"])
     resumed = json.loads((more / "summary.json").read_text())
     assert resumed["ticks"] > summary["ticks"] and max(resumed["nodes"]) >= 90
 

@@ -43,6 +43,7 @@ def test_plan_writes_a_complete_run_folder(tmp_path) -> None:
             "n_trees=2",
             "batch_per_tree=4",
             "max_nodes=120",
+            "progress_threshold=1.0",  # box_push trees may all reach 0.99 before the raised budget
             "capacity=120",
             "render=false",
             "quiet=true",
