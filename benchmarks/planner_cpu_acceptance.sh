@@ -1,6 +1,7 @@
 #!/bin/bash
 # Planner acceptance on the CPU: 5 independent trees per task (the "5 seeds"), budgets per task.
 # TASKS="planar_hand_rotate_90 planar_hand_throw" MAX_SECONDS=900 bash benchmarks/planner_cpu_acceptance.sh
+# BACKEND=warp picks the simulator (default auto: on the CPU, MuJoCo's threaded rollout; jacta_warp/backends.py).
 # Writes runs/acceptance/<task>/ and copies summary.json, progress.png, best_path.gif to
 # benchmarks/results/planner_cpu/<task>/.
 set -euo pipefail
@@ -15,7 +16,8 @@ declare -A EXTRA=([planar_hand_throw]="goal_bias=0.5 beta_max=0.4")
 for task in ${TASKS:-box_push box_push_2d planar_hand floating_hand}; do
   out=runs/acceptance/$task
   .venv/bin/jacta-plan task=$task device=cpu n_trees=5 batch_per_tree=8 max_nodes=${NODES[$task]} \
-    capacity=${NODES[$task]} max_seconds=${MAX_SECONDS:-1800} seed=1 quiet=true out=$out ${EXTRA[$task]:-}
+    capacity=${NODES[$task]} max_seconds=${MAX_SECONDS:-1800} seed=1 backend=${BACKEND:-auto} quiet=true out=$out \
+    ${EXTRA[$task]:-}
   mkdir -p benchmarks/results/planner_cpu/$task
   cp $out/summary.json $out/progress.png benchmarks/results/planner_cpu/$task/
   [ -f $out/best_path.gif ] && cp $out/best_path.gif benchmarks/results/planner_cpu/$task/ || true

@@ -152,8 +152,9 @@ class MujocoSim(Simulator):
         first = task.mj_model.nsensordata
         self._site_columns = slice(first, first + 3 * len(sites))
         self._contact_column = first + 3 * len(sites)
-        self._pairs = torch.tensor([[sites.index(s) for s in pair] for pair in task.sensor_sites.tolist()])
-        self._pairs = self._pairs.reshape(ns, 2)
+        self._nsites = len(sites)
+        pairs = [[sites.index(s) for s in pair] for pair in task.sensor_sites.tolist()]
+        self._pairs = torch.tensor(pairs, dtype=torch.long).reshape(ns, 2)  # [ns, 2] rows of the site sensors
         self._actuator_order = torch.argsort(task.actuators)  # action order -> model actuator order
         # the end of every reference update: where validity is checked
         self._checks = torch.arange(1, self._updates + 1) * self._substeps - 1
@@ -223,12 +224,13 @@ class MujocoSim(Simulator):
     def _begin(self, state: TensorDict, action: torch.Tensor, k: torch.Tensor, mask: torch.Tensor | None) -> None:
         begin = action_start(self.task, state, action, torch.float64)
         k = k.long()
+        rows = None if mask is None else torch.nonzero(mask).flatten()
 
         def put(buffer: torch.Tensor, value: torch.Tensor) -> None:
-            if mask is None:
+            if rows is None:
                 buffer.copy_(value)
             else:
-                buffer[mask] = value[mask]
+                buffer.index_copy_(0, rows, value.index_select(0, rows))
 
         for buffer, value in (
             (self._qpos, begin.qpos),
@@ -353,7 +355,7 @@ class MujocoSim(Simulator):
         self._valid[worlds] = valid
         # site positions at the end state (an invalid world's, which is undefined, at the base step's start)
         sites = torch.where(ok[:, None], sensors[:, nphys, self._site_columns], sensors[:, 0, self._site_columns])
-        sites = sites.reshape(n, -1, 3)
+        sites = sites.reshape(n, self._nsites, 3)
         sensor = (sites[:, self._pairs[:, 0]] - sites[:, self._pairs[:, 1]]).norm(dim=-1)
 
         count = count + self._updates

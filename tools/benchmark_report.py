@@ -3,7 +3,7 @@
     python tools/benchmark_report.py --gpu benchmarks/results/scaling_cuda_20261214.json \\
         --gpu-jacobian benchmarks/results/scaling_cuda_jacobian_20261214.json \\
         --cpu benchmarks/results/scaling_cpu_20261214.json --planner benchmarks/results/planner_cpu \\
-        --out benchmarks/results/REPORT.md
+        --cpu-backends benchmarks/results/scaling_cpu_backends_20261215.json --out benchmarks/results/REPORT.md
 
 GPU figures and the CPU baseline come from different machines (the GPU host and the 2-core
 development machine); each JSON names its device, date and command, and the report repeats them.
@@ -92,6 +92,41 @@ def jacobian_table(gpu_jac: dict, cpu: dict | None, lines: list[str]) -> None:
     lines.append("")
 
 
+def backend_table(data: dict, lines: list[str]) -> None:
+    """The two CPU backends side by side (one run): the largest batch of the sim and jacobian sections,
+    every planner configuration."""
+    lines += [
+        "## CPU simulator backends: mujoco (`mujoco.rollout`, float64) over warp (MuJoCo Warp on the CPU), one run",
+        "",
+        "| section | task | configuration | warp | mujoco | mujoco / warp |",
+        "| --- | --- | --- | ---: | ---: | ---: |",
+    ]
+    sizes = {"sim": ("nworld",), "jacobian": ("scheme", "nodes"), "planner": ("slots",)}
+    units = {"sim": "physics steps/s", "jacobian": "Jacobians/s", "planner": "node expansions/s"}
+    for section, keys in sizes.items():
+        part = data["sections"].get(section)
+        if not part:
+            continue
+        ratios = part["backend_ratio"]
+        if section != "planner":  # the largest batch per task (and scheme)
+            largest = {}
+            for r in ratios:
+                group = (r["task"], *(r[k] for k in keys[:-1]))
+                if group not in largest or r[keys[-1]] > largest[group][keys[-1]]:
+                    largest[group] = r
+            ratios = list(largest.values())
+        for r in ratios:
+            where = {k: r[k] for k in keys}
+            row = [x for x in part["rows"] if x["task"] == r["task"] and all(x.get(k) == v for k, v in where.items())]
+            value = {x["backend"]: x[r["metric"]] for x in row}
+            config = ", ".join(f"{k} {v}" for k, v in where.items())
+            lines.append(
+                f"| {section} ({units[section]}) | {r['task']} | {config} | {value['warp']:.3g} | "
+                f"{value['mujoco']:.3g} | {r['mujoco_over_warp']:.2f}x |"
+            )
+    lines.append("")
+
+
 def planner_table(folder: Path, lines: list[str]) -> None:
     """Search progress of every ``<folder>/<task>/summary.json`` (one jacta-plan run of 5 trees each)."""
     lines += [
@@ -119,6 +154,7 @@ def main() -> None:
     parser.add_argument("--gpu-jacobian", help="JSON with the jacobian section, from the GPU (default: --gpu)")
     parser.add_argument("--cpu", help="JSON from the development CPU (plain-MuJoCo baseline)")
     parser.add_argument("--planner", help="folder of jacta-plan run summaries (<task>/summary.json)")
+    parser.add_argument("--cpu-backends", help="JSON of the CPU run with both backends (--backends warp,mujoco)")
     parser.add_argument("--out", required=True)
     args = parser.parse_args()
     gpu, cpu = load(args.gpu), load(args.cpu)
@@ -129,11 +165,16 @@ def main() -> None:
         lines.append(source_line("GPU jacobian", gpu_jac))
     if cpu:
         lines.append(source_line("CPU", cpu))
+    backends = load(args.cpu_backends)
+    if backends:
+        lines.append(source_line("CPU backends", backends))
     lines.append("")
     if "sim" in gpu["sections"]:
         sim_table(gpu, cpu, lines)
     if "jacobian" in gpu_jac["sections"]:
         jacobian_table(gpu_jac, cpu, lines)
+    if backends:
+        backend_table(backends, lines)
     if args.planner:
         planner_table(Path(args.planner), lines)
     write_text(Path(args.out), "\n".join(lines) + "\n")
