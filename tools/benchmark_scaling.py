@@ -668,6 +668,7 @@ def main(argv: list[str] | None = None) -> dict:
         "backends": backends,
         "versions": versions(),
         "timing": f"median of {repeats} synchronised runs after {warmup} warm-up runs",
+        "load_average_at_start": os.getloadavg(),  # 1, 5, 15 min: other processes sharing the CPU
         "sections": {},
     }
     out_dir = Path(args.out)
@@ -742,6 +743,7 @@ def main(argv: list[str] | None = None) -> dict:
             time_to_solution(t, device, b, 5, per_tree, args.solution_seconds) for t, b in tqdm(jobs, desc="solution")
         ]
         write_json(out_dir / f"{stem}.json", results)
+    results["load_average_at_end"] = os.getloadavg()
     write_json(out_dir / f"{stem}.json", results)
     plot(results, out_dir / f"{stem}.png")
     print_summary(results)
