@@ -1,9 +1,12 @@
 """Choosing a simulator backend: ``warp`` (MuJoCo Warp, ``BatchedSim``), ``mujoco`` (MuJoCo's threaded
 C rollout, ``MujocoSim``) or ``auto``.
 
-``auto`` takes warp on CUDA and ``CPU_DEFAULT`` on the CPU: the backend measured faster there
-(``benchmarks/results/scaling_cpu_backends_*.json``: the sim, jacobian and planner sections of
-``tools/benchmark_scaling.py --backends warp,mujoco`` on a 2-core CPU).
+``auto`` takes warp on CUDA and ``CPU_DEFAULT`` on the CPU: the backend measured faster there. In
+``benchmarks/results/scaling_cpu_backends_20261215.json`` (``tools/benchmark_scaling.py --device cpu``,
+both backends in one run on a 2-core CPU shared with other jobs) mujoco ran every configuration
+faster: 2.7-3.5x the physics steps/s of 64 worlds, 2.6-3.7x the Jacobians/s of 16 nodes and 2.1-5.5x
+the planner's node expansions/s (8 to 128 chains) on box_push, box_push_2d, planar_hand and
+floating_hand.
 """
 
 from __future__ import annotations

@@ -98,6 +98,14 @@ def backend_table(data: dict, lines: list[str]) -> None:
     lines += [
         "## CPU simulator backends: mujoco (`mujoco.rollout`, float64) over warp (MuJoCo Warp on the CPU), one run",
         "",
+    ]
+    if "load_average_at_start" in data:
+        start, end = data["load_average_at_start"][0], data["load_average_at_end"][0]
+        lines += [
+            f"Load average (1 min) {start:.1f} at the start, {end:.1f} at the end: other processes shared the CPU.",
+            "",
+        ]
+    lines += [
         "| section | task | configuration | warp | mujoco | mujoco / warp |",
         "| --- | --- | --- | ---: | ---: | ---: |",
     ]
