@@ -49,7 +49,7 @@ def test_a_search_continues_only_on_the_backend_that_saved_it(tmp_path: Path) ->
         search.tick()
     assert search.sim.backend == "warp" and int(search.tree.count.min()) > 1
     search.save(tmp_path / "search")
-    with pytest.raises(ValueError, match="continue with the backend that saved it"):
+    with pytest.raises(ValueError, match="grown on the warp simulator backend, this one is mujoco: continue it with"):
         Search.load(tmp_path / "search", task, load_planner_config({**config, "backend": "mujoco"}))
     resumed = Search.load(tmp_path / "search", task, load_planner_config({**config, "backend": "warp"}))
     assert resumed.sim.backend == "warp"

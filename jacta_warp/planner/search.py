@@ -461,6 +461,7 @@ class Search:
             "task": self.task.name,
             "task_digest": self.task.digest,
             "config": config_dict(self.config),
+            "backend": self.sim.backend,
             "ticks": self.ticks,
             "seconds": self.seconds,
             "history": self.history,
@@ -501,6 +502,12 @@ class Search:
                 )
         search = Search.__new__(Search)
         search._setup(task, config)
+        grown_on = meta.get("backend", "warp")  # searches saved before there were two backends ran on warp
+        if search.sim.backend != grown_on:
+            raise ValueError(
+                f"the search in {path} was grown on the {grown_on} simulator backend, this one is "
+                f"{search.sim.backend}: continue it with backend={grown_on}"
+            )
         search.tree = Tree.load(path / "tree", search.device, task)
         if search.tree.n_trees != config.n_trees or search.tree.capacity != config.capacity:
             raise DataFileError(
