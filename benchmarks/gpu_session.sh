@@ -25,7 +25,7 @@ plan() {  # plan <task> <max_seconds> [extra overrides]
   shift 2
   timeout $((seconds + 200)) python3 -m jacta_warp.cli.plan task="$task" device=cuda n_trees=5 batch_per_tree=512 \
     capacity=200000 max_nodes=200000 max_seconds="$seconds" progress_threshold=0.95 seed=1 quiet=true \
-    render=false out="$out/planner_cuda/$task" "$@" 2>&1 | tail -n 5
+    render=false out="$out/planner_cuda/$task" overwrite=true "$@" 2>&1 | tail -n 5
 }
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv | tee "$out/gpu.txt"
 case "$PHASE" in
@@ -47,7 +47,7 @@ case "$PHASE" in
       demos=runs/learning/$task/plan/demos
       [ -d "$demos" ] || { demos=$out/planner_cuda/$task/demos; plan "$task" 60 n_trees=16 progress_threshold=0.99; }
       [ -d "$demos" ] && timeout "${TRAIN_SECONDS:-150}" python3 -m jacta_rl.cli task="$task" demos="$demos" \
-        device=cuda quiet=true out="$out/train_cuda/$task" 2>&1 | tail -n 2
+        device=cuda quiet=true out="$out/train_cuda/$task" overwrite=true 2>&1 | tail -n 2
     done
     timeout 150 bench --sections env --tasks box_push,planar_hand --nworlds 1024,8192 --env-steps 50 --repeats 3 \
       --warmup 1 --tag cuda_env 2>&1 | tail -n 12

@@ -12,7 +12,8 @@ export ROOT=runs/learning/$TASK
 declare -A NODES=([box_push]=2000 [box_push_2d]=4000 [planar_hand]=12000 [spot_box_grasp]=4000 [allegro_hand]=4000)
 if [ ! -f "$ROOT/plan/summary.json" ]; then  # demonstrations: one jacta-plan run, N_TREES trees
   .venv/bin/jacta-plan task="$TASK" device=cpu n_trees="${N_TREES:-16}" batch_per_tree=8 max_nodes="${NODES[$TASK]}" \
-    capacity="${NODES[$TASK]}" max_seconds="${PLAN_SECONDS:-900}" seed=0 quiet=true render=false out="$ROOT/plan"
+    capacity="${NODES[$TASK]}" max_seconds="${PLAN_SECONDS:-900}" seed=0 quiet=true render=false out="$ROOT/plan" \
+    overwrite=true
 fi
 run_one() {  # run_one <config> <seed>: one jacta-train run
   local args out=$ROOT/$1_s$2

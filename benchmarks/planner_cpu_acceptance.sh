@@ -17,7 +17,7 @@ for task in ${TASKS:-box_push box_push_2d planar_hand floating_hand}; do
   out=runs/acceptance/$task
   .venv/bin/jacta-plan task=$task device=cpu n_trees=5 batch_per_tree=8 max_nodes=${NODES[$task]} \
     capacity=${NODES[$task]} max_seconds=${MAX_SECONDS:-1800} seed=1 backend=${BACKEND:-auto} quiet=true out=$out \
-    ${EXTRA[$task]:-}
+    overwrite=true ${EXTRA[$task]:-}
   mkdir -p benchmarks/results/planner_cpu/$task
   cp $out/summary.json $out/progress.png benchmarks/results/planner_cpu/$task/
   [ -f $out/best_path.gif ] && cp $out/best_path.gif benchmarks/results/planner_cpu/$task/ || true

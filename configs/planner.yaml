@@ -5,6 +5,7 @@ batch_per_tree: 32
 capacity: 20000
 max_nodes: 20000
 max_seconds: 600.0
+checkpoint_seconds: 120.0
 progress_threshold: 0.99
 goal_bias: 1.0
 n_goals: 30

@@ -1,9 +1,13 @@
 """``jacta-train task=<name> [key=value ...]``: DDPG with planner demonstrations.
 
 Defaults come from ``configs/train.yaml``; keys are those of ``TrainConfig`` (jacta_rl/train.py)
-plus ``out=<dir>`` (default runs/train/<task>_<UTC time>), ``resume=<checkpoint.pt>`` and
-``quiet=<bool>``. The run folder gets checkpoint.pt, metrics.csv, summary.json and
-learning_curve.png.
+plus ``out=<dir>`` (default: the folder of resume=, else runs/train/<task>_<UTC time>),
+``resume=<run folder or its checkpoint.pt>`` (continues exactly, with the checkpoint's configuration;
+keys given here override it), ``overwrite=<bool>`` (replace a run already in out=; default false
+refuses such a folder) and ``quiet=<bool>``. The run folder (``jacta_warp.run_folder``: lock,
+overwrite rule, commit marker) gets checkpoint.pt, metrics.csv, tensorboard/, learning_curve.png,
+run.json and, written last, summary.json. SIGINT or SIGTERM stops training at once with the last
+epoch's checkpoint in place (exit code 130).
 
 Under ``torchrun --nproc-per-node N`` (one host) the N processes are data-parallel learners on
 cuda:LOCAL_RANK (or the CPU): each collects its own episodes (seed ``distributed.rank_seed``) into its
@@ -16,16 +20,44 @@ episodes; ``env_steps`` counts all ranks.
 from __future__ import annotations
 
 import datetime as dt
+import shlex
 import sys
 from pathlib import Path
 
 from jacta_rl.plots import plot_learning_curve
-from jacta_rl.train import TrainConfig, Trainer, write_summary
+from jacta_rl.train import TrainConfig, Trainer, checkpoint_config, run_summary
 from jacta_warp import distributed
 from jacta_warp.cli import pop_flag, run_cli
 from jacta_warp.config import ConfigError, parse, read_yaml_mapping
+from jacta_warp.interrupt import Interrupted
 from jacta_warp.planner.config import CONFIGS_DIR, parse_overrides
+from jacta_warp.run_folder import RunFolder, RunFolderError, RunKind, open_on_main, same_folder
 from jacta_warp.sim import warp_quietly
+
+TRAIN_RUN = RunKind("jacta-train", outputs=("checkpoint.pt", "metrics.csv", "tensorboard", "learning_curve.png"))
+CONTINUED = ("checkpoint.pt", "metrics.csv", "tensorboard")
+"""What a run continued in place keeps (metrics.csv is rewritten from the checkpoint's history)."""
+
+
+def checkpoint_file(resume: Path) -> Path:
+    """``resume=``: a checkpoint file, or a run folder holding ``checkpoint.pt``."""
+    path = resume / "checkpoint.pt" if resume.is_dir() else resume
+    if not path.is_file():
+        where = f"{path} is missing" if resume.is_dir() else "no such file or folder"
+        raise RunFolderError(f"resume={resume}: no checkpoint ({where})")
+    return path
+
+
+def interrupted_message(task: str, trainer: Trainer | None, out: Path) -> str:
+    """The one line printed when training is stopped: which checkpoint is in place and how to go on."""
+    checkpoint = out / "checkpoint.pt"
+    if not checkpoint.is_file():
+        return f"jacta-train: interrupted before a checkpoint was saved in {out}; nothing to continue"
+    epoch = trainer.saved_epoch if trainer is not None else None
+    where = f"checkpoint of epoch {epoch}" if epoch is not None else "checkpoint"
+    during = f" in epoch {trainer.epoch + 1}" if trainer is not None else ""
+    command = shlex.join(["jacta-train", f"task={task}", f"resume={out}"])
+    return f"jacta-train: interrupted{during}; {where} in {checkpoint}; continue with: {command}"
 
 
 def run(argv: list[str]) -> Trainer:
@@ -35,21 +67,37 @@ def run(argv: list[str]) -> Trainer:
         raise ConfigError("command line", "task", "missing: use jacta-train task=<name> [key=value ...]")
     out = overrides.pop("out", None)
     resume = overrides.pop("resume", None)
+    overwrite = pop_flag(overrides, "overwrite", False)
     quiet = pop_flag(overrides, "quiet", False)
+    checkpoint = checkpoint_file(Path(str(resume))) if resume else None
+    saved = checkpoint_config(checkpoint) if checkpoint else {}
     warp_quietly()
     path = CONFIGS_DIR / "train.yaml"
     defaults = read_yaml_mapping(path) if path.is_file() else {}
-    config = parse(TrainConfig, {**defaults, **overrides}, f"{path} + command line")
+    config = parse(TrainConfig, {**defaults, **saved, **overrides}, f"{path} + command line")
     stamp = dt.datetime.now(dt.UTC).strftime("%Y%m%d_%H%M%S")
+    out_dir = Path(out) if out else checkpoint.parent if checkpoint else Path(f"runs/train/{task}_{stamp}")
+    in_place = checkpoint is not None and same_folder(out_dir, checkpoint.parent)
+    main = distributed.is_main
     with distributed.process_group(config.device):
-        trainer = Trainer(str(task), config, Path(out or f"runs/train/{task}_{stamp}"))
-        if resume:
-            trainer.load(Path(resume))
-        trainer.train(progress_bar=not quiet and distributed.is_main())
-        if not distributed.is_main():
-            return trainer
-    write_summary(trainer)
-    plot_learning_curve(trainer.history, trainer.out / "learning_curve.png", title=f"{task} ({trainer.device})")
+        folder = open_on_main(lambda: RunFolder.open(out_dir, TRAIN_RUN, overwrite=overwrite, resuming=in_place))
+        trainer = None
+        try:
+            trainer = Trainer(str(task), config, out_dir)
+            if checkpoint:
+                trainer.load(checkpoint)
+            if folder is not None:
+                folder.begin(argv, keep=CONTINUED if in_place else ())
+            trainer.train(progress_bar=not quiet and main())
+            if folder is None:
+                return trainer
+            plot_learning_curve(trainer.history, out_dir / "learning_curve.png", title=f"{task} ({trainer.device})")
+            folder.commit(run_summary(trainer))
+        except KeyboardInterrupt:
+            raise Interrupted(interrupted_message(str(task), trainer, out_dir) if main() else "") from None
+        finally:
+            if folder is not None:
+                folder.close()
     last = trainer.history[-1] if trainer.history else {}
     print(
         f"jacta-train: {task}: epoch {trainer.epoch}, success {last.get('success_rate', 0.0):.2f}, "

@@ -86,6 +86,11 @@ class JactaEnv(EnvBase):
         return torch.cat((self.sim.qpos, self.sim.qvel), dim=-1).clone()
 
     @property
+    def generator(self) -> torch.Generator:
+        """The env's random generator (goals); training checkpoints save its state."""
+        return self._generator
+
+    @property
     def start_distance(self) -> torch.Tensor:
         """[N] d(s_0, s_g) of each world's current episode (the Eq. 1 denominator)."""
         return self._start_distance.clone()

@@ -4,14 +4,18 @@ Training runs epochs x cycles; each cycle adds ``rollouts`` episodes to one repl
 ``DemoSchedule`` decides how many are planner demonstrations and the rest are online episodes of
 the exploring policy, then makes ``updates`` DDPG updates on minibatches drawn from the whole
 buffer. Each epoch ends with ``eval_episodes`` noiseless episodes; training stops early at success
-rate 1.0. Every epoch writes ``checkpoint.pt`` (write then rename), a CSV row and TensorBoard
-scalars (``tensorboard/``); ``jacta-train`` ends with ``learning_curve.png``.
+rate 1.0. Every epoch writes ``checkpoint.pt`` first (write then rename), then ``metrics.csv``
+(rewritten whole from the checkpoint's history, also write then rename) and TensorBoard scalars
+(``tensorboard/``); ``jacta-train`` ends with ``learning_curve.png``. The checkpoint holds everything
+a run carries from one epoch to the next (networks, optimisers, normaliser, replay buffer, collector
+state and every random generator), so ``load`` continues exactly as the uninterrupted run would.
 """
 
 from __future__ import annotations
 
 import csv
 import dataclasses
+import io
 import math
 import pickle
 import time
@@ -36,7 +40,7 @@ from jacta_rl.pretrain import BetterOfTwo, pretrain
 from jacta_warp import distributed
 from jacta_warp.config import Validated, bounded
 from jacta_warp.errors import RunFailed
-from jacta_warp.files import write_json
+from jacta_warp.files import temporary, write_text
 from jacta_warp.planner.demos import load_demos
 from jacta_warp.simulator import resolve_device
 from jacta_warp.task import Task, load_task
@@ -198,6 +202,8 @@ class Trainer:
         self.epoch = 0
         self.env_steps = 0
         self.history: list[dict] = []
+        self.saved_epoch: int | None = None
+        """Epoch of ``<out>/checkpoint.pt`` as this trainer last wrote or loaded it (None: not yet)."""
         self._writer = None
         distributed.broadcast_modules(self.loss, self.actor_il)  # every rank starts from rank 0's networks
 
@@ -285,7 +291,15 @@ class Trainer:
 
         epochs = self.task.spec.learning.epochs if self.config.epochs is None else self.config.epochs
         success = self.history[-1]["success_rate"] if self.history else 0.0
+        if self.history and distributed.is_main():
+            self._write_metrics()  # a resumed run: the checkpoint's rows (a kill may have cut the last one)
         bar = tqdm(total=epochs, initial=self.epoch, unit="epoch", disable=not progress_bar)
+        try:  # closed also when Ctrl-C stops training, so the CLI's last line stands on its own
+            return self._train_epochs(epochs, success, bar)
+        finally:
+            bar.close()
+
+    def _train_epochs(self, epochs: int, success: float, bar) -> list[dict]:
         while self.epoch < epochs and success < 1.0:
             start = time.perf_counter()
             losses = {"loss_actor": 0.0, "loss_value": 0.0}
@@ -308,12 +322,11 @@ class Trainer:
                 "seconds": time.perf_counter() - start,
             }
             self.history.append(row)
-            if distributed.is_main():
-                self._log(row)
+            if distributed.is_main():  # checkpoint first: a kill after it loses no epoch's row
                 self.save(self.out / "checkpoint.pt")
+                self._log(row)
             bar.update(1)
             bar.set_postfix(success=f"{success:.2f}", critic=f"{losses['loss_value']:.3f}")
-        bar.close()
         return self.history
 
     def _check_finite_weights(self) -> None:
@@ -337,7 +350,8 @@ class Trainer:
         )
 
     def _log(self, row: dict) -> None:
-        """One CSV row and TensorBoard scalars (``<out>/tensorboard``) per epoch."""
+        """``metrics.csv`` (whole, from the history) and the epoch's TensorBoard scalars (``<out>/tensorboard``)."""
+        self._write_metrics()
         if self._writer is None:
             from torch.utils.tensorboard import SummaryWriter
 
@@ -346,17 +360,51 @@ class Trainer:
             if key != "epoch":
                 self._writer.add_scalar(key, value, global_step=row["env_steps"])
         self._writer.flush()
-        path = self.out / "metrics.csv"
-        new = not path.exists()
-        with path.open("a", newline="") as f:
-            writer = csv.DictWriter(f, fieldnames=list(row))
-            if new:
-                writer.writeheader()
-            writer.writerow(row)
+
+    def _write_metrics(self) -> None:
+        """``<out>/metrics.csv``: one row per epoch of the history (write then rename)."""
+        out = io.StringIO()
+        writer = csv.DictWriter(out, fieldnames=list(self.history[0]), lineterminator="\n")
+        writer.writeheader()
+        writer.writerows(self.history)
+        write_text(self.out / "metrics.csv", out.getvalue())
 
     # ------------------------------------------------------------------------- checkpoints
+    def _generators(self) -> dict[str, torch.Generator]:
+        """Every random generator a training run draws from besides torch's global ones."""
+        return {"trainer": self.generator, "env": self.env.generator, "eval_env": self.eval_env.generator}
+
+    def _random_state(self) -> dict:
+        """States [uint8] of torch's global generators (CPU, and this process's CUDA device) and of ``_generators``."""
+        state = {"torch": torch.get_rng_state()}
+        if self.device.type == "cuda":
+            state["cuda"] = torch.cuda.get_rng_state(self.device)
+        state.update({name: g.get_state() for name, g in self._generators().items()})
+        return state
+
+    def _set_random_state(self, state: dict) -> None:
+        torch.set_rng_state(state["torch"].cpu())
+        if "cuda" in state and self.device.type == "cuda":
+            torch.cuda.set_rng_state(state["cuda"].cpu(), self.device)
+        for name, generator in self._generators().items():
+            generator.set_state(state[name].cpu())
+
+    def _buffer_state(self) -> dict:
+        """The filled part of the replay buffer (flat keys, CPU) and its writer's position."""
+        size = len(self.buffer)
+        stored = self.buffer.storage[:size].cpu().clone().flatten_keys(".").to_dict() if size else {}
+        return {"transitions": stored, "size": size, "writer": self.buffer.writer.state_dict()}
+
+    def _set_buffer_state(self, state: dict) -> None:
+        self.buffer.empty()
+        if state["size"]:
+            stored = TensorDict(state["transitions"], batch_size=[state["size"]]).unflatten_keys(".")
+            self.buffer.extend(stored.to(self.device))
+        self.buffer.writer.load_state_dict(state["writer"])
+
     def save(self, path: Path) -> None:
-        """Actor, critic (with the shared normaliser), optimisers, config and task metadata."""
+        """Actor, critic (with the shared normaliser), optimisers, config and task metadata, and what an
+        exact continuation needs: replay buffer, collector state and random generators."""
         state = {
             "version": CHECKPOINT_VERSION,
             "actor": self.actor.state_dict(),
@@ -370,14 +418,24 @@ class Trainer:
             "epoch": self.epoch,
             "env_steps": self.env_steps,
             "history": self.history,
+            "random": self._random_state(),
+            "collector": dict(self.mixer.state_dict()),
+            "replay_buffer": self._buffer_state(),
         }
         path = Path(path)
-        tmp = path.with_name(path.name + ".tmp")
-        torch.save(state, tmp)
-        tmp.replace(path)
+        tmp = temporary(path)
+        try:
+            torch.save(state, tmp)
+            tmp.replace(path)
+        except BaseException:
+            tmp.unlink(missing_ok=True)
+            raise
+        if path.resolve() == (self.out / "checkpoint.pt").resolve():
+            self.saved_epoch = self.epoch
 
     def load(self, path: Path) -> None:
-        """Resume from ``save``; refuses a checkpoint of another task or format."""
+        """Resume from ``save`` where it stopped (exactly, for checkpoints with replay buffer, collector and
+        random states); refuses a checkpoint of another task or format."""
         state = read_checkpoint(Path(path), self.device)
         if not isinstance(state, dict) or state.get("version") != CHECKPOINT_VERSION:
             raise ValueError(f"{path} is not a jacta-train checkpoint (version {CHECKPOINT_VERSION})")
@@ -398,7 +456,29 @@ class Trainer:
         self.actor_optim.load_state_dict(state["actor_optim"])
         self.critic_optim.load_state_dict(state["critic_optim"])
         self.epoch, self.env_steps, self.history = state["epoch"], state["env_steps"], state["history"]
+        # checkpoints written before these were saved continue with fresh generators and an empty buffer
+        if "random" in state:
+            self._set_random_state(state["random"])
+        if "collector" in state:
+            self.mixer.load_state_dict(state["collector"])
+        if "replay_buffer" in state:
+            self._set_buffer_state(state["replay_buffer"])
+        if Path(path).resolve() == (self.out / "checkpoint.pt").resolve():
+            self.saved_epoch = self.epoch
 
 
-def write_summary(trainer: Trainer) -> None:
-    write_json(trainer.out / "summary.json", {"config": dataclasses.asdict(trainer.config), "history": trainer.history})
+def run_summary(trainer: Trainer) -> dict:
+    """What jacta-train's ``summary.json`` holds: the configuration and the history of every epoch."""
+    return {"config": dataclasses.asdict(trainer.config), "history": trainer.history}
+
+
+def checkpoint_config(path: Path) -> dict:
+    """The ``TrainConfig`` (as a dict) a checkpoint was trained with, read without loading its tensors."""
+    try:
+        state = torch.load(Path(path), map_location="cpu", mmap=True, weights_only=True)
+    except Exception:
+        state = read_checkpoint(Path(path))  # raises its one-line error
+    config = state.get("config") if isinstance(state, dict) else None
+    if not isinstance(config, dict):
+        raise ValueError(f"{path} is not a jacta-train checkpoint (no config)")
+    return config

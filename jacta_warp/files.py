@@ -1,5 +1,12 @@
 """Write-then-rename helpers, so an interrupted run never leaves a half-written file behind, and readers
-that never write: a missing, truncated, corrupt or foreign file is a ``DataFileError`` naming it."""
+that never write: a missing, truncated, corrupt or foreign file is a ``DataFileError`` naming it.
+
+A file is written as ``<name>.tmp`` and renamed over ``<name>``. A folder is written as ``<name>.tmp``
+and swapped in without a moment in which neither the old nor the new folder is complete: the old one
+is renamed to ``<name>.old``, the new one renamed in, then the old one deleted. ``recover`` finishes
+a swap that a kill interrupted. These guard against killed processes, not power loss (nothing is
+fsynced).
+"""
 
 from __future__ import annotations
 
@@ -7,6 +14,7 @@ import contextlib
 import inspect
 import json
 import math
+import os
 import shutil
 from collections.abc import Iterator
 from pathlib import Path
@@ -40,12 +48,37 @@ def read_json(path: Path) -> Any:
         raise DataFileError(path, f"corrupt JSON ({err})") from err
 
 
+TMP_SUFFIX = ".tmp"
+"""A file or folder being written; never complete until renamed."""
+OLD_SUFFIX = ".old"
+"""A replaced folder moved aside during a swap; its replacement ``<name>.tmp`` is complete."""
+
+
+def temporary(path: Path) -> Path:
+    return path.with_name(path.name + TMP_SUFFIX)
+
+
+def _aside(path: Path) -> Path:
+    return path.with_name(path.name + OLD_SUFFIX)
+
+
+def _remove(path: Path) -> None:
+    if path.is_dir() and not path.is_symlink():
+        shutil.rmtree(path)
+    elif path.exists() or path.is_symlink():
+        path.unlink()
+
+
 def write_text(path: Path, text: str) -> None:
     """Write ``text`` to ``path`` through a temporary file in the same folder."""
     path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    tmp.replace(path)
+    tmp = temporary(path)
+    try:
+        tmp.write_text(text)
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 def write_json(path: Path, data: Any) -> None:
@@ -53,30 +86,83 @@ def write_json(path: Path, data: Any) -> None:
 
 
 def save_figure(fig, path: Path, dpi: int = 120) -> None:
-    """Save a matplotlib figure through a temporary file and close it."""
+    """Save a matplotlib figure (format from the suffix) through a temporary file and close it."""
     import matplotlib.pyplot as plt
 
     path = Path(path)
-    tmp = path.with_name(path.stem + ".tmp" + path.suffix)
-    fig.savefig(tmp, dpi=dpi)
-    plt.close(fig)
-    tmp.replace(path)
+    tmp = temporary(path)
+    try:
+        fig.savefig(tmp, dpi=dpi, format=path.suffix.lstrip(".") or None)
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    finally:
+        plt.close(fig)
+
+
+def recover(path: Path) -> None:
+    """Leave ``path`` as a complete folder (or absent) after a kill during ``replace_folder``: a swap
+    that had moved the old folder aside is finished (the new folder is complete by then), an old folder
+    left after the swap is deleted, and a half-written ``<path>.tmp`` is removed."""
+    path = Path(path)
+    old, tmp = _aside(path), temporary(path)
+    if old.exists():
+        if not path.exists() and tmp.exists():
+            os.replace(tmp, path)
+        elif not path.exists():
+            os.replace(old, path)  # cannot happen with replace_folder; keep the only complete copy
+        if old.exists():
+            shutil.rmtree(old)
+    if tmp.exists() or tmp.is_symlink():
+        _remove(tmp)
+
+
+def current_folder(path: Path) -> Path | None:
+    """Where the complete folder ``path`` is, without changing anything (for a reader that holds no
+    lock): ``path`` itself, or during an interrupted swap its complete replacement or predecessor;
+    None if there is none."""
+    path = Path(path)
+    old, tmp = _aside(path), temporary(path)
+    if path.is_dir():
+        return path
+    if old.is_dir():
+        return tmp if tmp.is_dir() else old
+    return None
+
+
+def recover_folder(folder: Path) -> None:
+    """``recover`` every entry of ``folder`` left mid-write or mid-swap (``*.tmp``, ``*.old``)."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        return
+    for entry in sorted(folder.iterdir()):
+        for suffix in (OLD_SUFFIX, TMP_SUFFIX):
+            if entry.name.endswith(suffix) and len(entry.name) > len(suffix):
+                recover(entry.with_name(entry.name.removesuffix(suffix)))
 
 
 @contextlib.contextmanager
 def replace_folder(path: Path) -> Iterator[Path]:
-    """Yield the (absent) temporary folder ``<path>.tmp`` to fill; afterwards it replaces ``path``. If the
-    body raises, the temporary folder is removed and ``path`` is left as it was."""
+    """Yield the (absent) temporary folder ``<path>.tmp`` to fill; afterwards it replaces ``path``
+    atomically (see the module docstring). If the body raises, the temporary folder is removed and
+    ``path`` is left as it was."""
     path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    shutil.rmtree(tmp, ignore_errors=True)
+    tmp, old = temporary(path), _aside(path)
+    recover(path)
     try:
         yield tmp
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
-    shutil.rmtree(path, ignore_errors=True)
-    tmp.rename(path)
+    try:
+        if path.exists():
+            os.replace(path, old)
+        os.replace(tmp, path)
+    except BaseException:  # an exception (not a kill) between the renames: finish the swap now
+        recover(path)
+        raise
+    shutil.rmtree(old, ignore_errors=True)
 
 
 _EMPTY_ENTRIES = "empty_entries.json"

@@ -71,7 +71,7 @@ def test_two_process_plan_is_the_union_of_its_one_process_shards(tmp_path: Path)
     assert summary["world_size"] == 2 and summary["config"]["n_trees"] == 3
     assert [s["trees"] for s in summary["shards"]] == [[0, 2], [2, 3]]  # every tree once
     assert [s["seed"] for s in summary["shards"]] == [0, 2]  # seed + index of the shard's first tree
-    assert sorted(p.name for p in two.iterdir()) == ["demos", "progress.png", "search", "summary.json"]
+    assert sorted(p.name for p in two.iterdir()) == ["demos", "progress.png", "run.json", "search", "summary.json"]
     assert sorted(p.name for p in (two / "search").iterdir()) == ["rank_0", "rank_1"]
 
     # each rank's shard is exactly the one-process search of its trees and seed, ticked as often

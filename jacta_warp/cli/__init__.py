@@ -9,6 +9,7 @@ from typing import Any
 from jacta_warp import distributed
 from jacta_warp.config import ConfigError, parse_value
 from jacta_warp.errors import RunFailed
+from jacta_warp.interrupt import EXIT_INTERRUPTED, Interrupted, sigterm_raises
 
 
 def pop_flag(overrides: dict[str, Any], key: str, default: bool) -> bool:
@@ -19,13 +20,22 @@ def pop_flag(overrides: dict[str, Any], key: str, default: bool) -> bool:
 def run_cli(program: str, run: Callable[[list[str]], object], argv: list[str] | None = None) -> int:
     """Exit code of ``run(argv)`` (default ``sys.argv[1:]``): 0, or 2 after one error line naming
     ``program`` (and the rank under torchrun) for bad configuration or input, or 1 after one line for a run
-    that could not produce a valid result (``RunFailed``)."""
+    that could not produce a valid result (``RunFailed``), or 130 after one line when SIGINT or SIGTERM
+    stopped it (``Interrupted`` says where its work is)."""
     try:
-        run(list(sys.argv[1:] if argv is None else argv))
+        with sigterm_raises():
+            run(list(sys.argv[1:] if argv is None else argv))
     except (ConfigError, ValueError) as err:
         print(f"{program}{distributed.launched_rank_label()}: error: {err}", file=sys.stderr)
         return 2
     except RunFailed as err:
         print(f"{program}{distributed.launched_rank_label()}: failed: {err}", file=sys.stderr)
         return 1
+    except Interrupted as stop:
+        if str(stop):
+            print(str(stop), file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except KeyboardInterrupt:
+        print(f"{program}{distributed.launched_rank_label()}: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
     return 0

@@ -1,13 +1,17 @@
 """``jacta-plan task=<name> [key=value ...]``: run the batched planner and write a run folder.
 
 Keys are those of ``PlannerConfig`` (configs/planner.yaml) plus:
-    out=<dir>       run folder (default runs/plan/<task>_<UTC time>)
-    resume=<dir>    continue the search saved in <dir>/search (budgets may be raised)
-    render=<bool>   render the best path to best_path.gif (default true)
-    quiet=<bool>    no progress bar
+    out=<dir>         run folder (default: the resume= folder, else runs/plan/<task>_<UTC time>)
+    resume=<dir>      continue the search saved in <dir>/search exactly, with its configuration
+                      (keys given here override it: budgets may be raised)
+    overwrite=<bool>  replace a run already in out= (default false: such a folder is refused)
+    render=<bool>     render the best path to best_path.gif (default true)
+    quiet=<bool>      no progress bar
 
 The run folder holds search/ (tree and state, memory-mapped), demos/ (TensorDict trajectories),
-progress.png, summary.json and best_path.gif.
+progress.png, best_path.gif, run.json and, written last, summary.json (``jacta_warp.run_folder``:
+lock, overwrite rule, commit marker). The search is saved to search/ every ``checkpoint_seconds``
+of search time and when SIGINT or SIGTERM stops it (after the tick in progress; exit code 130).
 
 Under ``torchrun --nproc-per-node N`` (one host), rank r grows trees ``distributed.shard(n_trees)``
 (a contiguous block starting at tree index i_r) on cuda:LOCAL_RANK (or the CPU) as the search
@@ -22,6 +26,7 @@ write nothing.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import datetime as dt
 import shlex
@@ -35,14 +40,18 @@ from jacta_warp import distributed
 from jacta_warp.cli import pop_flag, run_cli
 from jacta_warp.config import ConfigError
 from jacta_warp.errors import RunFailed
-from jacta_warp.files import replace_folder, write_json
+from jacta_warp.files import DataFileError, current_folder, read_json, replace_folder
+from jacta_warp.interrupt import Interrupted, StopRequest
 from jacta_warp.planner.config import PlannerConfig, config_dict, load_planner_config, parse_overrides
 from jacta_warp.planner.demos import DemoTarget, concat_demos, extract_demos, save_demos
 from jacta_warp.planner.plots import plot_progress
-from jacta_warp.planner.search import Search
+from jacta_warp.planner.search import Search, SearchStatus
 from jacta_warp.render import render_gif_subprocess
+from jacta_warp.run_folder import RunFolder, RunFolderError, RunKind, open_on_main, same_folder
 from jacta_warp.sim import warp_quietly
 from jacta_warp.task import Task, load_task
+
+PLAN_RUN = RunKind("jacta-plan", outputs=("search", "demos", "progress.png", "best_path.gif"))
 
 
 def demo_targets(search: Search) -> list[DemoTarget]:
@@ -106,15 +115,107 @@ def check_nodes(added: int, valid: int, finite: int) -> None:
         )
 
 
+def saved_searches(resume: Path) -> list[Path]:
+    """The search folders of run folder ``resume`` (``search/``, or ``search/rank_<r>/`` per process of a
+    run of several), read-only even mid-swap (``files.current_folder``); a missing or unreadable
+    snapshot is a ``RunFolderError`` naming it."""
+    if not resume.is_dir():
+        raise RunFolderError(f"resume={resume}: no such folder")
+    search = current_folder(resume / "search")
+    if search is None:
+        raise RunFolderError(
+            f"resume={resume} holds no search snapshot ({resume / 'search'} is missing): "
+            "a run interrupted before its first snapshot cannot be continued"
+        )
+    ranks = sorted(search.glob("rank_*"), key=lambda p: int(p.name.removeprefix("rank_")))
+    return ranks or [search]
+
+
+def read_search_meta(search: Path) -> dict:
+    """``search.json`` of a saved search; missing, corrupt or foreign is a ``DataFileError`` naming the file."""
+    path = search / "search.json"
+    meta = read_json(path)
+    if not isinstance(meta, dict) or "config" not in meta:
+        raise DataFileError(path, "not the metadata of a jacta-plan search")
+    return meta
+
+
+def resume_config(resume: Path) -> dict:
+    """The configuration of the run saved in ``resume``, for keys the command line leaves out: the whole
+    run's (``run_config``), or for a search saved before it was recorded, that of its one process."""
+    searches = saved_searches(resume)
+    meta = read_search_meta(searches[0])
+    if "run_config" in meta:
+        return meta["run_config"]
+    return meta["config"] if len(searches) == 1 else {}
+
+
 def resume_folder(resume: Path) -> Path:
-    """This rank's saved search in run folder ``resume`` (``search/``, or ``search/rank_<r>/`` of a run of
-    several processes); the run must have had as many processes as this one."""
-    saved = len(list((resume / "search").glob("rank_*"))) or 1
-    if saved != distributed.world_size():
-        raise ValueError(
+    """This rank's saved search in run folder ``resume``; the run must have had as many processes as this one."""
+    searches = saved_searches(resume)
+    if len(searches) != distributed.world_size():
+        saved = len(searches)
+        raise RunFolderError(
             f"{resume} was planned by {saved} process(es): continue it with as many (torchrun --nproc-per-node {saved})"
         )
-    return resume / "search" if saved == 1 else resume / "search" / f"rank_{distributed.rank()}"
+    folder = searches[distributed.rank()]
+    read_search_meta(folder)
+    return folder
+
+
+def write_search(path: Path, snapshots: list[tuple]) -> None:
+    """Every rank's ``Search.snapshot`` (rank order) as one search folder: ``path`` itself for one
+    process, ``path/rank_<r>/`` for several (renamed into place together)."""
+    if len(snapshots) == 1:
+        Search.write(path, *snapshots[0])
+        return
+    with replace_folder(path) as tmp:
+        for rank, snapshot in enumerate(snapshots):
+            Search.write(tmp / f"rank_{rank}", *snapshot)
+
+
+class Snapshots:
+    """Saves the search to ``<run>/search`` every ``checkpoint_seconds`` of search time (as a
+    ``Search.run`` callback) and on demand. All ranks save at the same ticks (the decision uses the
+    all-reduced search time); rank 0 writes. ``count`` and ``seconds`` (wall time spent) say what it cost."""
+
+    def __init__(self, run_dir: Path | None, config: PlannerConfig, run_id: str):
+        self.run_dir, self.run_config, self.run_id = run_dir, config_dict(config), run_id
+        self.interval = config.checkpoint_seconds
+        self.next_at: float | None = None
+        """Search seconds of the next snapshot; set from the first status (all-reduced, so every rank agrees)."""
+        self.count, self.seconds = 0, 0.0
+        self.ticks: int | None = None
+        """Tick of the last snapshot written."""
+
+    def __call__(self, search: Search, status: SearchStatus) -> None:
+        if self.next_at is None:
+            self.next_at = status.seconds + self.interval
+        if not status.done and status.seconds >= self.next_at:
+            self.save(search)
+            self.next_at = status.seconds + self.interval
+
+    def save(self, search: Search) -> None:
+        start = time.perf_counter()
+        tensors, meta = search.snapshot()
+        meta = {**meta, "run_config": self.run_config, "run_id": self.run_id}
+        snapshots = distributed.gather_objects((tensors.cpu(), meta))
+        if self.run_dir is not None and snapshots is not None:
+            write_search(self.run_dir / "search", snapshots)
+        self.count += 1
+        self.seconds += time.perf_counter() - start
+        self.ticks = search.ticks
+
+
+def interrupted_message(task: Task, run_dir: Path, ticks: int | None) -> str:
+    """The one line printed when a run is stopped: where its search is and how to continue it."""
+    if ticks is None:
+        saved = current_folder(run_dir / "search")
+        if saved is None:
+            return "jacta-plan: interrupted before the first search snapshot; nothing to continue"
+        ticks = read_search_meta(next(iter(saved.glob("rank_0")), saved)).get("ticks")
+    command = shlex.join(["jacta-plan", f"task={task.name}", f"resume={run_dir}"])
+    return f"jacta-plan: interrupted; search saved at tick {ticks} in {run_dir / 'search'}; continue with: {command}"
 
 
 def run(argv: list[str]) -> dict | None:
@@ -125,15 +226,17 @@ def run(argv: list[str]) -> dict | None:
         raise ConfigError("command line", "task", "missing: use jacta-plan task=<name> [key=value ...]")
     out = overrides.pop("out", None)
     resume = overrides.pop("resume", None)
+    overwrite = pop_flag(overrides, "overwrite", False)
     render = pop_flag(overrides, "render", True)
     quiet = pop_flag(overrides, "quiet", False)
-    config = load_planner_config(overrides)
+    saved = resume_config(Path(str(resume))) if resume else {}
+    config = load_planner_config({**saved, **overrides})
     warp_quietly()
     task = load_task(str(task_name))
     # rank 0 waits for the slowest shard: its whole time budget, plus demo extraction
     timeout = dt.timedelta(seconds=config.max_seconds) + distributed.DEFAULT_TIMEOUT
     with distributed.process_group(config.device, timeout) as device:
-        return plan(task, config, device, argv, out, resume, render, quiet)
+        return plan(task, config, device, argv, out, resume, render, quiet, overwrite)
 
 
 def plan(
@@ -145,6 +248,7 @@ def plan(
     resume: str | None,
     render: bool,
     quiet: bool,
+    overwrite: bool = False,
 ) -> dict | None:
     """Rank r grows trees ``distributed.shard(n_trees)`` with seed ``seed + first tree index`` on
     ``device``, extracts their demos, and sends everything to rank 0, which writes the run folder."""
@@ -152,20 +256,55 @@ def plan(
     trees = distributed.shard(config.n_trees)
     local = dataclasses.replace(config, n_trees=len(trees), seed=config.seed + trees.start, device=device)
     stamp = dt.datetime.now(dt.UTC).strftime("%Y%m%d_%H%M%S")
-    run_dir = Path(out or f"runs/plan/{task.name}_{stamp}")
-    if main:
-        run_dir.mkdir(parents=True, exist_ok=True)
-        on = f" on {world} processes" if world > 1 else ""
-        print(
-            f"jacta-plan: {task.name}: building {config.n_trees} trees{on} "
-            "(a model's first run compiles kernels, ~1 min)"
-        )
-    setup_start = time.perf_counter()
-    search = Search.load(resume_folder(Path(resume)), task, local) if resume else Search(task, local)
-    setup_seconds = time.perf_counter() - setup_start
-    status = search.run(progress_bar=main and not quiet, combine=distributed.all_max)  # all shards stop together
-    check_nodes(*(distributed.all_sum(n) for n in search.node_counts()))  # on every rank, so all stop together
+    run_dir = Path(out or resume or f"runs/plan/{task.name}_{stamp}")
+    in_place = resume is not None and same_folder(run_dir, resume)
+    if resume:
+        resume_folder(Path(resume))  # refuse a wrong process count before touching out=
+    folder = open_on_main(lambda: RunFolder.open(run_dir, PLAN_RUN, overwrite=overwrite, resuming=in_place))
+    snapshots: Snapshots | None = None
+    try:
+        if main:
+            on = f" on {world} processes" if world > 1 else ""
+            print(
+                f"jacta-plan: {task.name}: building {config.n_trees} trees{on} "
+                "(a model's first run compiles kernels, ~1 min)"
+            )
+        setup_start = time.perf_counter()
+        if resume:
+            source = None if in_place else open_on_main(lambda: RunFolder.open_source(Path(resume), PLAN_RUN))
+            with source or contextlib.nullcontext():  # locked and recovered: read this rank's search
+                search = Search.load(resume_folder(Path(resume)), task, local)
+        else:
+            search = Search(task, local)
+        setup_seconds = time.perf_counter() - setup_start
+        keep = ("search",) if in_place else ()  # a continued run reads on from its search; all else is redone
+        run_id = distributed.broadcast_object(folder.begin(argv, keep) if folder is not None else None)
+        snapshots = Snapshots(run_dir if main else None, config, run_id)
+        with StopRequest() as stop:  # all shards stop together, also on a stop request
+            status = search.run(
+                progress_bar=main and not quiet,
+                callback=snapshots,
+                combine=distributed.all_max,
+                stop=lambda: stop.requested,
+            )
+        snapshots.save(search)  # the final search, before anything slower can be interrupted
+        if status.interrupted:
+            raise Interrupted(interrupted_message(task, run_dir, search.ticks) if main else "")
+        check_nodes(*(distributed.all_sum(n) for n in search.node_counts()))  # on every rank, so all stop together
+        shards = distributed.gather_objects(shard_report(task, search, status, trees, setup_seconds, snapshots))
+        return write_run(task, config, argv, run_dir, render, shards, folder) if folder is not None else None
+    except KeyboardInterrupt:
+        ticks = snapshots.ticks if snapshots is not None else None
+        raise Interrupted(interrupted_message(task, run_dir, ticks) if main else "") from None
+    finally:
+        if folder is not None:
+            folder.close()
 
+
+def shard_report(
+    task: Task, search: Search, status: SearchStatus, trees: range, setup_seconds: float, snapshots: Snapshots
+) -> dict:
+    """What rank 0 needs of this rank's finished search (trees ``trees``): figures, demos, best path."""
     targets = demo_targets(search)
     n_best = int((search.best_task_node > 0).sum())  # demo_targets lists these first
     demo_part = None
@@ -177,10 +316,9 @@ def plan(
         demo_part = (demos[:n_best], demos[n_best:], float(replay_error.max()))
     best = int(status.progress.argmax())
     best_path = search.tree.path(best, int(search.best_task_node[best]))
-    tensors, meta = search.snapshot()
-    shard = {
+    return {
         "trees": [trees.start, trees.stop],
-        "seed": local.seed,
+        "seed": search.config.seed,
         "device": str(search.device),
         "device_name": torch.cuda.get_device_name(search.device) if search.device.type == "cuda" else "cpu",
         "stop_reason": status.reason,
@@ -192,28 +330,24 @@ def plan(
         "time_to_solution": time_to_solution(search.history, solution_progress(task)),
         "goal_action_fallbacks": search.goal_action_fallbacks.tolist(),
         "history": search.history,
-        "search": (tensors.cpu(), meta),
+        "snapshots": {"count": snapshots.count, "seconds": snapshots.seconds},
         "demos": demo_part,
         "best_path_qpos": search.tree.data["qpos"][best, best_path].cpu().numpy(),
     }
-    shards = distributed.gather_objects(shard)
-    if not main:
-        return None
-    return write_run(task, config, argv, run_dir, render, shards)
 
 
 def write_run(
-    task: Task, config: PlannerConfig, argv: list[str], run_dir: Path, render: bool, shards: list[dict]
+    task: Task,
+    config: PlannerConfig,
+    argv: list[str],
+    run_dir: Path,
+    render: bool,
+    shards: list[dict],
+    folder: RunFolder,
 ) -> dict:
-    """Rank 0: the run folder of all shards (``plan``'s dicts in rank order); returns the summary."""
+    """Rank 0: the run folder of all shards (``shard_report``'s dicts in rank order) beside the saved search,
+    ``summary.json`` last (``folder.commit``); returns the summary."""
     world = len(shards)
-    if world == 1:
-        Search.write(run_dir / "search", *shards[0]["search"])
-    else:  # search/rank_<r>/, one search folder per shard, renamed into place together
-        with replace_folder(run_dir / "search") as tmp:
-            for rank, shard in enumerate(shards):
-                Search.write(tmp / f"rank_{rank}", *shard["search"])
-
     parts = [shard["demos"] for shard in shards if shard["demos"] is not None]
     demo_info: dict = {"count": 0}
     if parts:
@@ -259,6 +393,8 @@ def write_run(
         "solution_progress": solution_progress(task),
         # goal-directed actions whose one-step solve was singular or non-finite, taken as random, per tree
         "goal_action_fallbacks": [n for s in shards for n in s["goal_action_fallbacks"]],
+        # search snapshots of this run (periodic and final) and the wall seconds they took, rank 0
+        "snapshots": first["snapshots"],
         "demos": demo_info,
     }
     if world > 1:
@@ -276,7 +412,7 @@ def write_run(
         except RuntimeError as err:
             summary["render"] = f"not rendered: {err}"
             print(f"jacta-plan: best path not rendered: {err}", file=sys.stderr)
-    write_json(run_dir / "summary.json", summary)
+    summary = folder.commit(summary)
     on = f" on {world} processes" if world > 1 else ""
     print(
         f"jacta-plan: {task.name}: progress median {summary['median_progress']:.3f} "

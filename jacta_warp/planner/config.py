@@ -29,6 +29,9 @@ class PlannerConfig(Validated):
     """Node budget per tree."""
     max_seconds: float = bounded(600.0, gt=0)
     """Wall-time budget, s (compilation excluded)."""
+    checkpoint_seconds: float = bounded(120.0, ge=0)
+    """jacta-plan saves the search to its run folder after every this many seconds of search time
+    (0: after every tick), and when SIGINT/SIGTERM stops it."""
     progress_threshold: float = bounded(0.99, gt=0, le=1)
     """Stop once every tree's search progress reaches this."""
     goal_bias: float = bounded(1.0, ge=0, le=1)

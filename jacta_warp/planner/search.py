@@ -54,6 +54,10 @@ class SearchStatus:
     """[n_trees] search progress 1 - d(best, s_task) / d(s_0, s_task)."""
     done: bool
     reason: str
+    seconds: float = 0.0
+    """Search seconds (the largest over searches that stop together, see ``Search.status``)."""
+    interrupted: bool = False
+    """A stop was requested (``Search.run``'s ``stop``, in any of the searches that stop together)."""
 
 
 class Search:
@@ -385,18 +389,22 @@ class Search:
         """[T] search progress 1 - d(best, s_task) / d(s_0, s_task) (paper Sec. 5 A)."""
         return 1.0 - self.best_task_distance / self.start_distance
 
-    def status(self, combine: Callable[[torch.Tensor], torch.Tensor] | None = None) -> SearchStatus:
-        """One host sync: node counts, progress and whether a budget or the threshold is reached.
+    def status(
+        self, combine: Callable[[torch.Tensor], torch.Tensor] | None = None, stop_requested: bool = False
+    ) -> SearchStatus:
+        """One host sync: node counts, progress and whether a budget, the threshold or a stop request
+        is reached.
 
-        ``combine`` maps this search's stop flags [3] float64 (a tree below the progress threshold,
-        a tree at its node budget, search seconds) to their maxima over several searches that stop
-        together (an all-reduce MAX over processes), so the budgets apply to all their trees at once.
+        ``combine`` maps this search's stop flags [4] float64 (a tree below the progress threshold,
+        a tree at its node budget, search seconds, a stop request) to their maxima over several
+        searches that stop together (an all-reduce MAX over processes), so the budgets and a stop
+        request apply to all their trees at once.
         """
         nodes, progress = self.tree.count.cpu(), self.progress().cpu()
         cfg = self.config
         below = not bool((progress >= cfg.progress_threshold).all())
         full = bool((nodes >= min(cfg.max_nodes, cfg.capacity)).any())
-        flags = torch.tensor([below, full, self.seconds], dtype=torch.float64)
+        flags = torch.tensor([below, full, self.seconds, stop_requested], dtype=torch.float64)
         if combine is not None:
             flags = combine(flags)
         reason = ""
@@ -406,25 +414,37 @@ class Search:
             reason = "node budget"
         elif float(flags[2]) >= cfg.max_seconds:
             reason = "time budget"
-        return SearchStatus(nodes=nodes, progress=progress, done=bool(reason), reason=reason)
+        elif flags[3]:
+            reason = "interrupted"
+        return SearchStatus(
+            nodes=nodes,
+            progress=progress,
+            done=bool(reason),
+            reason=reason,
+            seconds=float(flags[2]),
+            interrupted=bool(flags[3]),
+        )
 
     def run(
         self,
         progress_bar: bool = True,
         callback: Callable[[Search, SearchStatus], None] | None = None,
         combine: Callable[[torch.Tensor], torch.Tensor] | None = None,
+        stop: Callable[[], bool] | None = None,
     ) -> SearchStatus:
-        """Tick until a budget or the progress threshold is reached (``combine``: see ``status``);
-        returns the final status."""
+        """Tick until a budget or the progress threshold is reached, or ``stop()`` (polled after every
+        tick, e.g. a Ctrl-C flag) turns true (``combine``: see ``status``); returns the final status.
+        ``callback(search, status)`` runs after every tick, between ticks (where a snapshot is exact)."""
         from tqdm import tqdm
 
-        status = self.status(combine)
+        requested = stop if stop is not None else lambda: False
+        status = self.status(combine, requested())
         bar = tqdm(total=self.config.max_nodes * self.config.n_trees, unit="node", disable=not progress_bar)
         bar.update(int(status.nodes.sum()))
         while not status.done:
             start = time.perf_counter()
             self.tick()
-            status = self.status(combine)
+            status = self.status(combine, requested())
             self.seconds += time.perf_counter() - start
             self.history.append((self.ticks, self.seconds, status.nodes.tolist(), status.progress.tolist()))
             bar.update(int(status.nodes.sum()) - bar.n)

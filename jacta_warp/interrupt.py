@@ -1,0 +1,73 @@
+"""Ctrl-C and SIGTERM for long runs: stop at a safe point, say where the work is, exit 130.
+
+``run_cli`` turns SIGTERM into ``KeyboardInterrupt`` (as Python does for SIGINT), so a terminated
+run unwinds like one stopped by Ctrl-C. Inside ``StopRequest`` SIGINT and SIGTERM only set a flag
+that the run polls at its safe points (the planner: after each tick); a second SIGINT (Ctrl-C
+pressed again) raises ``KeyboardInterrupt`` at once. A SIGTERM never does: ``torchrun`` and
+``timeout`` send one after the first signal, and the run should still save its work. A command
+reports an interruption by raising ``Interrupted`` with the one line the user sees.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import signal
+import threading
+from collections.abc import Iterator
+
+EXIT_INTERRUPTED = 130
+"""128 + SIGINT, the shell's code for a command stopped by Ctrl-C."""
+
+_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+class Interrupted(Exception):
+    """A run stopped by SIGINT or SIGTERM; ``str`` is the line to print (where its work is, how to go on),
+    empty on ranks that print nothing."""
+
+
+def _in_main_thread() -> bool:
+    return threading.current_thread() is threading.main_thread()
+
+
+def _raise_keyboard_interrupt(signum: int, frame) -> None:
+    raise KeyboardInterrupt(signal.Signals(signum).name)
+
+
+@contextlib.contextmanager
+def sigterm_raises() -> Iterator[None]:
+    """Within the block SIGTERM raises ``KeyboardInterrupt`` (main thread only; elsewhere a no-op)."""
+    if not _in_main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, _raise_keyboard_interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+class StopRequest(contextlib.AbstractContextManager):
+    """``with StopRequest() as stop:``: SIGINT or SIGTERM sets ``stop.requested``; a SIGINT after the first
+    signal raises ``KeyboardInterrupt``. Signals ignored on entry stay ignored; outside the main thread
+    signals cannot be caught and ``requested`` stays False."""
+
+    def __init__(self) -> None:
+        self.requested = False
+        self._previous: dict[int, object] = {}
+
+    def _handle(self, signum: int, frame) -> None:
+        if self.requested and signum == signal.SIGINT:
+            raise KeyboardInterrupt(signal.Signals(signum).name)
+        self.requested = True
+
+    def __enter__(self) -> StopRequest:
+        if _in_main_thread():  # a signal the process was started to ignore (a background job's SIGINT) stays so
+            caught = [sig for sig in _SIGNALS if signal.getsignal(sig) is not signal.SIG_IGN]
+            self._previous = {sig: signal.signal(sig, self._handle) for sig in caught}
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
+        self._previous = {}

@@ -1,0 +1,76 @@
+"""jacta-train run folders: locked while training, replaced only with overwrite=true, and bad folders
+(out=, resume=, demos=) are one line and exit code 2, leaving no folder."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from jacta_rl.cli import TRAIN_RUN, main
+from jacta_warp.run_folder import RunFolder
+
+ARGS = ["task=box_push", "device=cpu", "epochs=1", "cycles=2", "rollouts=1", "updates=3", "batch_size=32"]
+ARGS += ["eval_episodes=1", "quiet=true"]
+
+
+def test_a_locked_folder_is_refused(tmp_path: Path, capsys) -> None:
+    with RunFolder.open(tmp_path / "run", TRAIN_RUN):  # another process's lock would look the same
+        assert main([*ARGS, f"out={tmp_path / 'run'}"]) == 2
+    assert "is in use by jacta-train (pid" in capsys.readouterr().err
+
+
+def test_a_finished_run_is_replaced_only_with_overwrite_and_wholly(tmp_path: Path, capsys) -> None:
+    out = tmp_path / "run"
+    assert main([*ARGS, f"out={out}"]) == 0
+    first = json.loads((out / "summary.json").read_text())
+    assert main([*ARGS, "seed=1", f"out={out}"]) == 2
+    assert "holds a finished run" in capsys.readouterr().err
+    (out / "tensorboard" / "events.out.tfevents.0.stale").write_text("")  # the old run's scalars
+    assert main([*ARGS, "seed=1", f"out={out}", "overwrite=true"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["config"]["seed"] == 1 and summary["run_id"] != first["run_id"]
+    assert not (out / "tensorboard" / "events.out.tfevents.0.stale").exists()
+    assert (out / "metrics.csv").read_text().count("\n") == 2
+
+
+def bad_input(tmp_path: Path, case: str) -> tuple[list[str], str]:
+    if case == "out is a file":
+        (tmp_path / "file").write_text("x")
+        return [f"out={tmp_path / 'file'}"], "is a file, not a folder"
+    if case == "resume missing":
+        return [f"resume={tmp_path / 'nope'}"], f"resume={tmp_path / 'nope'}: no checkpoint (no such file or folder)"
+    if case == "resume a folder without checkpoint":
+        (tmp_path / "empty").mkdir()
+        return [f"resume={tmp_path / 'empty'}"], f"no checkpoint ({tmp_path / 'empty' / 'checkpoint.pt'} is missing)"
+    if case == "resume a corrupt checkpoint":
+        (tmp_path / "bad.pt").write_bytes(b"not a checkpoint")
+        return [f"resume={tmp_path / 'bad.pt'}", f"out={tmp_path / 'new'}"], f"cannot read checkpoint {tmp_path}"
+    if case == "demos missing":
+        return [f"demos={tmp_path / 'nope'}", f"out={tmp_path / 'new'}"], "demos: " + str(tmp_path / "nope")
+    assert case == "demos a run folder"
+    (tmp_path / "plan" / "demos").mkdir(parents=True)
+    (tmp_path / "plan" / "demos" / "meta.json").write_text("{}")
+    plan = tmp_path / "plan"
+    return [f"demos={plan}", f"out={tmp_path / 'new'}"], f"did you mean demos={plan / 'demos'}?"
+
+
+@pytest.mark.parametrize(
+    "case",
+    [
+        "out is a file",
+        "resume missing",
+        "resume a folder without checkpoint",
+        "resume a corrupt checkpoint",
+        "demos missing",
+        "demos a run folder",
+    ],
+)
+def test_bad_folders_are_one_line_errors_and_leave_nothing(tmp_path: Path, capsys, case: str) -> None:
+    args, message = bad_input(tmp_path, case)
+    before = sorted(str(p) for p in tmp_path.rglob("*"))
+    assert main([*ARGS, *args]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and message in err and "Traceback" not in err, err
+    assert sorted(str(p) for p in tmp_path.rglob("*")) == before, "nothing was created or changed"

@@ -1,0 +1,121 @@
+"""Run folders: one writer at a time, the overwrite rule, summary.json as the commit marker."""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import pytest
+
+from jacta_warp.run_folder import RunFolder, RunFolderError, RunKind, folder_state
+
+KIND = RunKind("jacta-test", outputs=("results",))
+
+
+def finished_run(path: Path) -> RunFolder:
+    """A run of KIND in ``path`` that wrote results/ and committed; returned closed."""
+    with RunFolder.open(path, KIND) as folder:
+        folder.begin(["a=1"])
+        (path / "results").mkdir()
+        (path / "results" / "data").write_text("old")
+        folder.commit({"value": 1})
+    return folder
+
+
+def test_a_locked_folder_is_refused_naming_its_holder(tmp_path: Path) -> None:
+    with RunFolder.open(tmp_path / "run", KIND):
+        with pytest.raises(RunFolderError, match=rf"is in use by jacta-test \(pid {os.getpid()} on "):
+            RunFolder.open(tmp_path / "run", KIND)
+        with pytest.raises(RunFolderError, match=r"resume=.* is in use"):
+            RunFolder.open_source(tmp_path / "run", KIND)
+    with RunFolder.open(tmp_path / "run", KIND):  # released with the first
+        pass
+
+
+def test_the_summary_commits_a_run_and_only_its_own_run(tmp_path: Path) -> None:
+    path = tmp_path / "run"
+    assert folder_state(path, KIND) == "new"
+    with RunFolder.open(path, KIND) as folder:
+        run_id = folder.begin(["a=1"])
+        assert folder_state(path, KIND) == "new", "a run that wrote nothing yet leaves nothing to keep"
+        (path / "results").mkdir()
+        assert folder_state(path, KIND) == "unfinished"
+        written = folder.commit({"value": 1})
+    assert written == {"run_id": run_id, "value": 1} == json.loads((path / "summary.json").read_text())
+    assert json.loads((path / "run.json").read_text())["run_id"] == run_id
+    assert folder_state(path, KIND) == "finished"
+    assert not (path / ".lock").exists()
+    summary = json.loads((path / "summary.json").read_text())
+    (path / "summary.json").write_text(json.dumps({**summary, "run_id": "another run"}))
+    assert folder_state(path, KIND) == "unfinished", "a summary of another run does not finish this one"
+    (path / "run.json").unlink()
+    assert folder_state(path, KIND) == "finished", "a folder from before run ids: its summary marks it finished"
+
+
+def test_a_run_folder_is_refused_unless_overwritten_and_nothing_of_it_survives(tmp_path: Path) -> None:
+    path = tmp_path / "run"
+    finished_run(path)
+    (path / "best_path.gif").write_text("stale")  # an output the next run will not write
+    before = sorted(p.name for p in path.iterdir())
+    with pytest.raises(RunFolderError, match=r"holds a finished run: continue it with resume=.*overwrite=true"):
+        RunFolder.open(path, KIND)
+    assert sorted(p.name for p in path.iterdir()) == before, "a refused run changes nothing"
+    with RunFolder.open(path, KIND, overwrite=True) as folder:
+        assert (path / "summary.json").exists(), "nothing is removed before the run's work begins"
+        folder.begin(["a=2"])
+        assert sorted(p.name for p in path.iterdir()) == [".lock", "run.json"]
+        (path / "results").mkdir()  # then the new run is killed before its summary
+    with pytest.raises(RunFolderError, match="holds an unfinished"):
+        RunFolder.open(path, KIND)
+
+
+def test_a_continued_run_keeps_what_it_reads_on(tmp_path: Path) -> None:
+    path = tmp_path / "run"
+    finished_run(path)
+    (path / "plot.png").write_text("stale")
+    with RunFolder.open(path, KIND, resuming=True) as folder:
+        folder.begin(["a=1"], keep=("results",))
+        assert sorted(p.name for p in path.iterdir()) == [".lock", "results", "run.json"]
+    with pytest.raises(RunFolderError, match="would discard the run that resume= continues"):
+        RunFolder.open(path, KIND, resuming=True, overwrite=True)
+
+
+@pytest.mark.parametrize("case", ["file", "under a file", "foreign", "another command"])
+def test_folders_that_are_not_ours_are_refused(tmp_path: Path, case: str) -> None:
+    path = tmp_path / "out"
+    if case == "file":
+        path.write_text("x")
+        message = "is a file, not a folder"
+    elif case == "under a file":
+        (tmp_path / "file").write_text("x")
+        path = tmp_path / "file" / "out"
+        message = "cannot create the folder"
+    elif case == "foreign":
+        path.mkdir()
+        (path / "thesis.tex").write_text("x")
+        message = "not empty and not a jacta-test run folder"
+    else:
+        with RunFolder.open(path, RunKind("jacta-other", outputs=())) as other:
+            other.begin([])
+            (path / "results").mkdir()
+        message = "not empty and not a jacta-test run folder"
+    for overwrite in (False, True):
+        with pytest.raises(RunFolderError, match=message):
+            RunFolder.open(path, KIND, overwrite=overwrite)
+    if case == "foreign":
+        assert [p.name for p in path.iterdir()] == ["thesis.tex"]
+
+
+def test_a_run_that_did_no_work_leaves_no_folder(tmp_path: Path) -> None:
+    path = tmp_path / "new" / "run"
+    with pytest.raises(RuntimeError, match="setup failed"), RunFolder.open(path, KIND):
+        raise RuntimeError("setup failed")
+    assert not path.exists()
+    with RunFolder.open(path, KIND) as folder:  # interrupted after it began, before it wrote anything
+        folder.begin([])
+    assert not path.exists()
+    path.mkdir()  # a folder the user made stays, as it was
+    with RunFolder.open(path, KIND) as folder:
+        folder.begin([])
+    assert path.is_dir() and not list(path.iterdir())
