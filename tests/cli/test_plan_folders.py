@@ -99,9 +99,10 @@ def bad_input(tmp_path: Path, case: str) -> tuple[list[str], str]:
     if case == "resume with corrupt metadata":
         (tmp_path / "bad" / "search").mkdir(parents=True)
         (tmp_path / "bad" / "search" / "search.json").write_bytes(b"\xff\x00")
-        return [f"resume={tmp_path / 'bad'}", f"out={tmp_path / 'new'}"], "cannot read " + str(
-            tmp_path / "bad" / "search" / "search.json"
-        )
+        return [
+            f"resume={tmp_path / 'bad'}",
+            f"out={tmp_path / 'new'}",
+        ], f"{tmp_path / 'bad'}/search/search.json: corrupt JSON"
     assert case == "overwrite not a boolean"
     return [f"out={tmp_path / 'new'}", "overwrite=yes please"], "overwrite: expected true or false, got 'yes please'"
 

@@ -48,12 +48,15 @@ def bad_input(tmp_path: Path, case: str) -> tuple[list[str], str]:
         (tmp_path / "bad.pt").write_bytes(b"not a checkpoint")
         return [f"resume={tmp_path / 'bad.pt'}", f"out={tmp_path / 'new'}"], f"cannot read checkpoint {tmp_path}"
     if case == "demos missing":
-        return [f"demos={tmp_path / 'nope'}", f"out={tmp_path / 'new'}"], "demos: " + str(tmp_path / "nope")
+        return [f"demos={tmp_path / 'nope'}", f"out={tmp_path / 'new'}"], f"{tmp_path / 'nope'}: missing"
     assert case == "demos a run folder"
     (tmp_path / "plan" / "demos").mkdir(parents=True)
-    (tmp_path / "plan" / "demos" / "meta.json").write_text("{}")
+    (tmp_path / "plan" / "demos" / "task.json").write_text("{}")
     plan = tmp_path / "plan"
-    return [f"demos={plan}", f"out={tmp_path / 'new'}"], f"did you mean demos={plan / 'demos'}?"
+    return [
+        f"demos={plan}",
+        f"out={tmp_path / 'new'}",
+    ], f"is a jacta-plan run folder: give its demonstrations, {plan}/demos"
 
 
 @pytest.mark.parametrize(
