@@ -36,8 +36,8 @@ def uninterrupted(tmp_path_factory) -> Path:
 
 
 def test_a_resumed_trainer_continues_exactly_as_the_uninterrupted_one(tmp_path: Path) -> None:
-    _, demos = box_push_demos()
-    save_demos(demos, tmp_path / "demos")
+    task, demos = box_push_demos()
+    save_demos(demos, tmp_path / "demos", task)
     # every source of randomness in use: sampled goals (env generators), HER (the trainer's), demos (the collector's)
     config = dict(TINY, goal_bias=0.5, her_fraction=0.5, demos=str(tmp_path / "demos"), demo_ratio=0.5)
     straight = Trainer("box_push", TrainConfig(**config), tmp_path / "straight")
