@@ -10,7 +10,7 @@ import pytest
 from jacta_warp.interrupt import StopRequest, sigterm_raises
 
 
-def test_a_stop_request_is_a_flag_until_ctrl_c_comes_again() -> None:
+def test_a_stop_request_is_a_flag_until_ctrl_c_comes_again(ctrl_c) -> None:
     before = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
     with StopRequest() as stop:
         assert not stop.requested

@@ -1,9 +1,12 @@
-"""jacta-plan stopped by SIGINT, SIGTERM or SIGKILL at several points (a child process): what is on disk
-is always a complete snapshot, and ``resume=`` continues it to exactly the uninterrupted run."""
+"""jacta-plan stopped by SIGINT, SIGTERM or SIGKILL at several points (SIGKILL and a Ctrl-C in a child
+process): what is on disk is always a complete snapshot, and ``resume=`` continues it to exactly the
+uninterrupted run."""
 
 from __future__ import annotations
 
 import json
+import os
+import signal
 from pathlib import Path
 
 import fault_injection
@@ -13,6 +16,7 @@ import torch
 from jacta_warp.cli.plan import PLAN_RUN, main
 from jacta_warp.files import load_tensordict
 from jacta_warp.planner.demos import load_demos
+from jacta_warp.planner.search import Search
 from jacta_warp.run_folder import folder_state
 
 TINY = ["task=box_push", "device=cpu", "n_trees=2", "batch_per_tree=4", "max_nodes=80", "capacity=80"]
@@ -55,20 +59,40 @@ def saved_ticks(run: Path) -> int:
     return json.loads((run / "search" / "search.json").read_text())["ticks"]
 
 
-@pytest.mark.parametrize("sig", ["SIGINT", "SIGTERM"])
-def test_a_stop_signal_saves_the_search_and_resume_continues_exactly(tmp_path: Path, uninterrupted, sig) -> None:
-    out = tmp_path / "run"
-    done = fault_injection.run("tick=5", sig, PLAN, [*TINY, f"out={out}"])
-    assert done.returncode == 130, done.stderr[-3000:]
-    last = done.stderr.strip().splitlines()[-1]
+def assert_stopped_at_tick_5(out: Path, stderr: str) -> None:
+    last = stderr.strip().splitlines()[-1]
     assert last == (
         f"jacta-plan: interrupted; search saved at tick 5 in {out / 'search'}; "
         f"continue with: jacta-plan task=box_push resume={out}"
     )
-    assert "Traceback" not in done.stderr
+    assert "Traceback" not in stderr
     assert saved_ticks(out) == 5 and not (out / "summary.json").exists() and not (out / "demos").exists()
     assert folder_state(out, PLAN_RUN) == "unfinished"
+
+
+def test_ctrl_c_saves_the_search_and_resume_continues_exactly(tmp_path: Path, uninterrupted) -> None:
+    out = tmp_path / "run"
+    done = fault_injection.run("tick=5", "SIGINT", PLAN, [*TINY, f"out={out}"])
+    assert done.returncode == 130, done.stderr[-3000:]
+    assert_stopped_at_tick_5(out, done.stderr)
     assert main(["task=box_push", f"resume={out}", *QUIET]) == 0  # the printed command (saved configuration)
+    assert_finished_like(out, uninterrupted)
+
+
+def test_sigterm_stops_like_ctrl_c(tmp_path: Path, uninterrupted, monkeypatch, capsys) -> None:
+    """In this process (the signal path is the one a child takes, see the test above)."""
+    out, tick = tmp_path / "run", Search.tick
+
+    def tick_then_terminate(search: Search) -> None:
+        tick(search)
+        if search.ticks == 5:
+            os.kill(os.getpid(), signal.SIGTERM)
+
+    monkeypatch.setattr(Search, "tick", tick_then_terminate)
+    assert main([*TINY, f"out={out}"]) == 130
+    assert_stopped_at_tick_5(out, capsys.readouterr().err)
+    monkeypatch.undo()
+    assert main(["task=box_push", f"resume={out}", *QUIET]) == 0
     assert_finished_like(out, uninterrupted)
 
 
@@ -102,11 +126,16 @@ def test_sigkill_before_the_summary_leaves_an_unfinished_run(tmp_path: Path, uni
     assert_finished_like(out, uninterrupted)
 
 
-def test_ctrl_c_before_the_search_starts_leaves_no_folder(tmp_path: Path) -> None:
-    out = tmp_path / "run"
-    done = fault_injection.run("setup", "SIGINT", PLAN, [*TINY, f"out={out}"])
-    assert done.returncode == 130, done.stderr[-3000:]
-    assert done.stderr.strip().splitlines()[-1] == (
+def test_ctrl_c_before_the_search_starts_leaves_no_folder(tmp_path: Path, monkeypatch, capsys, ctrl_c) -> None:
+    out, setup = tmp_path / "run", Search._setup
+
+    def interrupted_setup(search: Search, *args) -> None:
+        os.kill(os.getpid(), signal.SIGINT)  # Ctrl-C while the simulator is built
+        setup(search, *args)
+
+    monkeypatch.setattr(Search, "_setup", interrupted_setup)
+    assert main([*TINY, f"out={out}"]) == 130
+    assert capsys.readouterr().err.strip().splitlines()[-1] == (
         "jacta-plan: interrupted before the first search snapshot; nothing to continue"
     )
     assert not out.exists()

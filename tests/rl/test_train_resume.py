@@ -5,6 +5,8 @@ every random generator restored)."""
 from __future__ import annotations
 
 import csv
+import os
+import signal
 from pathlib import Path
 
 import fault_injection
@@ -68,15 +70,25 @@ def test_a_kill_after_the_checkpoint_loses_no_metrics_row(tmp_path: Path, uninte
     assert folder_state(out, TRAIN_RUN) == "finished"
 
 
-def test_ctrl_c_keeps_the_last_checkpoint_and_says_how_to_continue(tmp_path: Path, uninterrupted) -> None:
-    out = tmp_path / "run"
-    done = fault_injection.run("update=5", "SIGINT", TRAIN, [*ARGS, f"out={out}"])  # epoch 2 of 2
-    assert done.returncode == 130, done.stderr[-3000:]
-    assert done.stderr.strip().splitlines()[-1] == (
+def test_ctrl_c_keeps_the_last_checkpoint_and_says_how_to_continue(
+    tmp_path: Path, uninterrupted, monkeypatch, capsys, ctrl_c
+) -> None:
+    out, update, calls = tmp_path / "run", Trainer.update, []
+
+    def update_or_interrupt(trainer: Trainer) -> dict:
+        calls.append(1)
+        if len(calls) == 5:  # epoch 2 of 2
+            os.kill(os.getpid(), signal.SIGINT)
+        return update(trainer)
+
+    monkeypatch.setattr(Trainer, "update", update_or_interrupt)
+    assert main([*ARGS, f"out={out}"]) == 130
+    assert capsys.readouterr().err.strip().splitlines()[-1] == (
         f"jacta-train: interrupted in epoch 2; checkpoint of epoch 1 in {out / 'checkpoint.pt'}; "
         f"continue with: jacta-train task=box_push resume={out}"
     )
     assert not list(out.glob("*.tmp")) and not (out / "summary.json").exists()
     assert folder_state(out, TRAIN_RUN) == "unfinished"
+    monkeypatch.undo()
     assert main(["task=box_push", "quiet=true", f"resume={out}"]) == 0
     assert rows(out) == rows(uninterrupted)
