@@ -2,10 +2,11 @@
 
 ``run_cli`` turns SIGTERM into ``KeyboardInterrupt`` (as Python does for SIGINT), so a terminated
 run unwinds like one stopped by Ctrl-C. Inside ``StopRequest`` SIGINT and SIGTERM only set a flag
-that the run polls at its safe points (the planner: after each tick); a second SIGINT (Ctrl-C
-pressed again) raises ``KeyboardInterrupt`` at once. A SIGTERM never does: ``torchrun`` and
-``timeout`` send one after the first signal, and the run should still save its work. A command
-reports an interruption by raising ``Interrupted`` with the one line the user sees.
+that the run polls at its safe points (the planner: after each tick); Ctrl-C pressed again, more
+than ``SECOND_CTRL_C_AFTER`` seconds after the first signal, raises ``KeyboardInterrupt`` at once.
+Nothing else does: ``torchrun`` forwards a terminal's Ctrl-C to its workers (which got it from the
+terminal too) and sends SIGTERM after it, ``timeout`` sends SIGTERM, and the run should still save
+its work. A command reports an interruption by raising ``Interrupted`` with the one line the user sees.
 """
 
 from __future__ import annotations
@@ -13,12 +14,15 @@ from __future__ import annotations
 import contextlib
 import signal
 import threading
+import time
 from collections.abc import Iterator
 
 EXIT_INTERRUPTED = 130
 """128 + SIGINT, the shell's code for a command stopped by Ctrl-C."""
 
 _SIGNALS = (signal.SIGINT, signal.SIGTERM)
+SECOND_CTRL_C_AFTER = 1.0
+"""s: a SIGINT this soon after the first stop signal is the same Ctrl-C (forwarded by a launcher)."""
 
 
 class Interrupted(Exception):
@@ -48,18 +52,21 @@ def sigterm_raises() -> Iterator[None]:
 
 
 class StopRequest(contextlib.AbstractContextManager):
-    """``with StopRequest() as stop:``: SIGINT or SIGTERM sets ``stop.requested``; a SIGINT after the first
-    signal raises ``KeyboardInterrupt``. Signals ignored on entry stay ignored; outside the main thread
-    signals cannot be caught and ``requested`` stays False."""
+    """``with StopRequest() as stop:``: SIGINT or SIGTERM sets ``stop.requested``; a SIGINT more than
+    ``SECOND_CTRL_C_AFTER`` s after the first signal raises ``KeyboardInterrupt``. Signals ignored on
+    entry stay ignored; outside the main thread signals cannot be caught and ``requested`` stays False."""
 
     def __init__(self) -> None:
         self.requested = False
+        self._first: float | None = None
         self._previous: dict[int, object] = {}
 
     def _handle(self, signum: int, frame) -> None:
-        if self.requested and signum == signal.SIGINT:
+        now = time.monotonic()
+        if self._first is None:
+            self._first, self.requested = now, True
+        elif signum == signal.SIGINT and now - self._first > SECOND_CTRL_C_AFTER:
             raise KeyboardInterrupt(signal.Signals(signum).name)
-        self.requested = True
 
     def __enter__(self) -> StopRequest:
         if _in_main_thread():  # a signal the process was started to ignore (a background job's SIGINT) stays so

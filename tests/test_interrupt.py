@@ -7,17 +7,23 @@ import signal
 
 import pytest
 
+from jacta_warp import interrupt
 from jacta_warp.interrupt import StopRequest, sigterm_raises
 
 
-def test_a_stop_request_is_a_flag_until_ctrl_c_comes_again(ctrl_c) -> None:
+def test_a_stop_request_is_a_flag_until_ctrl_c_comes_again(ctrl_c, monkeypatch) -> None:
+    clock = [100.0]
+    monkeypatch.setattr(interrupt.time, "monotonic", lambda: clock[0])
     before = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
     with StopRequest() as stop:
         assert not stop.requested
-        os.kill(os.getpid(), signal.SIGTERM)
+        os.kill(os.getpid(), signal.SIGINT)
         assert stop.requested
+        os.kill(os.getpid(), signal.SIGINT)  # the same Ctrl-C, forwarded by torchrun at once
         os.kill(os.getpid(), signal.SIGTERM)  # torchrun's and timeout's SIGTERM after the first signal
-        with pytest.raises(KeyboardInterrupt):
+        clock[0] += interrupt.SECOND_CTRL_C_AFTER + 0.1
+        os.kill(os.getpid(), signal.SIGTERM)
+        with pytest.raises(KeyboardInterrupt):  # Ctrl-C pressed again
             os.kill(os.getpid(), signal.SIGINT)
     assert (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)) == before
 

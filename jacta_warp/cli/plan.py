@@ -214,7 +214,9 @@ def interrupted_message(task: Task, run_dir: Path, ticks: int | None) -> str:
         if saved is None:
             return "jacta-plan: interrupted before the first search snapshot; nothing to continue"
         ticks = read_search_meta(next(iter(saved.glob("rank_0")), saved)).get("ticks")
-    command = shlex.join(["jacta-plan", f"task={task.name}", f"resume={run_dir}"])
+    world = distributed.world_size()
+    launcher = ["torchrun", "--standalone", f"--nproc-per-node={world}", "-m", "jacta_warp.cli.plan"]
+    command = shlex.join([*(launcher if world > 1 else ["jacta-plan"]), f"task={task.name}", f"resume={run_dir}"])
     return f"jacta-plan: interrupted; search saved at tick {ticks} in {run_dir / 'search'}; continue with: {command}"
 
 
