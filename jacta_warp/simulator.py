@@ -37,12 +37,25 @@ from jacta_warp.task import Task
 
 
 def resolve_device(device: str | torch.device | None) -> torch.device:
-    """``None`` or ``"auto"`` -> cuda if available, else cpu."""
+    """``None`` or ``"auto"`` -> cuda if available, else cpu; ``"cuda[:N]"`` must name a device that exists
+    (ValueError otherwise, so the command-line tools say so in one line instead of failing deep in a library)."""
     if device is None or device == "auto":
         return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    device = torch.device(device)
-    if device.type == "cuda" and device.index is None:
-        device = torch.device("cuda", torch.cuda.current_device())
+    try:
+        device = torch.device(device)
+    except (RuntimeError, TypeError) as err:
+        raise ValueError(f"device={device!r} is not a device (use cpu, cuda, cuda:N or auto)") from err
+    if device.type not in ("cpu", "cuda"):
+        raise ValueError(f"device={str(device)!r}: only cpu and cuda devices are supported")
+    if device.type == "cuda":
+        if not torch.cuda.is_available():
+            raise ValueError(
+                f"device={str(device)!r}: no CUDA device is available here (use device=cpu or device=auto)"
+            )
+        if device.index is None:
+            device = torch.device("cuda", torch.cuda.current_device())
+        elif device.index >= torch.cuda.device_count():
+            raise ValueError(f"device={str(device)!r}: this machine has {torch.cuda.device_count()} CUDA device(s)")
     return device
 
 
