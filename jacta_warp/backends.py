@@ -17,7 +17,7 @@ import torch
 
 from jacta_warp.mujoco_sim import MujocoSim
 from jacta_warp.sim import BatchedSim
-from jacta_warp.simulator import Simulator, resolve_device
+from jacta_warp.simulator import Simulator, device_type, resolve_device
 from jacta_warp.task import Task
 
 Backend = Literal["warp", "mujoco", "auto"]
@@ -30,10 +30,10 @@ def resolve_backend(backend: str, device: str | torch.device | None) -> Literal[
     """``auto`` -> warp on CUDA, ``CPU_DEFAULT`` on the CPU; a backend that cannot run on ``device`` is an error."""
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
-    device = resolve_device(device)
+    kind = device_type(device)
     if backend == "auto":
-        return "warp" if device.type == "cuda" else CPU_DEFAULT
-    if backend == "mujoco" and device.type != "cpu":
+        return "warp" if kind == "cuda" else CPU_DEFAULT
+    if backend == "mujoco" and kind != "cpu":
         raise ValueError(f"backend=mujoco runs on the CPU, not {device}: use backend=warp or backend=auto there")
     return backend
 

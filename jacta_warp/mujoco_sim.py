@@ -36,7 +36,7 @@ import torch
 from mujoco import rollout as mj_rollout
 from tensordict import TensorDict
 
-from jacta_warp.simulator import Simulator, action_start, resolve_device
+from jacta_warp.simulator import Simulator, action_start, device_type, resolve_device
 from jacta_warp.task import Task
 
 _FULL = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
@@ -123,9 +123,9 @@ class MujocoSim(Simulator):
         nthread: int | None = None,
         dtype: torch.dtype = torch.float32,
     ):
-        device = resolve_device(device)
-        if device.type != "cpu":
+        if device_type(device) != "cpu":
             raise ValueError(f"the mujoco backend runs on the CPU, not {device}: use backend=warp (or auto) there")
+        device = resolve_device(device)
         if dtype not in (torch.float32, torch.float64):
             raise ValueError(f"dtype must be torch.float32 or torch.float64, got {dtype}")
         super().__init__(task, nworld, device, max_action_steps)

@@ -36,26 +36,32 @@ from tensordict import TensorDict
 from jacta_warp.task import Task
 
 
+def device_type(device: str | torch.device | None) -> str:
+    """``"cpu"`` or ``"cuda"``: the kind of device ``device`` names (``None``/``"auto"``: the one ``resolve_device``
+    would take), without checking that a named CUDA device exists; ValueError for anything else."""
+    if device is None or device == "auto":
+        return "cuda" if torch.cuda.is_available() else "cpu"
+    try:
+        parsed = torch.device(device)
+    except (RuntimeError, TypeError) as err:
+        raise ValueError(f"device={device!r} is not a device (use cpu, cuda, cuda:N or auto)") from err
+    if parsed.type not in ("cpu", "cuda"):
+        raise ValueError(f"device={str(parsed)!r}: only cpu and cuda devices are supported")
+    return parsed.type
+
+
 def resolve_device(device: str | torch.device | None) -> torch.device:
     """``None`` or ``"auto"`` -> cuda if available, else cpu; ``"cuda[:N]"`` must name a device that exists
     (ValueError otherwise, so the command-line tools say so in one line instead of failing deep in a library)."""
-    if device is None or device == "auto":
-        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    try:
-        device = torch.device(device)
-    except (RuntimeError, TypeError) as err:
-        raise ValueError(f"device={device!r} is not a device (use cpu, cuda, cuda:N or auto)") from err
-    if device.type not in ("cpu", "cuda"):
-        raise ValueError(f"device={str(device)!r}: only cpu and cuda devices are supported")
-    if device.type == "cuda":
-        if not torch.cuda.is_available():
-            raise ValueError(
-                f"device={str(device)!r}: no CUDA device is available here (use device=cpu or device=auto)"
-            )
-        if device.index is None:
-            device = torch.device("cuda", torch.cuda.current_device())
-        elif device.index >= torch.cuda.device_count():
-            raise ValueError(f"device={str(device)!r}: this machine has {torch.cuda.device_count()} CUDA device(s)")
+    if device_type(device) == "cpu":
+        return torch.device("cpu")
+    device = torch.device("cuda" if device is None or device == "auto" else device)
+    if not torch.cuda.is_available():
+        raise ValueError(f"device={str(device)!r}: no CUDA device is available here (use device=cpu or device=auto)")
+    if device.index is None:
+        return torch.device("cuda", torch.cuda.current_device())
+    if device.index >= torch.cuda.device_count():
+        raise ValueError(f"device={str(device)!r}: this machine has {torch.cuda.device_count()} CUDA device(s)")
     return device
 
 
