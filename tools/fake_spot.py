@@ -171,6 +171,7 @@ class FakeSpot:
         state_rate_hz: rate of the robot state stream and of the joint model.
         lag_s: time constant of the joints' first-order tracking of the reference, s.
         fail_lease_return: answer ReturnLease with gRPC UNAVAILABLE (the lease stays taken).
+        fail_power_on: answer a motor power-on request with STATUS_FAULTED (the motors stay off).
     """
 
     def __init__(
@@ -186,12 +187,13 @@ class FakeSpot:
         state_rate_hz: float = 200.0,
         lag_s: float = 0.03,
         fail_lease_return: bool = False,
+        fail_power_on: bool = False,
     ):
         self.ca_path, key, cert = make_certificates(Path(cert_dir))
         self.username, self.password = username, password
         self.n = 19 if arm else 12
         self.estop_endpoint, self.skew, self.rate, self.lag = estop_endpoint, clock_skew_s, state_rate_hz, lag_s
-        self.fail_lease_return = fail_lease_return
+        self.fail_lease_return, self.fail_power_on = fail_lease_return, fail_power_on
         self.state = FakeSpotState()
         self.lock = threading.Lock()
         self._done = threading.Event()
@@ -419,13 +421,18 @@ class _Power(_Service, power_service_pb2_grpc.PowerServiceServicer):
     def PowerCommand(self, request, context):
         response = power_pb2.PowerCommandResponse(power_command_id=1)
         with self.fake.lock:
+            turn_on = request.request == power_pb2.PowerCommandRequest.REQUEST_ON_MOTORS
             if self.fake.state.estopped:
                 response.status = power_pb2.STATUS_ESTOPPED
+            elif turn_on and self.fake.fail_power_on:
+                response.status = power_pb2.STATUS_FAULTED
             else:
-                self.fake.state.powered = request.request == power_pb2.PowerCommandRequest.REQUEST_ON_MOTORS
+                self.fake.state.powered = turn_on
                 response.status = power_pb2.STATUS_SUCCESS
         if response.status == power_pb2.STATUS_SUCCESS:
             self.fake.event("power on" if self.fake.state.powered else "power off")
+        elif response.status == power_pb2.STATUS_FAULTED:
+            self.fake.event("power on failed")
         response.lease_use_result.status = lease_pb2.LeaseUseResult.STATUS_OK
         return _header(self.fake, request, response)
 

@@ -63,7 +63,7 @@ import torch
 
 from jacta_rl.deploy.deployment import SPOT_JOINTS, Deployment, parse_hostname, prepare
 from jacta_rl.deploy.errors import DeployError
-from jacta_rl.deploy.loop import run
+from jacta_rl.deploy.loop import not_started, run
 from jacta_rl.deploy.objects import UdpObjects
 from jacta_rl.deploy.schedule import Schedule
 from jacta_rl.deploy.settings import Safety, check_safety
@@ -190,9 +190,16 @@ def deploy(argv: list[str] | None = None) -> dict:
             for i, robot in enumerate(args.hostname):
                 links.append(SpotLink(robot, dep, i, schedule, safety, connection, args.mode, posture))
                 links[-1].connect()
-            for link in links:
-                link.take_over()
-            summary = run(dep, schedule, links, objects, safety, twin, twin_is_robot=False)
+            try:
+                for link in links:
+                    link.take_over()
+            except (DeployError, KeyboardInterrupt) as err:
+                if not any(link.taken_over for link in links):
+                    raise  # nothing was taken over: a refusal (exit 2) or Ctrl-C before the loop (130)
+                reason = "interrupted (Ctrl-C)" if isinstance(err, KeyboardInterrupt) else " ".join(str(err).split())
+                summary = not_started(schedule, f"take-over failed: {reason}")  # the report says what was undone
+            else:
+                summary = run(dep, schedule, links, objects, safety, twin, twin_is_robot=False)
         else:
             links += [TwinLink(twin, dep, safety, i) for i in range(len(dep.robots))]
             summary = run(dep, schedule, links, objects, safety, twin, twin_is_robot=True)

@@ -42,6 +42,27 @@ def _stats_ms(x: list[float]) -> dict[str, float]:
     return {"mean": 1e3 * float(a.mean()), "p99": 1e3 * float(np.quantile(a, 0.99)), "max": 1e3 * float(a.max())}
 
 
+def not_started(schedule: Schedule, reason: str) -> dict:
+    """The summary of a run that stopped before its control loop (e.g. a robot failed to power on after its
+    lease was taken): nothing was sent, nothing is claimed; the keys are those of ``run``'s summary."""
+    return {
+        "stop_reason": reason,
+        "stopped_at": time.time(),
+        "completed": False,
+        "ticks_sent": 0,
+        "planned_ticks": None,
+        "actions": 0,
+        "rate_hz": schedule.rate,
+        "goal_distance_ratio": None,
+        "goal_distance_ratio_measured": "never (the control loop did not start)",
+        "success": False,
+        "tick_lateness_ms": _stats_ms([]),
+        "overruns": 0,
+        "policy_ms": {k: v for k, v in _stats_ms([]).items() if k != "p99"},
+        "clamped_messages": 0,
+    }
+
+
 def run(
     dep: Deployment,
     schedule: Schedule,

@@ -497,6 +497,11 @@ class SpotLink:
             robot.time_sync.stop()
 
     @property
+    def taken_over(self) -> bool:
+        """The lease was acquired: from here on ``close`` has something to undo and the run gets a report."""
+        return self._keepalive is not None
+
+    @property
     def delivered(self) -> bool:
         """The robot accepted every command: the joint stream ended with STATUS_OK (in arm mode a refused
         command stops the loop instead)."""

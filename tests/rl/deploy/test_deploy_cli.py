@@ -207,3 +207,17 @@ def test_ctrl_c_before_the_loop_exits_130_and_writes_nothing(run_dir: Path, fake
     assert main(robot_args(run_dir, fake, tmp_path / "out")) == 130
     assert "interrupted before the control loop" in capsys.readouterr().err
     assert fake.events() == [] and not (tmp_path / "out").exists()
+
+
+def test_a_take_over_that_fails_after_the_lease_writes_what_was_undone(run_dir: Path, tmp_path: Path, credentials):
+    robot = start_fake(tmp_path / "certs", fail_power_on=True)
+    try:
+        assert main(robot_args(run_dir, robot, tmp_path / "out")) == 1
+        events = robot.events()
+    finally:
+        robot.shutdown()
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert not summary["completed"] and not summary["success"] and summary["ticks_sent"] == 0
+    assert summary["stop_reason"].startswith("take-over failed: ") and "power on" in summary["stop_reason"]
+    assert summary["safe_stop"]["spot"]["lease"] == "returned" and summary["safe_stop_confirmed"]
+    assert "power on failed" in events and events[-1] == "lease returned"
