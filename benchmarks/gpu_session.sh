@@ -10,8 +10,9 @@
 #   PHASE=train   jacta-train to success on box_push and planar_hand (TRAIN_TASKS; demos carried along
 #                 under runs/learning/<task>/plan/demos, else planned on the GPU first), then the env
 #                 section (frames/s against raw steps/s)
-#   PHASE=scale   planner (up to 16384 chains) + solution + env sections on box_push and planar_hand
-#                 (SCALE_SECONDS, default 540, bounds it)
+#   PHASE=scale   planner section (up to 32768 chains; SCALE_SECONDS, default 330), then the solution
+#                 section (SOLUTION_SECONDS, default 200) on box_push and planar_hand; each section's JSON
+#                 keeps the rows measured before its time limit
 set -uo pipefail
 export PYTHONUNBUFFERED=1 PYTHONPATH=$PWD:/tmp/site
 : "${PHASE:?set PHASE=check, robot, train or scale}"
@@ -53,8 +54,9 @@ case "$PHASE" in
       --warmup 1 --tag cuda_env 2>&1 | tail -n 12
     ;;
   scale)
-    timeout "${SCALE_SECONDS:-540}" bench --sections planner,solution,env --tasks box_push,planar_hand \
-      --planner-slots 512,2048,8192,16384 --planner-ticks 10 --solution-seconds 20 --nworlds 1024,8192 \
-      --env-steps 50 --repeats 3 --warmup 1 --tag cuda_planner 2>&1 | tail -n 25
+    timeout "${SCALE_SECONDS:-330}" bench --sections planner --tasks box_push,planar_hand \
+      --planner-slots 512,2048,8192,32768 --planner-ticks 10 --repeats 3 --warmup 1 --tag cuda_planner 2>&1 | tail -n 20
+    timeout "${SOLUTION_SECONDS:-200}" bench --sections solution --tasks box_push,planar_hand --solution-seconds 20 \
+      --repeats 3 --warmup 1 --tag cuda_solution 2>&1 | tail -n 8
     ;;
 esac

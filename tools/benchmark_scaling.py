@@ -675,11 +675,19 @@ def main(argv: list[str] | None = None) -> dict:
     out_dir.mkdir(parents=True, exist_ok=True)
     stem = f"scaling_{args.tag or device.type}_{now.strftime('%Y%m%d')}"
 
+    def save_partial(section: str, value: dict | list) -> None:
+        """Write what a section has measured so far (marked incomplete), so a run cut off by a time limit keeps it;
+        the section's complete entry replaces it."""
+        results["sections"][section] = value
+        results["incomplete_section"] = section
+        write_json(out_dir / f"{stem}.json", results)
+
     if "sim" in sections:
         rows, baseline = [], []
         jobs = [(t, n, b) for t in tasks for n in nworlds for b in backends]
         for task, n, backend in tqdm(jobs, desc="sim", unit="config"):
             rows.append(bench_sim_size(task, n, device, backend, repeats, warmup))
+            save_partial("sim", {"rows": rows})
         for task in tqdm(tasks, desc="plain MuJoCo", unit="task"):
             baseline.append(bench_mujoco_baseline(task, args.baseline_batch, args.baseline_threads, repeats))
         ratio = backend_ratios(rows, "nworld", "rollout_physics_steps_per_s")
@@ -690,6 +698,7 @@ def main(argv: list[str] | None = None) -> dict:
         jobs = [(t, n, c, b) for t in tasks for c in (False, True) for n in nodes for b in backends]
         for task, n, centred, backend in tqdm(jobs, desc="jacobian", unit="config"):
             rows.append(bench_exact_jacobian(task, n, centred, device, backend, repeats, warmup))
+            save_partial("jacobian", {"rows": rows})
         reference = [bench_reference_jacobian(t, 16, repeats) for t in tasks]
         errors = [approximation_error(t) for t in tasks]
         results["sections"]["jacobian"] = {
@@ -707,16 +716,20 @@ def main(argv: list[str] | None = None) -> dict:
             else (GPU_PLANNER_SLOTS if gpu else CPU_PLANNER_SLOTS)
         )
         rows = []
-        jobs = [(t, n, b) for t in tasks for n in slot_counts for b in backends]
+        jobs = [(t, n, b) for n in slot_counts for t in tasks for b in backends]  # small sizes of every task first
         for task, n, backend in tqdm(jobs, desc="planner", unit="config"):
             rows.append(bench_planner(task, n, device, backend, ticks=args.planner_ticks, warmup=3))
+            save_partial("planner", {"rows": rows})
         reference = [bench_reference_search(t) for t in tasks]
         ratio = backend_ratios(rows, "slots", "node_expansions_per_s")
         results["sections"]["planner"] = {"rows": rows, "reference": reference, "backend_ratio": ratio}
         write_json(out_dir / f"{stem}.json", results)
     if "env" in sections:
         jobs = [(t, n, b) for t in tasks for n in nworlds for b in backends]
-        rows = [bench_env(t, n, device, b, steps=args.env_steps, warmup=3) for t, n, b in tqdm(jobs, desc="env")]
+        rows = []
+        for task, n, backend in tqdm(jobs, desc="env", unit="config"):
+            rows.append(bench_env(task, n, device, backend, steps=args.env_steps, warmup=3))
+            save_partial("env", {"rows": rows})
         results["sections"]["env"] = {"rows": rows, "backend_ratio": backend_ratios(rows, "num_envs", "frames_per_s")}
         write_json(out_dir / f"{stem}.json", results)
     if "multi-gpu" in sections:
@@ -739,10 +752,13 @@ def main(argv: list[str] | None = None) -> dict:
     if "solution" in sections:
         per_tree = args.solution_batch or (512 if gpu else 8)
         jobs = [(t, b) for t in tasks for b in backends]
-        results["sections"]["solution"] = [
-            time_to_solution(t, device, b, 5, per_tree, args.solution_seconds) for t, b in tqdm(jobs, desc="solution")
-        ]
+        rows = []
+        for task, backend in tqdm(jobs, desc="solution", unit="config"):
+            rows.append(time_to_solution(task, device, backend, 5, per_tree, args.solution_seconds))
+            save_partial("solution", rows)
+        results["sections"]["solution"] = rows
         write_json(out_dir / f"{stem}.json", results)
+    results.pop("incomplete_section", None)
     results["load_average_at_end"] = os.getloadavg()
     write_json(out_dir / f"{stem}.json", results)
     plot(results, out_dir / f"{stem}.png")
