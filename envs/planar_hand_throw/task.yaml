@@ -1,6 +1,6 @@
 # planar_hand_throw: throw the box onto the shelf.
 # Planar-hand baseline task of the Jacta paper, Appendix C.2.2 ("Baseline comparison"), on the paper's planar
-# hand (envs/planar_hand). Parameters are the planar-hand row of Table tab:task_parameters (the paper gives
+# hand (envs/planar_hand_flip). Parameters are the planar-hand row of Table tab:task_parameters (the paper gives
 # none of its own) except two: the goal is a place ("throw the box into a desired location"), so the angle
 # the box lands at is free (weight 0); and one action may swing a finger through its whole range
 # (magnitude = joint range, rad), since a throw needs a fast swing that a 0.5 rad step cannot give (with

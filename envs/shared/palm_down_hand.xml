@@ -2,7 +2,7 @@
   The palm-down planar hand of the reorientation baseline tasks (planar_hand_rotate_90,
   planar_hand_rotate_180; Appendix C.2.2), where the box lies on a floor below the hand: physics options,
   defaults, the fixed palm with two two-link fingers (capsules, hinges about y, so they move in the x-z
-  plane) and their position actuators. (planar_hand and planar_hand_throw use the paper's upward hand
+  plane) and their position actuators. (planar_hand_flip and planar_hand_throw use the paper's upward hand
   that carries the box, upward_hand.xml.)
   A scene includes it (<include file="../shared/palm_down_hand.xml"/>, paths relative to the scene
   file) and adds the floor, the box and any fixtures. Finger joints: positive angle = flex towards the

@@ -1,6 +1,6 @@
 <!--
   The paper's planar hand with its box (Jacta paper, Appendix C "Evaluation systems", "Planar hand"), shared
-  by planar_hand and planar_hand_throw. Geometry as in the Jacta reference model
+  by planar_hand_flip and planar_hand_throw. Geometry as in the Jacta reference model
   (bdaiinstitute/jacta-manipulation, dexterity/models/xml/scenes/legacy/planar_hand.xml): a fixed base with
   two knuckles 0.2 m apart and two two-link fingers (0.3 m links, 0.05 m radius, 0.5 kg each, hinges about
   y, range 90 deg and 137 deg, position gain 25, joint damping 2) that lie flat at zero and curl upwards; a

@@ -1,4 +1,5 @@
-# planar_hand: Jacta paper, Appendix C, Table tab:task_parameters (row "Planar hand").
+# planar_hand_flip: our earlier, harder variant of the paper's planar hand (envs/planar_hand): one fixed goal, lift 0.1 m + shift 0.1 m + turn over; kept with its committed results.
+# Originally: Jacta paper, Appendix C, Table tab:task_parameters (row "Planar hand").
 # qpos order: left_proximal, left_distal, right_proximal, right_distal, box_x, box_z, box_theta.
 # Finger angles: positive = curl up towards the box. Box: world x, world z of centre (m), angle (rad).
 # Start and goal follow the Jacta reference planner config (bdaiinstitute/jacta-manipulation,

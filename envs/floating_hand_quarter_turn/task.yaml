@@ -1,4 +1,5 @@
-# floating_hand: Jacta paper, Appendix C, Table tab:task_parameters (row "Floating hand").
+# floating_hand_quarter_turn: our earlier variant of the paper's floating hand (envs/floating_hand): a palm-down hand with thin fingers picking an 8 cm box off the floor, fixed goal shift 0.2 m + lift 0.1 m + quarter turn; kept with its committed results.
+# Originally: Jacta paper, Appendix C, Table tab:task_parameters (row "Floating hand").
 # qpos order: wrist_x, wrist_z, left_proximal, left_distal, right_proximal, right_distal,
 #             box_x, box_z, box_theta.
 # Wrist: world x, z of the palm (m). Finger angles: positive = flex towards the box.

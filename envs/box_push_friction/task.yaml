@@ -1,4 +1,5 @@
-# box_push: Jacta paper, Appendix C, Table tab:task_parameters (row "Box push").
+# box_push_friction: our earlier, harder variant of the paper's box push (envs/box_push): a sphere pusher on a stiff PD servo (kp 400, kv 40) against a box with friction 0.5, frictionloss 2, implicitfast; kept with its committed results.
+# Originally: Jacta paper, Appendix C, Table tab:task_parameters (row "Box push").
 model: scene.xml
 robot_joints: [pusher_x]
 object_joints: [box_x]

@@ -1,5 +1,6 @@
 <!--
-  box_push_2d: planar pushing task (Jacta paper, Appendix C "Evaluation systems", "Box push 2D").
+  box_push_2d_friction (our earlier, harder variant of the paper's box push 2D (envs/box_push_2d): sphere pusher, kp 400 / kv 40, frictionloss 2 on the box, implicitfast; kept with its committed results).
+  Originally: planar pushing task (Jacta paper, Appendix C "Evaluation systems", "Box push 2D").
   An actuated pusher (slides pusher_x, pusher_y; no rotation) must push an unactuated box
   (slides box_x, box_y; no rotation) to a goal. The pusher starts between the box and the goal, so it
   has to move around the box before pushing it. Both boxes float 1 cm above a visual-only floor;
@@ -10,7 +11,7 @@
   coincident contacts whose float32 (MuJoCo Warp) solution drifts ~1e-4 m from float64 MuJoCo per
   push, while one sphere contact agrees to ~1e-6 m (tests/test_sim.py).
 -->
-<mujoco model="box_push_2d">
+<mujoco model="box_push_2d_friction">
   <compiler angle="radian"/>
   <option timestep="0.01" integrator="implicitfast"/>
 

@@ -1,5 +1,6 @@
 <!--
-  floating_hand: planar hand on a moving wrist (Jacta paper, Appendix C "Evaluation systems", "Floating hand").
+  floating_hand_quarter_turn (our earlier variant of the paper's floating hand (envs/floating_hand): a palm-down hand with thin fingers picking an 8 cm box off the floor, fixed goal shift 0.2 m + lift 0.1 m + quarter turn; kept with its committed results).
+  Originally: planar hand on a moving wrist (Jacta paper, Appendix C "Evaluation systems", "Floating hand").
   Same two two-link fingers as planar_hand (capsules, hinges about y, x-z plane), but the wrist (palm)
   moves in x and z with two actuated slide joints (wrist_x, wrist_z; gravcomp="1" on all hand bodies).
   The unactuated box on the floor has slide x, slide z and hinge y joints (x, z, theta).
@@ -9,7 +10,7 @@
   Joint values: wrist_x / wrist_z = world position of the palm centre; box = world x, z of centre, angle.
   Contacts: fingers/palm touch box and floor, never each other; box touches floor.
 -->
-<mujoco model="floating_hand">
+<mujoco model="floating_hand_quarter_turn">
   <compiler angle="radian"/>
   <option timestep="0.005" integrator="implicitfast"/>
 

@@ -1,4 +1,5 @@
-# box_push_2d: Jacta paper, Appendix C, Table tab:task_parameters (row "Box push 2D").
+# box_push_2d_friction: our earlier, harder variant of the paper's box push 2D (envs/box_push_2d): sphere pusher, kp 400 / kv 40, frictionloss 2 on the box, implicitfast; kept with its committed results.
+# Originally: Jacta paper, Appendix C, Table tab:task_parameters (row "Box push 2D").
 # qpos order: pusher_x, pusher_y, box_x, box_y. The pusher starts between box and goal.
 model: scene.xml
 robot_joints: [pusher_x, pusher_y]

@@ -1,5 +1,6 @@
 <!--
-  box_push: 1-D pushing task (Jacta paper, Appendix C "Evaluation systems", "Box push").
+  box_push_friction (our earlier, harder variant of the paper's box push (envs/box_push): a sphere pusher on a stiff PD servo (kp 400, kv 40) against a box with friction 0.5, frictionloss 2, implicitfast; kept with its committed results).
+  Originally: 1-D pushing task (Jacta paper, Appendix C "Evaluation systems", "Box push").
   An actuated pusher (slide joint pusher_x) pushes an unactuated box (slide joint box_x) along
   the x axis towards a goal; only pushing is possible (no attachment). Both boxes float 1 cm above
   a visual-only floor; the box's ground friction is modelled by frictionloss + damping on box_x.
@@ -9,7 +10,7 @@
   coincident contacts whose float32 (MuJoCo Warp) solution drifts ~1e-4 m from float64 MuJoCo per
   push, while one sphere contact agrees to ~1e-6 m (tests/test_sim.py).
 -->
-<mujoco model="box_push">
+<mujoco model="box_push_friction">
   <compiler angle="radian"/>
   <option timestep="0.01" integrator="implicitfast"/>
 
