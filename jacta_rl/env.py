@@ -36,8 +36,9 @@ class JactaEnv(EnvBase):
         task: a Task or a task name.
         num_envs: number of parallel worlds.
         device: cpu, cuda or auto.
-        goal_bias: probability that a reset uses the task goal; otherwise a non-penetrating goal is
-            drawn uniformly from the task's state bounds (as the planner's goal sampling).
+        goal_bias: probability that a reset uses the task goal (a draw of the task's goal distribution if it
+            has one); otherwise a non-penetrating goal is drawn uniformly from the task's state bounds (as the
+            planner's goal sampling).
         seed: seed of the env's random generator.
         backend: simulator backend, ``warp``, ``mujoco`` (CPU) or ``auto`` (``jacta_warp.backends``).
     """
@@ -102,9 +103,12 @@ class JactaEnv(EnvBase):
         return weighted_distance(self.task, observation[:, :nq], observation[:, nq:], goal[:, :nq], goal[:, nq:])
 
     def _new_goals(self) -> torch.Tensor:
+        """[N, nq + nv] episode goals: the task's goals (``Task.sample_goals``: draws of its goal distribution,
+        as the planner's trees get, or the nominal goal), replaced by a sampled goal with probability 1 - goal_bias."""
+        task_goal = self.task.sample_goals(self.num_envs, self._generator)
         if self._goals is None:
-            return torch.cat((self.task.goal_qpos, self.task.goal_qvel)).expand(self.num_envs, -1)
-        qpos, qvel = self._goals.sample(self.goal_bias, self._generator)
+            return torch.cat(task_goal, dim=-1)
+        qpos, qvel = self._goals.sample(self.goal_bias, self._generator, task_goal)
         return torch.cat((qpos, qvel), dim=-1)
 
     # ------------------------------------------------------------------------- EnvBase

@@ -18,8 +18,8 @@ import numpy as np
 import torch
 
 from jacta_warp.config import ConfigError, Validated, bounded, parse, read_yaml_mapping
-from jacta_warp.state import JointLayout, state_difference
-from jacta_warp.task_checks import check_inside, check_model_finite, check_state
+from jacta_warp.state import JointLayout, normalize_quaternions, state_difference
+from jacta_warp.task_checks import check_goal_box, check_inside, check_model_finite, check_state
 from jacta_warp.task_digest import task_digest
 
 ENVS_DIR_VARIABLE = "JACTA_ENVS"
@@ -41,6 +41,17 @@ class StateBoundsSpec:
     qpos_upper: list[float]
     qvel_lower: list[float]
     qvel_upper: list[float]
+
+
+@dataclass(frozen=True, kw_only=True)
+class GoalDistributionSpec(Validated):
+    """Goals drawn uniformly from a box of joint positions (velocities: ``goal.qvel``)."""
+
+    qpos_lower: list[float]
+    """Lower corner, length nq (a quaternion's components are drawn in the box, then normalised)."""
+    qpos_upper: list[float]
+    seed: int = bounded(0, ge=0)
+    """Base seed of the draws; a search or an env adds its own stream (``Task.goal_generator``)."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -107,6 +118,8 @@ class TaskSpec(Validated):
     object_joints: list[str]
     start: StateSpec
     goal: StateSpec
+    """The nominal goal; with ``goal_distribution`` it lies in that box, and searches and episodes draw theirs."""
+    goal_distribution: GoalDistributionSpec | None = None
     state_bounds: StateBoundsSpec
     """Box of goal sampling; the task goal lies inside it (the start may lie outside)."""
     distance_weights: DistanceWeightsSpec
@@ -161,6 +174,9 @@ class Task:
     qpos_upper: torch.Tensor
     qvel_lower: torch.Tensor
     qvel_upper: torch.Tensor
+    goal_lower: torch.Tensor | None
+    """[nq] lower corner of the goal distribution's box, or None (every goal is the nominal goal)."""
+    goal_upper: torch.Tensor | None
     digest: str
     """SHA-256 of task.yaml and the model's files (``jacta_warp.task_digest``): what data made with it records."""
 
@@ -214,6 +230,30 @@ class Task:
     @property
     def horizon(self) -> int:
         return self.spec.horizon
+
+    @property
+    def has_goal_distribution(self) -> bool:
+        return self.goal_lower is not None
+
+    def goal_generator(self, stream: int, device: str | torch.device = "cpu") -> torch.Generator:
+        """The random generator of one consumer's goals (a search's seed, an env's seed): seeded by the
+        distribution's seed and ``stream``, so the same search or env draws the same goals again."""
+        base = self.spec.goal_distribution.seed if self.spec.goal_distribution else 0
+        return torch.Generator(device).manual_seed((base * 1_000_003 + stream) % 2**63)
+
+    def sample_goals(self, n: int, generator: torch.Generator) -> tuple[torch.Tensor, torch.Tensor]:
+        """``n`` goals from the goal distribution: qpos [n, nq], qvel [n, nv] on ``generator``'s device.
+
+        Uniform in the ``goal_distribution`` box (quaternions normalised), velocities ``goal.qvel``;
+        without a distribution the nominal goal ``n`` times, drawing no random numbers.
+        """
+        device = generator.device
+        qvel = self.goal_qvel.to(device).expand(n, -1).clone()
+        if self.goal_lower is None:
+            return self.goal_qpos.to(device).expand(n, -1).clone(), qvel
+        lower, upper = self.goal_lower.to(device), self.goal_upper.to(device)
+        u = torch.rand(n, self.nq, generator=generator, device=device)
+        return normalize_quaternions(self.layout, lower + u * (upper - lower)), qvel
 
 
 def envs_dir() -> Path:
@@ -351,6 +391,13 @@ def _build_task(name: str, folder: Path, spec: TaskSpec, m: mujoco.MjModel, sour
         check_state(m, state.qpos, state.qvel, key, source, sanity.max_abs_qpos, sanity.max_abs_qvel)
     check_inside(spec.goal.qpos, bounds.qpos_lower, bounds.qpos_upper, "goal.qpos", "state_bounds.qpos", source)
     check_inside(spec.goal.qvel, bounds.qvel_lower, bounds.qvel_upper, "goal.qvel", "state_bounds.qvel", source)
+    goal_lower = goal_upper = None
+    if spec.goal_distribution is not None:
+        dist = spec.goal_distribution
+        goal_lower = vector(dist.qpos_lower, nq, "goal_distribution.qpos_lower")
+        goal_upper = vector(dist.qpos_upper, nq, "goal_distribution.qpos_upper")
+        check_goal_box(m, dist.qpos_lower, dist.qpos_upper, "goal_distribution", source, sanity.max_abs_qpos)
+        check_inside(spec.goal.qpos, dist.qpos_lower, dist.qpos_upper, "goal.qpos", "goal_distribution", source)
     ctrl = m.actuator_ctrlrange[actuators]
     start_robot = [spec.start.qpos[int(layout.qpos_of(j)[0])] for j in robot_ids]
     check_inside(start_robot, ctrl[:, 0].tolist(), ctrl[:, 1].tolist(), "start.qpos (robot joint)", "ctrlrange", source)
@@ -360,6 +407,14 @@ def _build_task(name: str, folder: Path, spec: TaskSpec, m: mujoco.MjModel, sour
         raise ConfigError(source, "goal", "the start already is the goal under distance_weights (distance 0)")
     if not math.isfinite(start_distance):
         raise ConfigError(source, "distance_weights", "d(start, goal)^2 overflows float32: the weights are too large")
+    if goal_lower is not None:
+        # the goal of the box nearest to the start (per coordinate, for diagonal weights) must not be the start
+        nearest = torch.minimum(torch.maximum(start_qpos, goal_lower), goal_upper)
+        nearest_offset = state_difference(layout, start_qpos, start_qvel, nearest, goal_qvel)
+        if not float((weights * nearest_offset.square()).sum()) > 0:
+            raise ConfigError(
+                source, "goal_distribution", "contains the start under distance_weights (a goal at distance 0)"
+            )
 
     ctrl_range = torch.tensor(m.actuator_ctrlrange[actuators], dtype=torch.float32).reshape(nu, 2)
     return Task(
@@ -386,5 +441,7 @@ def _build_task(name: str, folder: Path, spec: TaskSpec, m: mujoco.MjModel, sour
         qpos_upper=qpos_upper,
         qvel_lower=qvel_lower,
         qvel_upper=qvel_upper,
+        goal_lower=goal_lower,
+        goal_upper=goal_upper,
         digest=digest,
     )

@@ -111,3 +111,26 @@ def check_inside(values: list[float], lower: list[float], upper: list[float], ke
     for i, (value, low, high) in enumerate(zip(values, lower, upper, strict=True)):
         if not low <= value <= high:
             raise ConfigError(source, f"{key}[{i}]", f"{value:g} lies outside {box} [{low:g}, {high:g}]")
+
+
+def check_goal_box(
+    m: mujoco.MjModel, lower: list[float], upper: list[float], key: str, source: str, max_abs_qpos: float
+) -> None:
+    """A box of goal positions: lower <= upper, inside the ranges of limited slide and hinge joints and
+    inside the sanity bound on qpos."""
+    for i, (low, high) in enumerate(zip(lower, upper, strict=True)):
+        if low > high:
+            raise ConfigError(source, f"{key}.qpos_lower[{i}]", f"{low:g} exceeds qpos_upper[{i}] = {high:g}")
+        for side, value in (("qpos_lower", low), ("qpos_upper", high)):
+            if abs(value) > max_abs_qpos:
+                message = f"|{value:g}| exceeds sanity.max_abs_qpos = {max_abs_qpos:g}: such goals are invalid states"
+                raise ConfigError(source, f"{key}.{side}[{i}]", message)
+    for j in range(m.njnt):
+        kind, adr = int(m.jnt_type[j]), int(m.jnt_qposadr[j])
+        if kind not in (int(mujoco.mjtJoint.mjJNT_SLIDE), int(mujoco.mjtJoint.mjJNT_HINGE)) or not m.jnt_limited[j]:
+            continue
+        low, high = (float(x) for x in m.jnt_range[j])
+        for side, value in (("qpos_lower", lower[adr]), ("qpos_upper", upper[adr])):
+            if not low - _LIMIT_TOLERANCE <= value <= high + _LIMIT_TOLERANCE:
+                message = f"{value:g} lies outside the range [{low:g}, {high:g}] of joint {m.joint(j).name!r}"
+                raise ConfigError(source, f"{key}.{side}[{adr}]", message)

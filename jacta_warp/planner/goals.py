@@ -1,4 +1,4 @@
-"""Goal sampling (paper Sec. 4.1): the task goal with probability b_g, else uniform in the state box.
+"""Goal sampling (paper Sec. 4.1): the (tree's) task goal with probability b_g, else uniform in the state box.
 
 Quaternions are normalised and penetrating candidates are rejected with one batched collision check.
 """
@@ -41,8 +41,11 @@ class GoalSampler:
             t.goal_qvel.to(self.device).expand(self.n_trees, -1).clone(),
         )
 
-    def sample(self, bias: float, generator: torch.Generator) -> tuple[torch.Tensor, torch.Tensor]:
-        """New goals qpos [T, nq], qvel [T, nv]; a tree without a feasible candidate keeps the task goal."""
+    def sample(
+        self, bias: float, generator: torch.Generator, task_goal: tuple[torch.Tensor, torch.Tensor] | None = None
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """New goals qpos [T, nq], qvel [T, nv]: with probability ``bias``, and for a tree without a feasible
+        candidate, the tree's task goal (``task_goal`` [T, nq], [T, nv]; default the nominal goal)."""
         t, n, c = self.task, self.n_trees, self.candidates
         u = torch.rand(n * c, self._lower.numel(), generator=generator, device=self.device)
         box = self._lower + u * (self._upper - self._lower)
@@ -52,7 +55,7 @@ class GoalSampler:
         # the first feasible candidate of each tree (argmax of a bool picks the first True)
         first = feasible.int().argmax(dim=1)
         pick = torch.arange(n, device=self.device) * c + first
-        goal_qpos, goal_qvel = self.task_goal()
+        goal_qpos, goal_qvel = task_goal if task_goal is not None else self.task_goal()
         use_random = feasible.any(dim=1) & (torch.rand(n, generator=generator, device=self.device) >= bias)
         goal_qpos = torch.where(use_random[:, None], qpos[pick], goal_qpos)
         goal_qvel = torch.where(use_random[:, None], qvel[pick], goal_qvel)

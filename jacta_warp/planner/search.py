@@ -100,18 +100,20 @@ class Search:
             if sampled
             else None
         )
-        self.task_goal_qpos = task.goal_qpos.expand(t, -1).clone()
-        """[T, nq] the task goal per tree (progress is measured against it)."""
-        self.task_goal_qvel = task.goal_qvel.expand(t, -1).clone()
+        # the task goal per tree: the nominal goal, or a draw of the task's goal distribution that depends only
+        # on the task and config.seed (so a loaded search gets the same goals again)
+        self.task_goal_qpos, self.task_goal_qvel = task.sample_goals(t, task.goal_generator(config.seed, self.device))
+        """[T, nq], [T, nv] the task goal per tree (progress is measured against it; demos are conditioned on it)."""
         self.generator = torch.Generator(self.device)
         self._alpha_max = task.action_magnitude.to(self.device)
         self._p_a = torch.tensor(p_a, device=self.device)
         self._q = task.distance_weights.to(self.device)
-        root = start_state(task, 1, self.device)
-        self.start_distance = float(
-            weighted_distance(task, root["qpos"], root["qvel"], self.task_goal_qpos[:1], self.task_goal_qvel[:1])[0]
+        root = start_state(task, t, self.device)
+        self.start_distance = weighted_distance(
+            task, root["qpos"], root["qvel"], self.task_goal_qpos, self.task_goal_qvel
         )
-        if self.start_distance <= 0:
+        """[T] d(s_0, s_task) per tree."""
+        if not bool((self.start_distance > 0).all()):
             raise ValueError(f"task {task.name}: the start state already is the goal (distance 0)")
 
     def _initial_state(self) -> dict[str, torch.Tensor]:
@@ -357,7 +359,9 @@ class Search:
                         "node": int(closest[tree]),
                     }
                 )
-        new_qpos, new_qvel = self.goals.sample(cfg.goal_bias, self.generator)
+        new_qpos, new_qvel = self.goals.sample(
+            cfg.goal_bias, self.generator, (self.task_goal_qpos, self.task_goal_qvel)
+        )
         exhausted = (self.goals_used + 1 >= cfg.n_goals)[:, None]
         new_qpos = torch.where(exhausted, self.task_goal_qpos, new_qpos)
         new_qvel = torch.where(exhausted, self.task_goal_qvel, new_qvel)
