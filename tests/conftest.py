@@ -20,6 +20,12 @@ from jacta_warp.task import Task, load_task
 wp.config.quiet = True
 
 PLANAR_TASKS = ["box_push", "box_push_2d", "planar_hand", "floating_hand"]
+"""The paper's four planar tasks."""
+VARIANT_TASKS = ["box_push_friction", "box_push_2d_friction", "planar_hand_flip", "floating_hand_quarter_turn"]
+"""Our harder variants of them: the simulator-agreement scenarios (contact without impacts) are written for
+these. The paper's hands, as the reference models them, rest each proximal link on its knuckle sphere at
+distance exactly 0 in every pose, so whether that contact is active follows rounding, and float32 against
+float64 (or two warm starts) need not agree."""
 BACKENDS = ["warp", "mujoco"]
 """Parametrisation for tests of the simulator interface: both backends must pass them."""
 

@@ -26,8 +26,8 @@ def test_auto_takes_warp_on_cuda_and_the_measured_default_on_the_cpu() -> None:
     assert resolve_backend("auto", "cpu") == "mujoco"
     assert resolve_backend("auto", "cuda:0") == "warp"
     assert resolve_backend("warp", "cpu") == "warp"
-    assert isinstance(make_sim(cached_task("box_push"), 2, "cpu"), MujocoSim)
-    assert isinstance(make_sim(cached_task("box_push"), 2, "cpu", "warp", max_action_steps=1), BatchedSim)
+    assert isinstance(make_sim(cached_task("box_push_friction"), 2, "cpu"), MujocoSim)
+    assert isinstance(make_sim(cached_task("box_push_friction"), 2, "cpu", "warp", max_action_steps=1), BatchedSim)
 
 
 def test_unknown_or_impossible_backends_are_clear_errors() -> None:
@@ -43,7 +43,7 @@ def test_unknown_or_impossible_backends_are_clear_errors() -> None:
 
 def test_a_search_continues_only_on_the_backend_that_saved_it(tmp_path: Path) -> None:
     config = {"device": "cpu", "n_trees": 2, "batch_per_tree": 4, "capacity": 200, "max_nodes": 200}
-    task = cached_task("box_push")
+    task = cached_task("box_push_friction")
     search = Search(task, load_planner_config({**config, "backend": "warp"}))
     for _ in range(5):
         search.tick()
@@ -57,7 +57,7 @@ def test_a_search_continues_only_on_the_backend_that_saved_it(tmp_path: Path) ->
 
 def test_jacta_plan_on_the_warp_backend_replays_its_demos_exactly(tmp_path: Path) -> None:
     out = tmp_path / "run"
-    args = ["task=box_push", "device=cpu", "backend=warp", "n_trees=2", "batch_per_tree=4", "max_nodes=60"]
+    args = ["task=box_push_friction", "device=cpu", "backend=warp", "n_trees=2", "batch_per_tree=4", "max_nodes=60"]
     assert plan_main([*args, "capacity=60", "render=false", "quiet=true", f"out={out}"]) == 0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["config"]["backend"] == "warp"
@@ -65,7 +65,7 @@ def test_jacta_plan_on_the_warp_backend_replays_its_demos_exactly(tmp_path: Path
 
 
 def test_the_env_steps_the_same_physics_on_either_backend() -> None:
-    envs = {b: JactaEnv("box_push", num_envs=3, device="cpu", backend=b) for b in ("warp", "mujoco")}
+    envs = {b: JactaEnv("box_push_friction", num_envs=3, device="cpu", backend=b) for b in ("warp", "mujoco")}
     assert {b: env.sim.backend for b, env in envs.items()} == {"warp": "warp", "mujoco": "mujoco"}
     check_env_specs(envs["warp"])
     actions = torch.linspace(-1, 1, 12).reshape(4, 3, 1)

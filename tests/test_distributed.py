@@ -26,8 +26,8 @@ from jacta_warp.planner.search import Search
 
 TORCHRUN = Path(sys.executable).with_name("torchrun")
 PLAN_CONFIG = {"device": "cpu", "batch_per_tree": 4, "max_nodes": 60, "capacity": 90}
-PLAN = ["task=box_push", "render=false", "quiet=true", *(f"{k}={v}" for k, v in PLAN_CONFIG.items())]
-TRAIN = ["task=box_push", "device=cpu", "epochs=1", "cycles=2", "rollouts=1", "updates=3", "batch_size=32"]
+PLAN = ["task=box_push_friction", "render=false", "quiet=true", *(f"{k}={v}" for k, v in PLAN_CONFIG.items())]
+TRAIN = ["task=box_push_friction", "device=cpu", "epochs=1", "cycles=2", "rollouts=1", "updates=3", "batch_size=32"]
 TRAIN += ["eval_episodes=1", "quiet=true"]
 
 
@@ -75,7 +75,7 @@ def test_two_process_plan_is_the_union_of_its_one_process_shards(tmp_path: Path)
     assert sorted(p.name for p in (two / "search").iterdir()) == ["rank_0", "rank_1"]
 
     # each rank's shard is exactly the one-process search of its trees and seed, ticked as often
-    task = load_task("box_push")
+    task = load_task("box_push_friction")
     searches = []
     for rank, (n_trees, seed) in enumerate(((2, 0), (1, 2))):
         search = Search(task, load_planner_config({**PLAN_CONFIG, "n_trees": n_trees, "seed": seed}))
@@ -97,7 +97,7 @@ def test_two_process_plan_is_the_union_of_its_one_process_shards(tmp_path: Path)
     # a run of two processes continues with two, and only with two
     assert plan.main([*PLAN, "n_trees=3", f"resume={two}", f"out={tmp_path / 'x'}"]) == 2
     more = tmp_path / "more"
-    # (no progress threshold: box_push trees may all reach 0.99 before the raised budget)
+    # (no progress threshold: box_push_friction trees may all reach 0.99 before the raised budget)
     raised = ["max_nodes=90", "progress_threshold=1.0"]
     torchrun(2, "jacta_warp.cli.plan", [*PLAN, "n_trees=3", *raised, f"resume={two}", f"out={more}"])
     resumed = json.loads((more / "summary.json").read_text())

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import torch
 import yaml
-from conftest import DEVICES, PLANAR_TASKS, cached_task, plain_mujoco_rollout, reference_sim
+from conftest import DEVICES, VARIANT_TASKS, cached_task, plain_mujoco_rollout, reference_sim
 
 from jacta_warp.jacobian import DEFAULT_EPS, control_jacobian, expand_for_jacobian, worlds_per_node
 from jacta_warp.reference import one_step_transition
@@ -32,15 +32,15 @@ start at the first step (each base step starts from zero there)."""
 def nodes(name: str, n: int):
     task = cached_task(name)
     state = start_state(task, n)
-    if name == "box_push":
+    if name == "box_push_friction":
         state["qpos"][:, 0] = 0.3  # pusher touching the box
         state["setpoint"][:, 0] = 0.3
         action = torch.full((n, 1), 0.2) + 0.05 * torch.rand(n, 1)
-    elif name == "box_push_2d":
+    elif name == "box_push_2d_friction":
         state["qpos"][:, :2] = torch.tensor([0.3, 0.0])
         state["setpoint"][:] = torch.tensor([0.3, 0.0])
         action = torch.stack((0.2 + 0.05 * torch.rand(n), 0.02 * (torch.rand(n) - 0.5)), dim=1)
-    elif name == "planar_hand":  # the outer finger links curl up beside the box resting on the palm
+    elif name == "planar_hand_flip":  # the outer finger links curl up beside the box resting on the palm
         action = task.action_magnitude * (0.2 + 0.3 * torch.rand(n, task.nu))
         action[:, [0, 2]] = 0.0
     else:  # free finger motion above a resting box
@@ -75,7 +75,7 @@ def assert_jacobians_close(jac, b_ref: np.ndarray, ds_ref: np.ndarray, rel_tol: 
 
 
 @pytest.mark.parametrize("device", DEVICES)
-@pytest.mark.parametrize("name", PLANAR_TASKS)
+@pytest.mark.parametrize("name", VARIANT_TASKS)
 def test_warp_action_step_jacobian_matches_the_float64_mujoco_backend(name: str, device: str) -> None:
     n = 2
     task, state, action, k = nodes(name, n)
@@ -86,7 +86,7 @@ def test_warp_action_step_jacobian_matches_the_float64_mujoco_backend(name: str,
     assert_jacobians_close(jac, ref["B"].numpy(), ref["dsensor"].numpy(), REL_TOL)
 
 
-@pytest.mark.parametrize("name", PLANAR_TASKS)
+@pytest.mark.parametrize("name", VARIANT_TASKS)
 def test_mujoco_action_step_jacobian_matches_a_plain_mj_step_loop(name: str) -> None:
     n = 2
     task, state, action, k = nodes(name, n)
@@ -107,7 +107,7 @@ def test_centred_jacobian_agrees_with_forward_on_smooth_motion() -> None:
 
 def test_one_physics_step_matches_mjd_transition_fd(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """With Δt_a equal to the physics step, B is mjd_transitionFD's ∂x_next/∂ctrl."""
-    source = load_task("box_push").folder
+    source = load_task("box_push_friction").folder
     folder = tmp_path / "box_push_one_step"
     shutil.copytree(source, folder)
     spec = yaml.safe_load((folder / "task.yaml").read_text())
@@ -131,7 +131,7 @@ def test_one_physics_step_matches_mjd_transition_fd(tmp_path: Path, monkeypatch:
 
 
 def test_expand_for_jacobian_layout() -> None:
-    task = cached_task("box_push_2d")
+    task = cached_task("box_push_2d_friction")
     state = start_state(task, 3)
     action = torch.arange(6.0).reshape(3, 2)
     states, actions, ks = expand_for_jacobian(state, action, torch.tensor([1, 2, 3]), eps=0.5, centred=True)
@@ -141,6 +141,6 @@ def test_expand_for_jacobian_layout() -> None:
 
 
 def test_wrong_world_count_is_a_clear_error() -> None:
-    task, state, action, k = nodes("box_push", 2)
+    task, state, action, k = nodes("box_push_friction", 2)
     with pytest.raises(ValueError, match="needs 4 worlds"):
         control_jacobian(BatchedSim(task, 3, "cpu"), state, action, k)

@@ -37,8 +37,8 @@ def test_a_world_mujoco_resets_is_flagged_not_accepted(tmp_path: Path, monkeypat
     warns; the world must come back invalid at its start state, silently, the others untouched."""
     monkeypatch.chdir(tmp_path)  # MuJoCo's default warning handler would write MUJOCO_LOG.TXT here
     handler = mujoco.get_mju_user_warning()
-    sim = reference_sim("planar_hand", NWORLD)
-    state, action, k = scenario("planar_hand", NWORLD)
+    sim = reference_sim("planar_hand_flip", NWORLD)
+    state, action, k = scenario("planar_hand_flip", NWORLD)
     clean = sim.rollout(state, action, k)
     bad = 4
     state["qvel"][bad, 5] = 1e11
@@ -56,20 +56,20 @@ def test_thread_count_is_honoured() -> None:
     def threads() -> int:
         return len(list(Path("/proc/self/task").iterdir()))
 
-    task = cached_task("box_push_2d")
+    task = cached_task("box_push_2d_friction")
     before = threads()
     pooled = MujocoSim(task, NWORLD, nthread=3)
     assert threads() - before == 3
     inline = MujocoSim(task, NWORLD, nthread=0)
     assert threads() - before == 3  # nthread 0 steps on the calling thread
-    state, action, k = scenario("box_push_2d", NWORLD)
+    state, action, k = scenario("box_push_2d_friction", NWORLD)
     assert (pooled.rollout(state, action, k) == inline.rollout(state, action, k)).all()
     del pooled
     assert threads() == before
 
 
 def test_model_is_the_tasks_plus_sensors() -> None:
-    task = cached_task("planar_hand")
+    task = cached_task("planar_hand_flip")
     model = sensing_model(task)
     sites = set(task.sensor_sites.flatten().tolist())
     assert model.nsensordata == task.mj_model.nsensordata + 3 * len(sites) + 1
@@ -78,7 +78,7 @@ def test_model_is_the_tasks_plus_sensors() -> None:
 
 
 def test_a_model_file_changed_after_loading_is_an_error(tmp_path: Path, monkeypatch) -> None:
-    shutil.copytree(load_task("box_push").folder, tmp_path / "box_push_copy")
+    shutil.copytree(load_task("box_push_friction").folder, tmp_path / "box_push_copy")
     monkeypatch.setenv("JACTA_ENVS", str(tmp_path))
     task = load_task("box_push_copy")
     scene = tmp_path / "box_push_copy" / task.spec.model
@@ -88,12 +88,12 @@ def test_a_model_file_changed_after_loading_is_an_error(tmp_path: Path, monkeypa
 
 
 def test_penetration_agrees_with_the_warp_backend() -> None:
-    task = cached_task("box_push_2d")
+    task = cached_task("box_push_2d_friction")
     n = 32
     lower, upper = torch.tensor([0.9, -0.1, 0.9, -0.1]), torch.tensor([1.1, 0.1, 1.3, 0.1])  # pusher near the box
     qpos = lower + torch.rand(n, task.nq) * (upper - lower)
-    warp = cached_sim("box_push_2d", n).penetration(qpos)
-    sim = cached_sim("box_push_2d", n, backend="mujoco")
+    warp = cached_sim("box_push_2d_friction", n).penetration(qpos)
+    sim = cached_sim("box_push_2d_friction", n, backend="mujoco")
     before = sim.get_state()
     depth = sim.penetration(qpos)
     assert depth.dtype == torch.float32 and (depth >= 0).all()
@@ -103,7 +103,7 @@ def test_penetration_agrees_with_the_warp_backend() -> None:
 
 
 def test_the_cpu_only_backend_refuses_cuda_and_bad_arguments() -> None:
-    task = cached_task("box_push")
+    task = cached_task("box_push_friction")
     with pytest.raises(ValueError, match="runs on the CPU"):
         MujocoSim(task, 2, "cuda:0")
     with pytest.raises(ValueError, match="nthread"):
@@ -113,8 +113,8 @@ def test_the_cpu_only_backend_refuses_cuda_and_bad_arguments() -> None:
 
 
 def test_outputs_are_float32_by_default_and_inputs_any_float() -> None:
-    sim = cached_sim("box_push", 2, backend="mujoco")
-    state = start_state(cached_task("box_push"), 2).apply(lambda x: x.double())
+    sim = cached_sim("box_push_friction", 2, backend="mujoco")
+    state = start_state(cached_task("box_push_friction"), 2).apply(lambda x: x.double())
     out = sim.rollout(state, torch.zeros(2, 1, dtype=torch.float64), 1, record_steps=True)
     assert out["qpos"].dtype == out["sensor"].dtype == out["steps"]["qpos"].dtype == torch.float32
     assert sim.qpos.dtype == sim.get_state()["qvel"].dtype == torch.float32

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
-from conftest import BACKENDS, DEVICES, PLANAR_TASKS, cached_sim, cached_task, plain_mujoco_rollout, reference_sim
+from conftest import BACKENDS, DEVICES, VARIANT_TASKS, cached_sim, cached_task, plain_mujoco_rollout, reference_sim
 
 from jacta_warp.sim import BatchedSim
 from jacta_warp.simulator import start_state
@@ -24,27 +24,27 @@ def scenario(name: str, n: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tenso
     task = cached_task(name)
     state = start_state(task, n)
     mag = task.action_magnitude
-    if name == "box_push":
+    if name == "box_push_friction":
         state["qpos"][:, 0] = 0.28  # 2 cm behind the box: it is pushed during the action
         state["setpoint"][:, 0] = 0.28
         action = mag * (0.5 + 0.5 * torch.rand(n, 1))
-    elif name == "box_push_2d":
+    elif name == "box_push_2d_friction":
         state["qpos"][:, :2] = torch.tensor([0.28, 0.0])  # behind the box, pushing along +x
         state["setpoint"][:] = torch.tensor([0.28, 0.0])
         action = mag * torch.stack((0.5 + 0.5 * torch.rand(n), 0.2 * (torch.rand(n) - 0.5)), dim=1)
-    elif name == "planar_hand":  # the box rests on the palm; the outer finger links curl up, free of it
+    elif name == "planar_hand_flip":  # the box rests on the palm; the outer finger links curl up, free of it
         action = mag * torch.rand(n, task.nu) * 0.7
         action[:, [0, 2]] = 0.0
     else:  # palm-down hands: fingers open away from the resting box
         action = -mag * torch.rand(n, task.nu) * 0.7
-        if name == "floating_hand":
+        if name == "floating_hand_quarter_turn":
             action[:, :2] = mag[:2] * (torch.rand(n, 2) - 0.5)
     k = torch.arange(n, dtype=torch.int32) % 3 + 1
     return state, action, k
 
 
 @pytest.mark.parametrize("device", DEVICES)
-@pytest.mark.parametrize("name", PLANAR_TASKS)
+@pytest.mark.parametrize("name", VARIANT_TASKS)
 def test_warp_rollout_matches_the_float64_mujoco_backend(name: str, device: str) -> None:
     state, action, k = scenario(name, NWORLD)
     sim = cached_sim(name, NWORLD, device)
@@ -62,18 +62,18 @@ def test_warp_rollout_matches_the_float64_mujoco_backend(name: str, device: str)
 
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_box_is_pushed_not_pulled(backend: str) -> None:
-    state, action, k = scenario("box_push", NWORLD)
-    out = cached_sim("box_push", NWORLD, backend=backend).rollout(state, action, k)
+    state, action, k = scenario("box_push_friction", NWORLD)
+    out = cached_sim("box_push_friction", NWORLD, backend=backend).rollout(state, action, k)
     assert (out["qpos"][:, 1] > 0.5 + 1e-3).all()
     state["qpos"][:, 0] = 0.28
-    back = cached_sim("box_push", NWORLD, backend=backend).rollout(state, -action, k)
+    back = cached_sim("box_push_friction", NWORLD, backend=backend).rollout(state, -action, k)
     torch.testing.assert_close(back["qpos"][:, 1], torch.full((NWORLD,), 0.5), atol=1e-6, rtol=0)
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_setpoint_and_recorded_steps_follow_first_order_hold(backend: str) -> None:
-    state, action, k = scenario("box_push", NWORLD)
-    out = cached_sim("box_push", NWORLD, backend=backend).rollout(state, action, k, record_steps=True)
+    state, action, k = scenario("box_push_friction", NWORLD)
+    out = cached_sim("box_push_friction", NWORLD, backend=backend).rollout(state, action, k, record_steps=True)
     target = state["qpos"][:, :1] + action
     torch.testing.assert_close(out["setpoint"], target)
     steps = out["steps"]
@@ -84,18 +84,18 @@ def test_setpoint_and_recorded_steps_follow_first_order_hold(backend: str) -> No
         torch.testing.assert_close(steps["setpoint"][w, :kw], expected)
         torch.testing.assert_close(steps["qpos"][w, kw - 1], out["qpos"][w])
     # the recorded intermediate states agree with MuJoCo stopped at the same physics step
-    loop = plain_mujoco_rollout(cached_task("box_push"), state, action, k)
+    loop = plain_mujoco_rollout(cached_task("box_push_friction"), state, action, k)
     recorded = torch.arange(3)[None] < k[:, None]
     np.testing.assert_allclose(steps["qpos"][recorded].numpy(), loop["steps_qpos"][recorded.numpy()], atol=QPOS_TOL)
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_world_does_not_depend_on_other_worlds(backend: str) -> None:
-    sim = cached_sim("planar_hand", NWORLD, backend=backend)
-    state, action, k = scenario("planar_hand", NWORLD)
+    sim = cached_sim("planar_hand_flip", NWORLD, backend=backend)
+    state, action, k = scenario("planar_hand_flip", NWORLD)
     first = sim.rollout(state, action, k)
     other_state, other_action = state.clone(), action.clone()
-    other_action[1:] = (torch.rand(NWORLD - 1, 4) * 2 - 1) * cached_task("planar_hand").action_magnitude
+    other_action[1:] = (torch.rand(NWORLD - 1, 4) * 2 - 1) * cached_task("planar_hand_flip").action_magnitude
     other_state["qpos"][1:, :4] += 0.3 * torch.rand(NWORLD - 1, 4)
     k_other = k.clone()
     k_other[1:] = 3
@@ -106,8 +106,8 @@ def test_world_does_not_depend_on_other_worlds(backend: str) -> None:
 
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_mixed_k_equals_uniform_k(backend: str) -> None:
-    sim = cached_sim("box_push_2d", NWORLD, backend=backend)
-    state, action, k = scenario("box_push_2d", NWORLD)
+    sim = cached_sim("box_push_2d_friction", NWORLD, backend=backend)
+    state, action, k = scenario("box_push_2d_friction", NWORLD)
     mixed = sim.rollout(state, action, k)
     for kk in (1, 2, 3):
         uniform = sim.rollout(state, action, kk)
@@ -119,8 +119,8 @@ def test_mixed_k_equals_uniform_k(backend: str) -> None:
 @pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("poison", ["nan_qvel", "huge_qvel", "nan_action"])
 def test_invalid_world_is_flagged_and_does_not_poison_others(poison: str, backend: str) -> None:
-    sim = cached_sim("planar_hand", NWORLD, backend=backend)
-    state, action, k = scenario("planar_hand", NWORLD)
+    sim = cached_sim("planar_hand_flip", NWORLD, backend=backend)
+    state, action, k = scenario("planar_hand_flip", NWORLD)
     clean = sim.rollout(state, action, k)
     bad = 2
     if poison == "nan_qvel":
@@ -138,17 +138,17 @@ def test_invalid_world_is_flagged_and_does_not_poison_others(poison: str, backen
 
 
 def test_contact_capacity_overflow_is_flagged() -> None:
-    task = cached_task("box_push")
+    task = cached_task("box_push_friction")
     sim = BatchedSim(task, 2, "cpu", nconmax=1, njmax=2)
-    state, action, _ = scenario("box_push", 2)
+    state, action, _ = scenario("box_push_friction", 2)
     out = sim.rollout(state, action, 3)
     assert not out["valid"].any()
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_bad_shapes_are_clear_errors(backend: str) -> None:
-    sim = cached_sim("box_push", NWORLD, backend=backend)
-    state, action, _ = scenario("box_push", NWORLD)
+    sim = cached_sim("box_push_friction", NWORLD, backend=backend)
+    state, action, _ = scenario("box_push_friction", NWORLD)
     with pytest.raises(ValueError, match="action has shape"):
         sim.rollout(state, action[:3], 1)
     with pytest.raises(ValueError, match="k must lie in"):
@@ -159,7 +159,7 @@ def test_bad_shapes_are_clear_errors(backend: str) -> None:
 
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_get_and_set_subsets_of_worlds(backend: str) -> None:
-    sim = cached_sim("box_push", 4, backend=backend)
+    sim = cached_sim("box_push_friction", 4, backend=backend)
     sim.reset()
     part = sim.get_state(torch.tensor([1, 3]))
     part["qpos"][:, 1] = torch.tensor([0.9, 1.1])
@@ -172,8 +172,8 @@ def test_get_and_set_subsets_of_worlds(backend: str) -> None:
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_restarting_finished_worlds_gives_the_same_result_as_a_fresh_rollout(backend: str) -> None:
     """Continuous batching: a world restarted mid-batch computes what a fresh rollout computes."""
-    sim = cached_sim("box_push_2d", NWORLD, backend=backend)
-    state, action, _ = scenario("box_push_2d", NWORLD)
+    sim = cached_sim("box_push_2d_friction", NWORLD, backend=backend)
+    state, action, _ = scenario("box_push_2d_friction", NWORLD)
     k = torch.tensor([1, 3, 2, 1, 3, 2], dtype=torch.int32)
     sim.start(state, action, k)
     sim.advance()
@@ -195,14 +195,14 @@ def test_restarting_finished_worlds_gives_the_same_result_as_a_fresh_rollout(bac
 
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_snapshot_resumes_mid_action_exactly(backend: str) -> None:
-    sim = cached_sim("planar_hand", NWORLD, backend=backend)
-    state, action, k = scenario("planar_hand", NWORLD)
+    sim = cached_sim("planar_hand_flip", NWORLD, backend=backend)
+    state, action, k = scenario("planar_hand_flip", NWORLD)
     sim.start(state, action, k)
     sim.advance()
     saved = sim.snapshot()
     sim.advance(2)
     expected = sim.end_state()
-    sim.start(start_state(cached_task("planar_hand"), NWORLD), -action, 1)  # overwrite everything
+    sim.start(start_state(cached_task("planar_hand_flip"), NWORLD), -action, 1)  # overwrite everything
     sim.advance()
     sim.restore(saved)
     sim.advance(2)

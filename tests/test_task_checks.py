@@ -19,9 +19,10 @@ NAN, INF = float("nan"), float("inf")
 
 @pytest.fixture
 def box_push(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Callable[..., None]:
-    """Write an edited copy of box_push as task ``copy``: ``edit(spec: dict)`` and/or ``scene(xml: str) -> str``."""
+    """Write an edited copy of box_push_friction (its edits name its joints, ranges and values) as task ``copy``:
+    ``edit(spec: dict)`` and/or ``scene(xml: str) -> str``."""
     folder = tmp_path / "copy"
-    shutil.copytree(envs_dir() / "box_push", folder)
+    shutil.copytree(envs_dir() / "box_push_friction", folder)
     monkeypatch.setenv("JACTA_ENVS", str(tmp_path))
 
     def write(edit: Callable[[dict], object] | None = None, scene: Callable[[str], str] | None = None) -> None:

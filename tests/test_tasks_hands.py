@@ -1,4 +1,4 @@
-"""The Allegro hand, planar_hand and the planar-hand baseline variants: dimensions, stability, goals."""
+"""The Allegro hand, planar_hand_flip and the planar-hand baseline variants: dimensions, stability, goals."""
 
 from __future__ import annotations
 
@@ -14,9 +14,9 @@ from jacta_warp.planner.rewards import goal_distance_ratio
 from jacta_warp.state import qpos_difference
 
 VARIANTS = ["planar_hand_rotate_90", "planar_hand_rotate_180", "planar_hand_throw"]
-HAND_TASKS = ["allegro_hand", "planar_hand", *VARIANTS]
+HAND_TASKS = ["allegro_hand", "planar_hand_flip", *VARIANTS]
 # (observation dim = 2 (nq + nv), action dim): Table tab:timings (the variants are planar hands too).
-DIMENSIONS = {"allegro_hand": (98, 18), **dict.fromkeys(["planar_hand", *VARIANTS], (28, 4))}
+DIMENSIONS = {"allegro_hand": (98, 18), **dict.fromkeys(["planar_hand_flip", *VARIANTS], (28, 4))}
 
 
 @pytest.mark.parametrize("name", HAND_TASKS)
@@ -100,7 +100,8 @@ def test_rotate_goal_is_the_box_turned_on_the_floor(name: str, angle: float) -> 
 
 
 @pytest.mark.parametrize(
-    ("name", "reference"), [("planar_hand_rotate_180", "planar_hand_rotate_90"), ("planar_hand_throw", "planar_hand")]
+    ("name", "reference"),
+    [("planar_hand_rotate_180", "planar_hand_rotate_90"), ("planar_hand_throw", "planar_hand_flip")],
 )
 def test_variants_share_one_hand(name: str, reference: str) -> None:
     """Hand and box (bodies, joints, geoms but the floor, actuators) compile exactly as in the reference task."""
@@ -185,7 +186,7 @@ def test_throw_goal_is_beyond_the_fingers() -> None:
 
 def test_planar_hand_follows_the_reference_task() -> None:
     """The box stands on the upward hand; the goal lifts it 0.1 m, shifts it 0.1 m and turns it over."""
-    task = cached_task("planar_hand")
+    task = cached_task("planar_hand_flip")
     start, goal = task.start_qpos[task.object_qpos], task.goal_qpos[task.object_qpos]
     assert start.tolist() == pytest.approx([0.0, 0.2, 0.0])
     assert (goal - start).tolist() == pytest.approx([0.1, 0.1, math.pi], abs=1e-6)
@@ -195,7 +196,7 @@ def test_planar_hand_follows_the_reference_task() -> None:
 
 def test_planar_hand_carries_the_box_at_rest_and_lifts_it() -> None:
     """Holding the start pose keeps the box on the hand; curling both fingers up lifts it."""
-    task, sim = cached_task("planar_hand"), cached_sim("planar_hand", 2)
+    task, sim = cached_task("planar_hand_flip"), cached_sim("planar_hand_flip", 2)
     curl = torch.tensor([[0.0, 0.0, 0.0, 0.0], [0.5, 0.0, 0.5, 0.0]])
     state = sim.default_state()
     for _ in range(3):

@@ -11,7 +11,7 @@ import pytest
 from benchmarks.paper import learning
 from benchmarks.paper.__main__ import main
 
-TINY = ["--tasks", "box_push", "--seeds", "1", "--nodes", "150", "--plan", "n_trees=2", "--epochs", "1"]
+TINY = ["--tasks", "box_push_friction", "--seeds", "1", "--nodes", "150", "--plan", "n_trees=2", "--epochs", "1"]
 TINY += ["--train", "cycles=1", "updates=1", "eval_episodes=1", "--imitation-steps", "5", "--quiet"]
 
 
@@ -42,7 +42,7 @@ def test_fig3_runs_demos_imitation_and_ddpg_over_total_actions(folders: list[str
         assert run["actions"] == [s + planner for s in steps]
         assert len(run["history"]) == 1 and run["config"]["epochs"] == 1
     assert runs["imitation"]["config"]["imitation_steps"] == 5 and runs["ddpg"]["config"]["demos"] is None
-    assert written["summary"]["box_push"]["ddpg"]["runs"] == 1
+    assert written["summary"]["box_push_friction"]["ddpg"]["runs"] == 1
     assert result["summary"] == written["summary"]
 
 
@@ -66,7 +66,7 @@ def test_tables_read_the_figure_units(folders: list[str]) -> None:
     assert (row["observation_dim"], row["action_dim"]) == (8, 1)  # the paper's Table 6 dimensions of box push
     assert row["paper"]["single_s"] == 3.1 and len(row["multiple_solutions_s"]) == 1
     assert row["policy_training_min"][0] > 0
-    assert "| box_push |" in out_file(folders, "table_timing_cpu.md").read_text()
+    assert "| box_push_friction |" in out_file(folders, "table_timing_cpu.md").read_text()
     lengths = main(["table_lengths", *TINY, *folders])
     (row,) = lengths["rows"]
     assert row["planner"][0]["demos"] == 2 and all(s >= 1 for s in row["planner"][0]["steps"])

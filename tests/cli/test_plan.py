@@ -1,4 +1,4 @@
-"""jacta-plan end to end on a tiny box_push search, and its error messages."""
+"""jacta-plan end to end on a tiny box_push_friction search, and its error messages."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ def test_plan_writes_a_complete_run_folder(tmp_path) -> None:
     out = tmp_path / "run"
     code = main(
         [
-            "task=box_push",
+            "task=box_push_friction",
             "device=cpu",
             "n_trees=2",
             "batch_per_tree=4",
@@ -25,7 +25,7 @@ def test_plan_writes_a_complete_run_folder(tmp_path) -> None:
     )
     assert code == 0
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["task"] == "box_push" and len(summary["progress"]) == 2
+    assert summary["task"] == "box_push_friction" and len(summary["progress"]) == 2
     assert summary["demos"]["count"] >= 1 and summary["demos"]["max_replay_error"] < 1e-5
     assert (out / "progress.png").stat().st_size > 0
     demos = load_demos(out / "demos")
@@ -38,12 +38,12 @@ def test_plan_writes_a_complete_run_folder(tmp_path) -> None:
     resumed = tmp_path / "resumed"
     code = main(
         [
-            "task=box_push",
+            "task=box_push_friction",
             "device=cpu",
             "n_trees=2",
             "batch_per_tree=4",
             "max_nodes=120",
-            "progress_threshold=1.0",  # box_push trees may all reach 0.99 before the raised budget
+            "progress_threshold=1.0",  # box_push_friction trees may all reach 0.99 before the raised budget
             "capacity=120",
             "render=false",
             "quiet=true",
@@ -60,14 +60,14 @@ def test_plan_reports_bad_input(capsys) -> None:
     assert "task" in capsys.readouterr().err
     assert main(["task=nope"]) == 2
     assert "unknown task 'nope'" in capsys.readouterr().err
-    assert main(["task=box_push", "n_tres=3"]) == 2
+    assert main(["task=box_push_friction", "n_tres=3"]) == 2
     assert "n_tres: unknown key" in capsys.readouterr().err
 
 
 def test_singular_goal_directed_solves_do_not_end_a_search(tmp_path) -> None:
-    """R = 0 on box_push: out of contact the box does not respond (robot weight 0), BᵀQB is singular."""
+    """R = 0 on box_push_friction: out of contact the box does not respond (robot weight 0), BᵀQB is singular."""
     out = tmp_path / "run"
-    args = ["task=box_push", "device=cpu", "n_trees=2", "batch_per_tree=4", "max_nodes=60", "capacity=60"]
+    args = ["task=box_push_friction", "device=cpu", "n_trees=2", "batch_per_tree=4", "max_nodes=60", "capacity=60"]
     code = main([*args, "goal_action_regularization=0", "render=false", "quiet=true", f"out={out}"])
     assert code == 0
     summary = json.loads((out / "summary.json").read_text())

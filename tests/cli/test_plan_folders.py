@@ -15,7 +15,7 @@ import pytest
 from jacta_warp.cli.plan import main
 from jacta_warp.files import load_tensordict
 
-TINY = ["task=box_push", "device=cpu", "n_trees=2", "batch_per_tree=4", "max_nodes=40", "capacity=40"]
+TINY = ["task=box_push_friction", "device=cpu", "n_trees=2", "batch_per_tree=4", "max_nodes=40", "capacity=40"]
 TINY += ["render=false", "quiet=true"]
 
 
@@ -69,7 +69,7 @@ def test_resume_into_a_new_folder_leaves_the_source_as_it_was(tmp_path: Path) ->
     source, out = tmp_path / "source", tmp_path / "more"
     assert main([*TINY, "capacity=80", f"out={source}"]) == 0
     before = {p.relative_to(source): p.stat().st_mtime_ns for p in source.rglob("*")}
-    resume = ["task=box_push", "render=false", "quiet=true", f"resume={source}", f"out={out}"]
+    resume = ["task=box_push_friction", "render=false", "quiet=true", f"resume={source}", f"out={out}"]
     assert main([*resume, "n_trees=3"]) == 2  # the layout cannot change
     assert not out.exists()
     assert main([*resume, "max_nodes=60"]) == 0  # the rest of the configuration (capacity 80) is the source's

@@ -19,7 +19,7 @@ from jacta_warp.planner.demos import load_demos
 from jacta_warp.planner.search import Search
 from jacta_warp.run_folder import folder_state
 
-TINY = ["task=box_push", "device=cpu", "n_trees=2", "batch_per_tree=4", "max_nodes=80", "capacity=80"]
+TINY = ["task=box_push_friction", "device=cpu", "n_trees=2", "batch_per_tree=4", "max_nodes=80", "capacity=80"]
 QUIET = ["render=false", "quiet=true"]
 TINY += QUIET
 PLAN = "jacta_warp.cli.plan"
@@ -63,7 +63,7 @@ def assert_stopped_at_tick_5(out: Path, stderr: str) -> None:
     last = stderr.strip().splitlines()[-1]
     assert last == (
         f"jacta-plan: interrupted; search saved at tick 5 in {out / 'search'}; "
-        f"continue with: jacta-plan task=box_push resume={out}"
+        f"continue with: jacta-plan task=box_push_friction resume={out}"
     )
     assert "Traceback" not in stderr
     assert saved_ticks(out) == 5 and not (out / "summary.json").exists() and not (out / "demos").exists()
@@ -75,7 +75,7 @@ def test_ctrl_c_saves_the_search_and_resume_continues_exactly(tmp_path: Path, un
     done = fault_injection.run("tick=5", "SIGINT", PLAN, [*TINY, f"out={out}"])
     assert done.returncode == 130, done.stderr[-3000:]
     assert_stopped_at_tick_5(out, done.stderr)
-    assert main(["task=box_push", f"resume={out}", *QUIET]) == 0  # the printed command (saved configuration)
+    assert main(["task=box_push_friction", f"resume={out}", *QUIET]) == 0  # the printed command (saved configuration)
     assert_finished_like(out, uninterrupted)
 
 
@@ -92,7 +92,7 @@ def test_sigterm_stops_like_ctrl_c(tmp_path: Path, uninterrupted, monkeypatch, c
     assert main([*TINY, f"out={out}"]) == 130
     assert_stopped_at_tick_5(out, capsys.readouterr().err)
     monkeypatch.undo()
-    assert main(["task=box_push", f"resume={out}", *QUIET]) == 0
+    assert main(["task=box_push_friction", f"resume={out}", *QUIET]) == 0
     assert_finished_like(out, uninterrupted)
 
 
@@ -103,7 +103,7 @@ def test_sigkill_loses_only_the_ticks_since_the_last_periodic_snapshot(tmp_path:
     assert saved_ticks(out) == 6, "checkpoint_seconds=0 saves after every tick"
     assert main([*TINY, f"out={out}"]) == 2  # not taken for a finished run, nor silently replaced
     assert "holds an unfinished (interrupted) run: continue it with resume=" in capsys.readouterr().err
-    assert main(["task=box_push", f"resume={out}", *QUIET]) == 0
+    assert main(["task=box_push_friction", f"resume={out}", *QUIET]) == 0
     assert_finished_like(out, uninterrupted)
 
 
@@ -112,7 +112,7 @@ def test_sigkill_during_a_snapshot_swap_is_recovered_on_resume(tmp_path: Path, u
     done = fault_injection.run("swap=search:3", "SIGKILL", PLAN, [*TINY, "checkpoint_seconds=0", f"out={out}"])
     assert done.returncode == -9
     assert not (out / "search").exists() and (out / "search.old").is_dir() and (out / "search.tmp").is_dir()
-    assert main(["task=box_push", f"resume={out}", *QUIET]) == 0
+    assert main(["task=box_push_friction", f"resume={out}", *QUIET]) == 0
     assert_finished_like(out, uninterrupted)
 
 
@@ -122,7 +122,9 @@ def test_sigkill_before_the_summary_leaves_an_unfinished_run(tmp_path: Path, uni
     assert done.returncode == -9
     assert (out / "demos").is_dir() and not (out / "summary.json").exists()
     assert folder_state(out, PLAN_RUN) == "unfinished"
-    assert main(["task=box_push", f"resume={out}", *QUIET]) == 0  # the search is complete: demos and summary follow
+    assert (
+        main(["task=box_push_friction", f"resume={out}", *QUIET]) == 0
+    )  # the search is complete: demos and summary follow
     assert_finished_like(out, uninterrupted)
 
 

@@ -1,4 +1,4 @@
-"""Goal sampling on box_push_2d: task goal under full bias, else feasible random states in the state box."""
+"""Goal sampling on box_push_2d_friction: task goal under full bias, else feasible random states in the state box."""
 
 from __future__ import annotations
 
@@ -16,12 +16,14 @@ N_TREES, CANDIDATES, MAX_PENETRATION = 8, 16, 1e-3
 
 @pytest.fixture(scope="module")
 def sampler() -> GoalSampler:
-    return GoalSampler(cached_task("box_push_2d"), N_TREES, CANDIDATES, MAX_PENETRATION, device=torch.device("cpu"))
+    return GoalSampler(
+        cached_task("box_push_2d_friction"), N_TREES, CANDIDATES, MAX_PENETRATION, device=torch.device("cpu")
+    )
 
 
 @pytest.fixture(scope="module")
 def checker() -> BatchedSim:
-    return BatchedSim(cached_task("box_push_2d"), N_TREES, "cpu")
+    return BatchedSim(cached_task("box_push_2d_friction"), N_TREES, "cpu")
 
 
 def _gen(seed: int) -> torch.Generator:
@@ -29,7 +31,7 @@ def _gen(seed: int) -> torch.Generator:
 
 
 def test_full_bias_returns_the_task_goal(sampler: GoalSampler) -> None:
-    task = cached_task("box_push_2d")
+    task = cached_task("box_push_2d_friction")
     qpos, qvel = sampler.sample(1.0, _gen(0))
     assert qpos.shape == (N_TREES, task.nq) and qvel.shape == (N_TREES, task.nv)
     assert torch.equal(qpos, task.goal_qpos.expand(N_TREES, -1))
@@ -37,7 +39,7 @@ def test_full_bias_returns_the_task_goal(sampler: GoalSampler) -> None:
 
 
 def test_zero_bias_goals_are_feasible_distinct_states_in_the_box(sampler: GoalSampler, checker: BatchedSim) -> None:
-    task = cached_task("box_push_2d")
+    task = cached_task("box_push_2d_friction")
     for seed in range(10):
         qpos, qvel = sampler.sample(0.0, _gen(seed))
         assert ((qpos >= task.qpos_lower) & (qpos <= task.qpos_upper)).all()
@@ -49,7 +51,7 @@ def test_zero_bias_goals_are_feasible_distinct_states_in_the_box(sampler: GoalSa
 
 def test_penetrating_candidates_are_rejected(checker: BatchedSim) -> None:
     # a narrow box around the pusher where most states overlap pusher and box
-    base = cached_task("box_push_2d")
+    base = cached_task("box_push_2d_friction")
     lower, upper = torch.tensor([0.9, -0.1, 0.9, -0.1]), torch.tensor([1.1, 0.1, 1.3, 0.1])
     task = dataclasses.replace(base, qpos_lower=lower, qpos_upper=upper)
     raw = lower + torch.rand(N_TREES, 4, generator=_gen(0)) * (upper - lower)
@@ -62,7 +64,7 @@ def test_penetrating_candidates_are_rejected(checker: BatchedSim) -> None:
 
 
 def test_the_state_box_is_covered(sampler: GoalSampler) -> None:
-    task = cached_task("box_push_2d")
+    task = cached_task("box_push_2d_friction")
     qpos = torch.cat([sampler.sample(0.0, _gen(seed))[0] for seed in range(20)])
     span = task.qpos_upper - task.qpos_lower
     assert ((qpos.amin(0) - task.qpos_lower) < 0.2 * span).all()
@@ -70,7 +72,7 @@ def test_the_state_box_is_covered(sampler: GoalSampler) -> None:
 
 
 def test_partial_bias_mixes_task_goal_and_random_goals(sampler: GoalSampler) -> None:
-    task = cached_task("box_push_2d")
+    task = cached_task("box_push_2d_friction")
     is_task_goal = torch.cat([(sampler.sample(0.5, _gen(seed))[0] == task.goal_qpos).all(-1) for seed in range(40)])
     assert abs(is_task_goal.double().mean().item() - 0.5) < 0.1  # 320 trees: σ = 0.028
 

@@ -1,4 +1,4 @@
-"""The batched search: Alg. 2 parameter updates, determinism, save/load/continue, box_push progress."""
+"""The batched search: Alg. 2 parameter updates, determinism, save/load/continue, box_push_friction progress."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ from jacta_warp.planner.search import Search
 
 def small_search(**overrides) -> Search:
     config = {"device": "cpu", "n_trees": 2, "batch_per_tree": 4, "capacity": 400, "max_nodes": 400, **overrides}
-    return Search(cached_task(overrides.pop("task", "box_push")), load_planner_config(config))
+    return Search(cached_task(overrides.pop("task", "box_push_friction")), load_planner_config(config))
 
 
 def assert_same_trees(a: Search, b: Search) -> None:
@@ -72,7 +72,7 @@ def test_save_load_continue_equals_uninterrupted(tmp_path: Path) -> None:
         interrupted.tick()
     interrupted.save(tmp_path / "search")
     assert not (tmp_path / "search.tmp").exists()
-    resumed = Search.load(tmp_path / "search", cached_task("box_push"), interrupted.config)
+    resumed = Search.load(tmp_path / "search", cached_task("box_push_friction"), interrupted.config)
     for _ in range(8):
         resumed.tick()
     assert_same_trees(straight, resumed)
@@ -82,11 +82,11 @@ def test_save_load_continue_equals_uninterrupted(tmp_path: Path) -> None:
 def test_load_rejects_other_task_and_layout(tmp_path: Path) -> None:
     search = small_search()
     search.save(tmp_path / "s")
-    with pytest.raises(ValueError, match="task 'box_push'"):
-        Search.load(tmp_path / "s", cached_task("box_push_2d"))
+    with pytest.raises(ValueError, match="task 'box_push_friction'"):
+        Search.load(tmp_path / "s", cached_task("box_push_2d_friction"))
     other = load_planner_config({"device": "cpu", "n_trees": 3, "batch_per_tree": 4, "capacity": 400, "max_nodes": 400})
     with pytest.raises(ValueError, match="n_trees"):
-        Search.load(tmp_path / "s", cached_task("box_push"), other)
+        Search.load(tmp_path / "s", cached_task("box_push_friction"), other)
 
 
 def test_box_push_reaches_progress_095_in_a_small_budget() -> None:
@@ -118,7 +118,7 @@ def test_no_jacobian_worlds_when_no_reward_or_action_needs_them(tmp_path: Path, 
     from jacta_warp.task import load_task
 
     folder = tmp_path / "box_push_random"
-    shutil.copytree(cached_task("box_push").folder, folder)
+    shutil.copytree(cached_task("box_push_friction").folder, folder)
     spec = yaml.safe_load((folder / "task.yaml").read_text())
     spec["reachability_weight"] = 0.0
     spec["planner"]["action_distribution"] = [1.0, 1.0, 0.0, 0.0]  # random and continuation only
@@ -165,7 +165,7 @@ def test_action_distribution_overrides_the_tasks() -> None:
     for _ in range(10):
         search.tick()
     data, used = search.tree.data, search.tree.in_use() & (search.tree.data["depth"] > 0)
-    assert set(data["action_type"][used].tolist()) == {2}  # proximity only (task box_push: [1, 1, 2, 2])
+    assert set(data["action_type"][used].tolist()) == {2}  # proximity only (task box_push_friction: [1, 1, 2, 2])
     # random and continuation only, and no reachability reward: no Jacobian worlds are simulated
     plain = small_search(action_distribution=[1.0, 1.0, 0.0, 0.0], reachability_scale=0.0)
     assert not plain.with_jacobians and plain.sim.nworld == 2 * 4

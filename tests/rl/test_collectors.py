@@ -16,7 +16,7 @@ from jacta_warp.planner.search import Search
 
 
 def box_push_demos():
-    task = cached_task("box_push")
+    task = cached_task("box_push_friction")
     search = Search(
         task,
         load_planner_config({"device": "cpu", "n_trees": 2, "batch_per_tree": 4, "capacity": 300, "max_nodes": 300}),

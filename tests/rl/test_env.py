@@ -11,7 +11,7 @@ from jacta_rl.env import JactaEnv
 
 @pytest.fixture(scope="module")
 def env() -> JactaEnv:
-    return JactaEnv("box_push", num_envs=3, device="cpu")
+    return JactaEnv("box_push_friction", num_envs=3, device="cpu")
 
 
 def test_specs_pass_torchrl_checks(env: JactaEnv) -> None:
@@ -49,7 +49,7 @@ def test_reset_mask_only_resets_masked_worlds(env: JactaEnv) -> None:
 
 
 def test_sampled_goals_differ_and_respect_bounds() -> None:
-    env = JactaEnv("box_push_2d", num_envs=4, device="cpu", goal_bias=0.0, seed=3)
+    env = JactaEnv("box_push_2d_friction", num_envs=4, device="cpu", goal_bias=0.0, seed=3)
     goal = env.reset()["goal"]
     nq = env.task.nq
     assert (goal[:, :nq] >= env.task.qpos_lower - 1e-6).all() and (goal[:, :nq] <= env.task.qpos_upper + 1e-6).all()

@@ -17,7 +17,7 @@ TINY = dict(epochs=1, cycles=3, rollouts=2, updates=10, batch_size=64, eval_epis
 def test_short_run_is_finite_and_lowers_the_critic_loss(tmp_path: Path) -> None:
     # γ = 0 makes the TD target the reward itself, so the critic loss on a fixed batch must fall
     # (with bootstrapping the moving target networks can raise it early in training)
-    trainer = Trainer("box_push", TrainConfig(**{**TINY, "gamma": 0.0}), tmp_path)
+    trainer = Trainer("box_push_friction", TrainConfig(**{**TINY, "gamma": 0.0}), tmp_path)
     episodes = trainer.collect(0.0).reshape(-1)
     trainer.normalizer.update(torch.cat((episodes["observation"], episodes["goal"]), -1))
     trainer.buffer.extend(episodes)
@@ -32,7 +32,7 @@ def test_short_run_is_finite_and_lowers_the_critic_loss(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize("absorbing", [True, False])
 def test_success_stops_bootstrapping_only_when_absorbing(tmp_path: Path, absorbing: bool) -> None:
-    trainer = Trainer("box_push", TrainConfig(**{**TINY, "absorbing_success": absorbing}), tmp_path)
+    trainer = Trainer("box_push_friction", TrainConfig(**{**TINY, "absorbing_success": absorbing}), tmp_path)
     batch = trainer.collect(0.0).reshape(-1)[:8]
     expected = batch["next", "terminated"] | (batch["next", "success"] if absorbing else False)
     assert torch.equal(batch["next", "absorbing"], expected)
@@ -50,11 +50,11 @@ def test_success_stops_bootstrapping_only_when_absorbing(tmp_path: Path, absorbi
 
 
 def test_checkpoint_round_trip_and_resume(tmp_path: Path) -> None:
-    trainer = Trainer("box_push", TrainConfig(**TINY), tmp_path / "a")
+    trainer = Trainer("box_push_friction", TrainConfig(**TINY), tmp_path / "a")
     trainer.train(progress_bar=False)
     assert (tmp_path / "a" / "metrics.csv").read_text().count("\n") == 2
     assert list((tmp_path / "a" / "tensorboard").glob("events.out.tfevents.*"))
-    restored = Trainer("box_push", TrainConfig(**TINY), tmp_path / "b")
+    restored = Trainer("box_push_friction", TrainConfig(**TINY), tmp_path / "b")
     restored.load(tmp_path / "a" / "checkpoint.pt")
     batch = trainer.buffer.sample()[:8]
     torch.testing.assert_close(restored.actor(batch.clone())["action"], trainer.actor(batch.clone())["action"])
@@ -67,7 +67,7 @@ def test_checkpoint_round_trip_and_resume(tmp_path: Path) -> None:
 def test_evaluation_reports_success_and_final_distance_ratio(tmp_path: Path) -> None:
     from tensordict.nn import TensorDictModule
 
-    trainer = Trainer("box_push", TrainConfig(**TINY), tmp_path / "a")
+    trainer = Trainer("box_push_friction", TrainConfig(**TINY), tmp_path / "a")
     trainer.acting = TensorDictModule(
         lambda obs, goal: torch.zeros(obs.shape[0], 1), ["observation", "goal"], ["action"]
     )
@@ -77,23 +77,23 @@ def test_evaluation_reports_success_and_final_distance_ratio(tmp_path: Path) -> 
 
 
 def test_bad_checkpoints_are_refused(tmp_path: Path) -> None:
-    trainer = Trainer("box_push", TrainConfig(**TINY), tmp_path / "a")
+    trainer = Trainer("box_push_friction", TrainConfig(**TINY), tmp_path / "a")
     (tmp_path / "garbage.pt").write_bytes(b"not a checkpoint")
     with pytest.raises(ValueError, match="cannot read checkpoint"):
         trainer.load(tmp_path / "garbage.pt")
     trainer.save(tmp_path / "a" / "checkpoint.pt")
-    other = Trainer("box_push_2d", TrainConfig(**TINY), tmp_path / "b")
-    with pytest.raises(ValueError, match="trained on task 'box_push'"):
+    other = Trainer("box_push_2d_friction", TrainConfig(**TINY), tmp_path / "b")
+    with pytest.raises(ValueError, match="trained on task 'box_push_friction'"):
         other.load(tmp_path / "a" / "checkpoint.pt")
 
 
 def test_jacta_train_cli(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     args = [f"{k}={v}" for k, v in TINY.items()]
-    assert main(["task=box_push", *args, "quiet=true", f"out={tmp_path}"]) == 0
+    assert main(["task=box_push_friction", *args, "quiet=true", f"out={tmp_path}"]) == 0
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert len(summary["history"]) == 1
     assert (tmp_path / "learning_curve.png").stat().st_size > 0
-    assert main(["task=box_push", "epochz=3"]) == 2
+    assert main(["task=box_push_friction", "epochz=3"]) == 2
     assert "epochz: unknown key" in capsys.readouterr().err
 
 
@@ -105,7 +105,7 @@ def test_demo_episodes_enter_the_buffer_at_the_scheduled_ratio(tmp_path: Path) -
     task, demos = box_push_demos()
     save_demos(demos, tmp_path / "demos", task)
     config = TrainConfig(**{**TINY, "demos": str(tmp_path / "demos"), "demo_ratio": 0.5})
-    trainer = Trainer("box_push", config, tmp_path / "run")
+    trainer = Trainer("box_push_friction", config, tmp_path / "run")
     batch = trainer.collect(success_rate=0.0)
     assert batch.batch_size[0] == 2
     assert batch["next", "reward"][0].max() == 0.0, "the first episode is a demonstration that reaches the goal"
@@ -121,10 +121,10 @@ def test_imitation_baseline_pretrains_and_acts_with_the_better_policy(tmp_path: 
     task, demos = box_push_demos()
     save_demos(demos, tmp_path / "demos", task)
     config = TrainConfig(**{**TINY, "demos": str(tmp_path / "demos"), "imitation_steps": 50})
-    trainer = Trainer("box_push", config, tmp_path / "run")
+    trainer = Trainer("box_push_friction", config, tmp_path / "run")
     assert isinstance(trainer.acting.module, BetterOfTwo)
     trainer.train(progress_bar=False)
     state = torch.load(tmp_path / "run" / "checkpoint.pt", weights_only=True)
     assert state["actor_il"] is not None
     with pytest.raises(ValueError, match="needs demos"):
-        Trainer("box_push", TrainConfig(**{**TINY, "imitation_steps": 5}), tmp_path / "other")
+        Trainer("box_push_friction", TrainConfig(**{**TINY, "imitation_steps": 5}), tmp_path / "other")

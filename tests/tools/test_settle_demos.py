@@ -15,7 +15,7 @@ from jacta_warp.task import load_task
 
 def test_settling_reports_rest_pose_contacts_and_eq1(tmp_path) -> None:
     run = tmp_path / "run"
-    args = ["task=box_push", "device=cpu", "n_trees=2", "batch_per_tree=4", "max_nodes=80", "capacity=80"]
+    args = ["task=box_push_friction", "device=cpu", "n_trees=2", "batch_per_tree=4", "max_nodes=80", "capacity=80"]
     assert plan([*args, "render=false", "quiet=true", f"out={run}"]) == 0
     report = settle_demos.main([str(run), "--seconds", "0.5"])
     summary = json.loads((run / "summary.json").read_text())
