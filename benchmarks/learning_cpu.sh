@@ -9,7 +9,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 export TASK=${TASK:-box_push} EPOCHS=${EPOCHS:-12}
 export ROOT=runs/learning/$TASK
-declare -A NODES=([box_push]=2000 [box_push_2d]=4000 [planar_hand]=12000 [spot_box_grasp]=4000 [allegro_hand]=4000)
+declare -A NODES=([box_push]=2000 [box_push_2d]=4000 [planar_hand]=12000 [spot_box_grasp]=4000 [allegro_hand]=4000
+  [box_push_friction]=2000 [box_push_2d_friction]=4000 [planar_hand_flip]=12000)
 if [ ! -f "$ROOT/plan/summary.json" ]; then  # demonstrations: one jacta-plan run, N_TREES trees
   .venv/bin/jacta-plan task="$TASK" device=cpu n_trees="${N_TREES:-16}" batch_per_tree=8 max_nodes="${NODES[$TASK]}" \
     capacity="${NODES[$TASK]}" max_seconds="${PLAN_SECONDS:-900}" seed=0 quiet=true render=false out="$ROOT/plan" \

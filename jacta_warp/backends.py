@@ -4,9 +4,10 @@ C rollout, ``MujocoSim``) or ``auto``.
 ``auto`` takes warp on CUDA and ``CPU_DEFAULT`` on the CPU: the backend measured faster there. In
 ``benchmarks/results/scaling_cpu_backends_20261215.json`` (``tools/benchmark_scaling.py --device cpu``,
 both backends in one run on a 2-core CPU shared with other jobs) mujoco ran every configuration
-faster on box_push, box_push_2d, planar_hand and floating_hand: 2.1-8x the rollout physics steps/s
-(1 to 64 worlds), 1.1-6.5x the Jacobians/s (1 to 16 nodes) and 1.7-5.8x the planner's node
-expansions/s (8 to 128 chains); two earlier runs at a load average near 8 agreed (2.1-5.5x planner).
+faster on box_push_friction, box_push_2d_friction, planar_hand_flip and floating_hand_quarter_turn (the
+task names since issue 19): 2.1-8x the rollout physics steps/s (1 to 64 worlds), 1.1-6.5x the
+Jacobians/s (1 to 16 nodes) and 1.7-5.8x the planner's node expansions/s (8 to 128 chains); two
+earlier runs at a load average near 8 agreed (2.1-5.5x planner).
 """
 
 from __future__ import annotations

@@ -20,8 +20,8 @@ that fails the bounds, and it is put back to its start state. MuJoCo's warning t
 
 Each call starts from a zero warm start (``qacc_warmstart``, which MuJoCo's rollout takes per call),
 where MuJoCo Warp carries it across the base steps of one action. The solver converges either way
-(tolerance 1e-8); the difference this makes after three base steps measured 0 (box_push) to 2e-7
-(allegro_hand) in qpos, far inside float32 tolerance.
+(tolerance 1e-8); the difference this makes after three base steps measured 0 (box_push_friction) to
+2e-7 (allegro_hand) in qpos, far inside float32 tolerance.
 """
 
 from __future__ import annotations
