@@ -38,18 +38,25 @@ def proximity_reward(sensor: torch.Tensor, weight: float) -> torch.Tensor:
 def reachability_measure(task: Task, qpos, goal_qpos, jacobian: torch.Tensor, mu: float) -> torch.Tensor:
     """m = Δs_oᵀ (B_o B_oᵀ + μ I)⁻¹ Δs_o over the object's position dofs.
 
+    The system is solved in float64: a finite-difference Jacobian across a contact that switches can hold
+    entries of 1e3 and more, where μ vanishes next to B_o B_oᵀ in float32. A node whose system is still
+    singular or non-finite gets the reference implementation's fallback, m = |Δs_o|² / μ.
+
     Args:
         qpos, goal_qpos: [..., nq]; jacobian: [..., 2 nv, nu] action-step Jacobian of the node.
     Returns:
-        [...] the local Mahalanobis distance of the object to its goal.
+        [...] the local Mahalanobis distance of the object to its goal (dtype of qpos).
     """
     dofs = task.object_dofs.to(qpos.device)
-    delta = qpos_difference(task.layout, qpos, goal_qpos)[..., dofs]
-    b_o = jacobian[..., dofs, :]
-    eye = torch.eye(dofs.numel(), device=qpos.device, dtype=qpos.dtype)
+    delta = qpos_difference(task.layout, qpos, goal_qpos)[..., dofs].double()
+    b_o = jacobian[..., dofs, :].double()
+    eye = torch.eye(dofs.numel(), device=qpos.device, dtype=torch.float64)
     metric = b_o @ b_o.transpose(-1, -2) + mu * eye
-    solved = torch.linalg.solve(metric, delta.unsqueeze(-1)).squeeze(-1)
-    return (delta * solved).sum(-1)
+    finite = torch.isfinite(metric).all(dim=(-1, -2))
+    solved, info = torch.linalg.solve_ex(torch.where(finite[..., None, None], metric, eye), delta.unsqueeze(-1))
+    measure = (delta * solved.squeeze(-1)).sum(-1)
+    ok = finite & (info == 0) & torch.isfinite(measure)
+    return torch.where(ok, measure, delta.square().sum(-1) / mu).to(qpos.dtype)
 
 
 def reachability_reward(measure: torch.Tensor, weight: float, m_min: float) -> torch.Tensor:

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from benchmarks.paper import learning
+from benchmarks.paper import learning, tables
 from benchmarks.paper.__main__ import main
 
 TINY = ["--tasks", "box_push_friction", "--seeds", "1", "--nodes", "150", "--plan", "n_trees=2", "--epochs", "1"]
@@ -64,7 +64,9 @@ def test_tables_read_the_figure_units(folders: list[str]) -> None:
     timing = main(["table_timing", *TINY, *folders])
     (row,) = timing["rows"]
     assert (row["observation_dim"], row["action_dim"]) == (8, 1)  # the paper's Table 6 dimensions of box push
-    assert row["paper"]["single_s"] == 3.1 and len(row["multiple_solutions_s"]) == 1
+    # box_push_friction (whose tiny budget plans demos) is not a task of the paper: no paper row beside it
+    assert row["paper"] is None and len(row["multiple_solutions_s"]) == 1
+    assert tables.PAPER_TIMING["box_push"][0] == 3.1 and tables.PAPER_LENGTHS["box_push"] == (80.4, 59.4)
     assert row["policy_training_min"][0] > 0
     assert "| box_push_friction |" in out_file(folders, "table_timing_cpu.md").read_text()
     lengths = main(["table_lengths", *TINY, *folders])

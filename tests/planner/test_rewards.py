@@ -85,6 +85,26 @@ def test_reachability_measure_ignores_robot_rows() -> None:
     assert math.isclose(float(reachability_measure(task, qpos, goal, jac, 0.1)), expected, rel_tol=1e-5)
 
 
+def test_reachability_measure_of_a_steep_float32_jacobian_is_finite_and_exact() -> None:
+    """A Jacobian across a switching contact (entries 1e4, rank 1 in the object rows): μ vanishes next to
+    B_o B_oᵀ in float32, so the system is solved in float64; a non-finite one falls back to |Δ_o|² / μ."""
+    task = cached_task("planar_hand")
+    mu = 1e-3
+    qpos, goal = torch.zeros(2, task.nq), torch.zeros(2, task.nq)
+    obj = task.object_dofs
+    goal[:, obj] = torch.tensor([0.1, 0.2, 3.0])
+    jac = torch.zeros(2, 2 * task.nv, task.nu)
+    jac[0, obj, 0] = torch.tensor([1e4, 2e4, -1e4])
+    jac[1, obj[0], 1] = float("nan")
+    got = reachability_measure(task, qpos, goal, jac, mu)
+    delta = -goal[0, obj].double().numpy()
+    b_o = jac[0, obj].double().numpy()
+    expected = delta @ np.linalg.inv(b_o @ b_o.T + mu * np.eye(3)) @ delta
+    assert got.dtype == torch.float32 and torch.isfinite(got).all()
+    assert math.isclose(float(got[0]), float(expected), rel_tol=1e-4)
+    assert math.isclose(float(got[1]), float((delta**2).sum() / mu), rel_tol=1e-5)
+
+
 def test_reachability_reward_clipping_and_log() -> None:
     m_min, weight = 1e-3, 0.01
     measure = torch.tensor([0.0, 5e-4, 1e-3, 2e-3, 1.0], dtype=torch.float64)
