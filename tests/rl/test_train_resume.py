@@ -20,7 +20,7 @@ from jacta_warp.planner.demos import save_demos
 from jacta_warp.run_folder import folder_state
 
 TINY = dict(epochs=2, cycles=3, rollouts=2, updates=10, batch_size=64, eval_episodes=2, device="cpu")
-ARGS = ["task=box_push", "quiet=true", *(f"{k}={v}" for k, v in TINY.items())]
+ARGS = ["task=box_push_friction", "quiet=true", *(f"{k}={v}" for k, v in TINY.items())]
 TRAIN = "jacta_rl.cli"
 
 
@@ -42,12 +42,12 @@ def test_a_resumed_trainer_continues_exactly_as_the_uninterrupted_one(tmp_path: 
     save_demos(demos, tmp_path / "demos", task)
     # every source of randomness in use: sampled goals (env generators), HER (the trainer's), demos (the collector's)
     config = dict(TINY, goal_bias=0.5, her_fraction=0.5, demos=str(tmp_path / "demos"), demo_ratio=0.5)
-    straight = Trainer("box_push", TrainConfig(**config), tmp_path / "straight")
+    straight = Trainer("box_push_friction", TrainConfig(**config), tmp_path / "straight")
     straight.train(progress_bar=False)
-    first = Trainer("box_push", TrainConfig(**{**config, "epochs": 1}), tmp_path / "first")
+    first = Trainer("box_push_friction", TrainConfig(**{**config, "epochs": 1}), tmp_path / "first")
     first.train(progress_bar=False)
     torch.manual_seed(1234)  # the resumed process starts from other random states
-    resumed = Trainer("box_push", TrainConfig(**config), tmp_path / "resumed")
+    resumed = Trainer("box_push_friction", TrainConfig(**config), tmp_path / "resumed")
     resumed.load(tmp_path / "first" / "checkpoint.pt")
     resumed.train(progress_bar=False)
     strip = [{k: v for k, v in row.items() if k != "seconds"} for row in straight.history]
@@ -65,7 +65,7 @@ def test_a_kill_after_the_checkpoint_loses_no_metrics_row(tmp_path: Path, uninte
     assert done.returncode == -9
     assert torch.load(out / "checkpoint.pt", weights_only=False)["epoch"] == 1
     assert not (out / "metrics.csv").exists(), "killed between the checkpoint and its metrics row"
-    assert main(["task=box_push", "quiet=true", f"resume={out}"]) == 0
+    assert main(["task=box_push_friction", "quiet=true", f"resume={out}"]) == 0
     assert rows(out) == rows(uninterrupted) and len(rows(out)) == 2
     assert folder_state(out, TRAIN_RUN) == "finished"
 
@@ -85,10 +85,10 @@ def test_ctrl_c_keeps_the_last_checkpoint_and_says_how_to_continue(
     assert main([*ARGS, f"out={out}"]) == 130
     assert capsys.readouterr().err.strip().splitlines()[-1] == (
         f"jacta-train: interrupted in epoch 2; checkpoint of epoch 1 in {out / 'checkpoint.pt'}; "
-        f"continue with: jacta-train task=box_push resume={out}"
+        f"continue with: jacta-train task=box_push_friction resume={out}"
     )
     assert not list(out.glob("*.tmp")) and not (out / "summary.json").exists()
     assert folder_state(out, TRAIN_RUN) == "unfinished"
     monkeypatch.undo()
-    assert main(["task=box_push", "quiet=true", f"resume={out}"]) == 0
+    assert main(["task=box_push_friction", "quiet=true", f"resume={out}"]) == 0
     assert rows(out) == rows(uninterrupted)
