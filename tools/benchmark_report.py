@@ -17,9 +17,33 @@ from pathlib import Path
 
 from jacta_warp.files import write_text
 
+RENAMED = {
+    "box_push": "box_push_friction",
+    "box_push_2d": "box_push_2d_friction",
+    "planar_hand": "planar_hand_flip",
+    "floating_hand": "floating_hand_quarter_turn",
+}
+"""Tasks renamed on 2026-12-18 (03:00 UTC), when the paper's definitions took the plain names."""
+RENAME_DATE = "2026-12-18T03:00"
+
+
+def relabel(value, dated: str):
+    """``value`` with every ``"task"`` entry of a measurement dated before ``RENAME_DATE`` given its current name."""
+    if isinstance(value, dict):
+        return {
+            k: RENAMED.get(v, v) if k == "task" and dated < RENAME_DATE else relabel(v, dated) for k, v in value.items()
+        }
+    if isinstance(value, list):
+        return [relabel(v, dated) for v in value]
+    return value
+
 
 def load(path: str | None) -> dict | None:
-    return json.loads(Path(path).read_text()) if path else None
+    """A benchmark JSON, its task names as they are called today."""
+    if not path:
+        return None
+    data = json.loads(Path(path).read_text())
+    return relabel(data, data["date"])
 
 
 def source_line(name: str, data: dict) -> str:
@@ -146,6 +170,7 @@ def planner_table(folder: Path, lines: list[str]) -> None:
     ]
     for path in sorted(folder.glob("*/summary.json")):
         run = json.loads(path.read_text())
+        run = relabel(run, run["date"])
         reached = [t["seconds"] for t in run["time_to_solution"] if t is not None]
         seconds = ", ".join("-" if r is None else f"{r['seconds']:.0f}" for r in run["time_to_solution"])
         lines.append(
@@ -176,7 +201,13 @@ def main() -> None:
     backends = load(args.cpu_backends)
     if backends:
         lines.append(source_line("CPU backends", backends))
-    lines.append("")
+    lines += [
+        "",
+        f"Task names are today's: measurements dated before {RENAME_DATE} UTC ran the tasks then called "
+        + ", ".join(f"{old} (now {new})" for old, new in RENAMED.items())
+        + "; the plain names now hold the paper's definitions (README, Task definitions).",
+        "",
+    ]
     if "sim" in gpu["sections"]:
         sim_table(gpu, cpu, lines)
     if "jacobian" in gpu_jac["sections"]:
