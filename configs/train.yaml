@@ -20,3 +20,4 @@ goal_bias: 1.0
 device: auto
 backend: auto
 seed: 0
+torch_threads: 0

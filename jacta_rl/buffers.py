@@ -22,6 +22,7 @@ from tensordict import TensorDict
 
 TRANSITION_KEYS = ("observation", "goal", "action", ("next", "observation"), ("next", "goal"), ("next", "reward"))
 TRANSITION_KEYS += (("next", "success"), ("next", "done"), ("next", "terminated"), ("next", "truncated"))
+TRANSITION_KEYS += (("next", "invalid"),)
 """The keys every replay-buffer transition carries, from the env or from a demonstration."""
 
 
@@ -38,6 +39,8 @@ def demo_episodes(demos: TensorDict, horizon: int) -> TensorDict:
     index = source.clamp_min(0)
     out = {}
     for key in TRANSITION_KEYS:
+        if key == ("next", "invalid"):  # a demonstration step is a real transition
+            continue
         value = demos.get("goal") if key == ("next", "goal") else demos.get(key)
         gathered = torch.gather(
             value, 1, index.view(n, horizon, *[1] * (value.dim() - 2)).expand(n, horizon, *value.shape[2:])
@@ -54,6 +57,7 @@ def demo_episodes(demos: TensorDict, horizon: int) -> TensorDict:
     out[("next", "done")] = last.clone()
     out[("next", "truncated")] = last.clone()
     out[("next", "terminated")] = torch.zeros_like(last)
+    out[("next", "invalid")] = torch.zeros_like(last)
     episodes = TensorDict({}, batch_size=[n, horizon], device=demos.device)
     for key, value in out.items():
         episodes.set(key, value)

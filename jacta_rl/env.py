@@ -9,19 +9,30 @@ means. Keys, batch [num_envs]:
     action       [N, nu]       in [-1, 1], scaled by the task's α_max to a relative position command
     reward       [N, 1]        Eq. 1: 0 if d(s', s_g) / d(s_0, s_g) <= ε else -1
     success      [N, 1]        the reward condition holds
-    done/terminated/truncated [N, 1]: truncated at the task horizon n_steps; terminated when the
-                               simulation of a world became invalid (non-finite or out of bounds)
+    invalid      [N, 1]        the step is no real transition: a non-finite action, or the simulation of
+                               the world became invalid (non-finite or out of bounds); ``next/observation``
+                               is then not where the action led, so such a row must never train a policy
+    done/terminated/truncated [N, 1]: truncated at the task horizon n_steps; terminated when invalid
 
-Resets honour TorchRL's ``"_reset"`` mask: only the masked worlds get a new start and goal.
+An action outside [-1, 1] is clamped and the clamped action is written back into the step's input (so
+the rollout stores what was executed); ``out_of_range="raise"`` refuses it instead. Resets honour
+TorchRL's ``"_reset"`` mask: only the masked worlds get a new start and goal. Starts are the task's
+start state, or draws around it with ``start_noise`` (``jacta_rl.starts``); goals are the task's
+(``Task.sample_goals``: its goal distribution, or the nominal goal), goals sampled from the state bounds
+(``goal_bias`` < 1), or those of ``goal_fn``.
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Literal
 
 import torch
 from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
+from jacta_rl.starts import StartNoise, perturb_start
 from jacta_warp.backends import make_sim
 from jacta_warp.planner.goals import GoalSampler
 from jacta_warp.planner.rewards import weighted_distance
@@ -34,34 +45,52 @@ class JactaEnv(EnvBase):
 
     Args:
         task: a Task or a task name.
-        num_envs: number of parallel worlds.
-        device: cpu, cuda or auto.
+        num_envs: number of parallel worlds (or give ``batch_size=[N]``, as TorchRL envs take it).
+        device: cpu (also for None, as in TorchRL), cuda[:N] or auto (cuda if available).
+        batch_size: ``[num_envs]``; one of the two is enough, both must agree.
         goal_bias: probability that a reset uses the task goal (a draw of the task's goal distribution if it
-            has one); otherwise a non-penetrating goal is drawn uniformly from the task's state bounds (as the
-            planner's goal sampling).
-        seed: seed of the env's random generator.
+            has one, ``Task.sample_goals``); otherwise a non-penetrating goal is drawn uniformly from the
+            task's state bounds (as the planner's goal sampling).
+        goal_fn: ``(n, generator) -> [n, nq + nv]`` goal states for n resetting worlds; replaces the
+            task's goals and ``goal_bias`` (a hook for goal distributions defined outside the task).
+        start_noise: perturbations of the start state (``StartNoise``; None: the nominal start).
+        out_of_range: ``clamp`` (actions outside [-1, 1] are clamped and written back) or ``raise``.
+        seed: seed of the env's random generator (goals and starts).
         backend: simulator backend, ``warp``, ``mujoco`` (CPU) or ``auto`` (``jacta_warp.backends``).
     """
 
     def __init__(
         self,
         task: Task | str,
-        num_envs: int = 1,
+        num_envs: int | None = None,
         device: str | torch.device | None = None,
         *,
+        batch_size: torch.Size | tuple[int, ...] | list[int] | int | None = None,
         goal_bias: float = 1.0,
+        goal_fn: Callable[[int, torch.Generator], torch.Tensor] | None = None,
+        start_noise: StartNoise | None = None,
+        out_of_range: Literal["clamp", "raise"] = "clamp",
         seed: int = 0,
         backend: str = "auto",
     ):
-        device = resolve_device(device)
+        num_envs = _num_envs(num_envs, batch_size)
+        if out_of_range not in ("clamp", "raise"):
+            raise ValueError(f"out_of_range must be 'clamp' or 'raise', got {out_of_range!r}")
+        device = torch.device("cpu") if device is None else resolve_device(device)
         super().__init__(device=device, batch_size=torch.Size([num_envs]))
         task = load_task(task) if isinstance(task, str) else task
+        self.start_noise = start_noise if start_noise is not None else StartNoise()
+        self.goal_fn = goal_fn
+        self.out_of_range = out_of_range
         self.task = task.to(device)
         self.num_envs = num_envs
         self.goal_bias = goal_bias
         self.sim = make_sim(self.task, num_envs, device, backend, max_action_steps=1)
-        self._goals = GoalSampler(self.task, num_envs, 16, 1e-3, device, backend) if goal_bias < 1.0 else None
+        self._goals = (
+            GoalSampler(self.task, num_envs, 16, 1e-3, device, backend) if goal_bias < 1.0 and goal_fn is None else None
+        )
         self._generator = torch.Generator(device).manual_seed(seed)
+        self._seed = seed
         n_state = task.nq + task.nv
         self._alpha = self.task.action_magnitude
         self._step_count = torch.zeros(num_envs, dtype=torch.int64, device=device)
@@ -72,6 +101,7 @@ class JactaEnv(EnvBase):
             observation=Unbounded(shape=(*batch, n_state), device=device),
             goal=Unbounded(shape=(*batch, n_state), device=device),
             success=Categorical(2, shape=(*batch, 1), dtype=torch.bool, device=device),
+            invalid=Categorical(2, shape=(*batch, 1), dtype=torch.bool, device=device),
             shape=batch,
             device=device,
         )
@@ -91,6 +121,11 @@ class JactaEnv(EnvBase):
         """The env's random generator (goals); training checkpoints save its state."""
         return self._generator
 
+    def rewind(self) -> None:
+        """Restart the random stream at the constructor's seed: the next resets draw the same starts and goals
+        as the first (a fixed evaluation set)."""
+        self._generator.manual_seed(self._seed)
+
     @property
     def start_distance(self) -> torch.Tensor:
         """[N] d(s_0, s_g) of each world's current episode (the Eq. 1 denominator)."""
@@ -103,8 +138,15 @@ class JactaEnv(EnvBase):
         return weighted_distance(self.task, observation[:, :nq], observation[:, nq:], goal[:, :nq], goal[:, nq:])
 
     def _new_goals(self) -> torch.Tensor:
-        """[N, nq + nv] episode goals: the task's goals (``Task.sample_goals``: draws of its goal distribution,
-        as the planner's trees get, or the nominal goal), replaced by a sampled goal with probability 1 - goal_bias."""
+        """[N, nq + nv] episode goals: those of ``goal_fn`` if given; else the task's goals (``Task.sample_goals``:
+        draws of its goal distribution, as the planner's trees get, or the nominal goal), replaced by a sampled
+        goal with probability 1 - goal_bias."""
+        if self.goal_fn is not None:
+            goals = self.goal_fn(self.num_envs, self._generator)
+            expected = (self.num_envs, self.task.nq + self.task.nv)
+            if tuple(goals.shape) != expected:
+                raise ValueError(f"goal_fn returned goals of shape {tuple(goals.shape)}, expected {expected}")
+            return goals.to(self.device, torch.float32)
         task_goal = self.task.sample_goals(self.num_envs, self._generator)
         if self._goals is None:
             return torch.cat(task_goal, dim=-1)
@@ -115,7 +157,9 @@ class JactaEnv(EnvBase):
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
         reset = tensordict.get("_reset", None) if tensordict is not None else None
         mask = torch.ones(self.num_envs, dtype=torch.bool, device=self.device) if reset is None else reset.view(-1)
-        start = start_state(self.task, self.num_envs, self.device)
+        start = perturb_start(
+            self.task, start_state(self.task, self.num_envs, self.device), self.start_noise, self._generator
+        )
         current = self.sim.get_state()
         state = start.apply(lambda new, old: torch.where(mask.view(-1, *[1] * (new.dim() - 1)), new, old), current)
         self.sim.set_state(state)
@@ -130,6 +174,7 @@ class JactaEnv(EnvBase):
                 "observation": observation,
                 "goal": self._goal.clone(),
                 "success": false.clone(),
+                "invalid": false.clone(),
                 "done": false.clone(),
                 "terminated": false.clone(),
                 "truncated": false.clone(),
@@ -139,15 +184,25 @@ class JactaEnv(EnvBase):
         )
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
-        action = tensordict.get("action").clamp(-1.0, 1.0) * self._alpha
-        out = self.sim.rollout(self.sim.get_state(), action, 1, k_max=1)
+        requested = tensordict.get("action", None)
+        if requested is None:
+            raise KeyError(
+                f"JactaEnv.step: the input has no 'action' entry ([{self.num_envs}, {self.task.nu}] in [-1, 1])"
+            )
+        finite = requested.isfinite().all(-1)
+        if self.out_of_range == "raise" and (requested[finite].abs() > 1.0).any():
+            worst = float(requested[finite].abs().max())
+            raise ValueError(f"JactaEnv.step: an action lies outside [-1, 1] (|a| = {worst:g}; out_of_range='raise')")
+        executed = requested.clamp(-1.0, 1.0)
+        tensordict.set("action", executed)  # the rollout keeps what was executed
+        out = self.sim.rollout(self.sim.get_state(), executed * self._alpha, 1, k_max=1)
         self.sim.set_state(out.select("qpos", "qvel", "act", "setpoint"))
         self._step_count = self._step_count + 1
         observation = self._observation()
         success = (self.distance_to_goal(observation) / self._start_distance <= self.task.spec.success_threshold)[
             :, None
         ]
-        invalid = ~out["valid"][:, None]
+        invalid = (~out["valid"] | ~finite)[:, None]
         truncated = (self._step_count >= self.task.horizon)[:, None] & ~invalid
         return TensorDict(
             {
@@ -155,6 +210,7 @@ class JactaEnv(EnvBase):
                 "goal": self._goal.clone(),
                 "success": success & ~invalid,
                 "reward": torch.where(success & ~invalid, 0.0, -1.0),
+                "invalid": invalid,
                 "done": truncated | invalid,
                 "terminated": invalid,
                 "truncated": truncated,
@@ -166,3 +222,19 @@ class JactaEnv(EnvBase):
     def _set_seed(self, seed: int | None) -> None:
         if seed is not None:
             self._generator.manual_seed(seed)
+
+
+def _num_envs(num_envs: int | None, batch_size) -> int:
+    """The world count from ``num_envs`` and/or a one-dimensional ``batch_size`` (default 1)."""
+    if batch_size is None:
+        n = 1 if num_envs is None else num_envs
+    else:
+        size = torch.Size([batch_size] if isinstance(batch_size, int) else batch_size)
+        if len(size) != 1:
+            raise ValueError(f"JactaEnv: batch_size must be one-dimensional [num_envs], got {list(size)}")
+        if num_envs is not None and num_envs != size[0]:
+            raise ValueError(f"JactaEnv: num_envs={num_envs} and batch_size={list(size)} disagree")
+        n = size[0]
+    if not isinstance(n, int) or n < 1:
+        raise ValueError(f"JactaEnv: num_envs must be an integer >= 1, got {n!r}")
+    return n

@@ -37,6 +37,8 @@ from jacta_rl.env import JactaEnv
 from jacta_rl.loss import make_ddpg_loss, sync_target_normalizer
 from jacta_rl.networks import Actor, make_actor_critic
 from jacta_rl.pretrain import BetterOfTwo, pretrain
+from jacta_rl.starts import StartNoise
+from jacta_rl.threads import set_torch_threads
 from jacta_warp import distributed
 from jacta_warp.config import Validated, bounded
 from jacta_warp.errors import RunFailed
@@ -84,6 +86,14 @@ class TrainConfig(Validated):
     noise_std: float = bounded(0.2, ge=0)
     """Gaussian noise on the policy's action, in [-1, 1] units."""
     eval_episodes: int = bounded(10, ge=1)
+    """Noiseless evaluation episodes per epoch from starts drawn around the task's start state (the
+    ``eval_*_noise`` keys; the same draws every epoch, seed + 1) with the training goals; ``success_rate``.
+    The nominal start is evaluated beside them (``success_rate_nominal``)."""
+    eval_robot_noise: float = bounded(0.02, ge=0)
+    """Half-width of the uniform perturbation of each robot joint's start, m or rad (``jacta_rl.starts``)."""
+    eval_object_noise: float = bounded(0.02, ge=0)
+    """Half-width of the start perturbation of the object in the horizontal plane: m for positions, rad for
+    yaw (``jacta_rl.starts``). Both zero: every evaluation episode starts from the task's start state."""
     demos: str | None = None
     """Folder of planner demonstrations (a jacta-plan run's demos/)."""
     demo_strategy: Literal["fixed", "decreasing", "initial", "none"] = "fixed"
@@ -99,6 +109,10 @@ class TrainConfig(Validated):
     backend: Literal["warp", "mujoco", "auto"] = "auto"
     """Simulator of the envs: MuJoCo Warp, MuJoCo's threaded C rollout (CPU only), or auto (warp on CUDA,
     mujoco on the CPU: jacta_warp/backends.py)."""
+    torch_threads: int = bounded(0, ge=0)
+    """Torch intra-op CPU threads; 0 picks them from the device: 1 on the CPU (fastest for these small networks
+    next to the simulator, measured in benchmarks/results/threads_cpu_*.json), torch's default on CUDA
+    (``jacta_rl.threads``). Set for the whole process; each metrics row records the count in use."""
     seed: int = bounded(0, ge=0)
 
 
@@ -147,6 +161,7 @@ class Trainer:
         if distributed.is_main():  # under torchrun only rank 0 writes
             self.out.mkdir(parents=True, exist_ok=True)
         self.device = resolve_device(distributed.local_device(config.device))
+        self.torch_threads = set_torch_threads(config.torch_threads, self.device)
         seed = distributed.rank_seed(config.seed)  # each rank its own episodes; rank 0: config.seed
         torch.manual_seed(seed)
         self.generator = torch.Generator(self.device).manual_seed(seed)
@@ -154,14 +169,27 @@ class Trainer:
         self.env = JactaEnv(
             task, config.rollouts, self.device, goal_bias=config.goal_bias, seed=seed, backend=config.backend
         )
+        noise = StartNoise(config.eval_robot_noise, config.eval_object_noise)
         self.eval_env = JactaEnv(
             task,
             config.eval_episodes,
             self.device,
             goal_bias=config.goal_bias,
+            start_noise=noise,
             seed=config.seed + 1,
             backend=config.backend,
         )
+        """Evaluation on the stated start distribution (``eval_*_noise``), the same draws every epoch."""
+        fixed_goal = config.goal_bias >= 1.0  # then every nominal episode is the same: one is enough
+        self.eval_env_nominal = JactaEnv(
+            task,
+            1 if fixed_goal else config.eval_episodes,
+            self.device,
+            goal_bias=config.goal_bias,
+            seed=config.seed + 2,
+            backend=config.backend,
+        )
+        """Evaluation from the task's own start state."""
         state_dim = task.nq + task.nv
         self.actor, self.critic = make_actor_critic(state_dim, task.nu)
         self.actor.to(self.device)
@@ -197,10 +225,17 @@ class Trainer:
         self.buffer = ReplayBuffer(
             storage=LazyTensorStorage(config.buffer_size, device=self.device), batch_size=config.batch_size
         )
-        self.mixer = MixingCollector(self._online_episodes(), planner, schedule, config.rollouts, task.horizon)
+        self.mixer = MixingCollector(
+            self._online_episodes(), planner, schedule, config.rollouts, task.horizon, device=self.device
+        )
         self._batches = iter(self.mixer)
         self.epoch = 0
         self.env_steps = 0
+        """Every step the training envs simulated (all ranks), also of episodes still waiting in the mixer."""
+        self.demo_steps = 0
+        """Demonstration transitions added to the replay buffer (horizon per demo episode, all ranks)."""
+        self.eval_env_steps = 0
+        """Steps of the evaluation episodes (both evaluation sets)."""
         self.history: list[dict] = []
         self.saved_epoch: int | None = None
         """Epoch of ``<out>/checkpoint.pt`` as this trainer last wrote or loaded it (None: not yet)."""
@@ -242,8 +277,10 @@ class Trainer:
     def collect(self, success_rate: float) -> TensorDict:
         """One cycle's episodes [rollouts, horizon] from the mixing collector (demonstrations first)."""
         self.mixer.set_progress(self.epoch, success_rate)
+        online, demo = self.mixer.online_frames, self.mixer.demo_frames
         batch = next(self._batches)
-        self.env_steps += distributed.all_sum((self.config.rollouts - self.mixer.last_demo_count) * self.task.horizon)
+        self.env_steps += distributed.all_sum(self.mixer.online_frames - online)
+        self.demo_steps += distributed.all_sum(self.mixer.demo_frames - demo)
         if self.config.her_fraction > 0:
             batch = her_relabel(batch, self.task, self.config.her_fraction, self.generator)
         absorbing = batch["next", "terminated"]
@@ -277,9 +314,12 @@ class Trainer:
         return {k: v / self.config.updates for k, v in totals.items()}
 
     @torch.no_grad()
-    def evaluate(self) -> tuple[float, float]:
-        """Noiseless episodes: success rate at the last step, and the median final d(s, s_g) / d(s_0, s_g)."""
-        env = self.eval_env
+    def evaluate(self, env: JactaEnv | None = None) -> tuple[float, float]:
+        """Noiseless episodes of ``env`` (default ``eval_env``) from its first random draws: success rate at the last
+        step, and the median final d(s, s_g) / d(s_0, s_g)."""
+        env = self.eval_env if env is None else env
+        env.rewind()
+        self.eval_env_steps += env.num_envs * self.task.horizon
         with set_exploration_type(ExplorationType.DETERMINISTIC):
             rollout = env.rollout(self.task.horizon, self.acting, break_when_any_done=False)
         ratio = env.distance_to_goal(rollout["next", "observation"][:, -1]) / env.start_distance
@@ -305,21 +345,28 @@ class Trainer:
             losses = {"loss_actor": 0.0, "loss_value": 0.0}
             for _ in range(self.config.cycles):
                 episodes = self.collect(success).reshape(-1)
+                episodes = episodes[~episodes["next", "invalid"].view(-1)]  # never a non-transition in the buffer
                 self.normalizer.update(
                     distributed.all_gather_cat(torch.cat((episodes["observation"], episodes["goal"]), -1))
                 )
                 self.buffer.extend(episodes)
                 losses = self.update()
             self._check_finite_weights()
-            success, distance = distributed.broadcast_object(self.evaluate() if distributed.is_main() else None)
+            evaluation = (self.evaluate(), self.evaluate(self.eval_env_nominal)) if distributed.is_main() else None
+            (success, distance), (nominal, nominal_distance) = distributed.broadcast_object(evaluation)
             self.epoch += 1
             row = {
                 "epoch": self.epoch,
                 "env_steps": self.env_steps,
+                "demo_steps": self.demo_steps,
+                "eval_env_steps": self.eval_env_steps,
                 "success_rate": success,
                 "eval_distance_ratio": distance,
+                "success_rate_nominal": nominal,
+                "eval_distance_ratio_nominal": nominal_distance,
                 **losses,
                 "seconds": time.perf_counter() - start,
+                "torch_threads": self.torch_threads,
             }
             self.history.append(row)
             if distributed.is_main():  # checkpoint first: a kill after it loses no epoch's row
@@ -417,6 +464,8 @@ class Trainer:
             "task": task_metadata(self.task),
             "epoch": self.epoch,
             "env_steps": self.env_steps,
+            "demo_steps": self.demo_steps,
+            "eval_env_steps": self.eval_env_steps,
             "history": self.history,
             "random": self._random_state(),
             "collector": dict(self.mixer.state_dict()),
@@ -456,6 +505,7 @@ class Trainer:
         self.actor_optim.load_state_dict(state["actor_optim"])
         self.critic_optim.load_state_dict(state["critic_optim"])
         self.epoch, self.env_steps, self.history = state["epoch"], state["env_steps"], state["history"]
+        self.demo_steps, self.eval_env_steps = state.get("demo_steps", 0), state.get("eval_env_steps", 0)
         # checkpoints written before these were saved continue with fresh generators and an empty buffer
         if "random" in state:
             self._set_random_state(state["random"])
@@ -469,7 +519,11 @@ class Trainer:
 
 def run_summary(trainer: Trainer) -> dict:
     """What jacta-train's ``summary.json`` holds: the configuration and the history of every epoch."""
-    return {"config": dataclasses.asdict(trainer.config), "history": trainer.history}
+    return {
+        "config": dataclasses.asdict(trainer.config),
+        "torch_threads": trainer.torch_threads,
+        "history": trainer.history,
+    }
 
 
 def checkpoint_config(path: Path) -> dict:

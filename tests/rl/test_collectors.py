@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import pytest
 import torch
 from conftest import cached_task
 from torchrl.data import LazyTensorStorage, ReplayBuffer
 
 from jacta_rl.buffers import TRANSITION_KEYS
-from jacta_rl.collectors import PlannerCollector
+from jacta_rl.collectors import TRAJ_IDS, PlannerCollector
 from jacta_rl.env import JactaEnv
 from jacta_warp.cli.plan import demo_targets
 from jacta_warp.planner.config import load_planner_config
@@ -73,10 +74,144 @@ def test_mixing_collector_with_torchrl_collector_follows_the_schedule() -> None:
     assert len(batches) == 3
     for batch in batches:
         assert batch.batch_size == torch.Size([4, task.horizon])
-        assert set(batch.keys(True, True)) == set(TRANSITION_KEYS)
+        assert set(batch.keys(True, True)) == {*TRANSITION_KEYS, TRAJ_IDS}
         assert (batch["next", "reward"][:2].amax(dim=(1, 2)) == 0.0).all(), "two demonstrations first"
     initial = MixingCollector(online, planner, DemoSchedule("initial"), 4, task.horizon, total_batches=1)
     initial.set_progress(epoch=1, success_rate=0.0)
     next(iter(initial))
     assert initial.last_demo_count == 0
     mixer.shutdown()
+
+
+class RecordingSource:
+    """Online source of env rollouts [k, horizon] that keeps what it yielded and what was asked of it."""
+
+    def __init__(self, task, episodes_per_batch: int):
+        self.env = JactaEnv(task, num_envs=episodes_per_batch, device="cpu")
+        self.task, self.yielded, self.calls = task, [], []
+
+    def __iter__(self):
+        while True:
+            batch = self.env.rollout(self.task.horizon, break_when_any_done=False).select(*TRANSITION_KEYS)
+            self.yielded.append(batch)
+            yield batch
+
+    def set_seed(self, seed: int, static_seed: bool = False) -> int:
+        self.calls.append(("set_seed", seed))
+        return seed + 1
+
+    def update_policy_weights_(self, *args, **kwargs) -> None:
+        self.calls.append(("update_policy_weights_", args))
+
+
+def mixer_of(task, demos, source, ratio: float, episodes: int, **kwargs):
+    from jacta_rl.buffers import DemoSchedule
+    from jacta_rl.collectors import MixingCollector
+
+    planner = PlannerCollector(demos, task.horizon, episodes_per_batch=episodes)
+    return MixingCollector(source, planner, DemoSchedule("fixed", ratio), episodes, task.horizon, **kwargs)
+
+
+def test_mixing_collector_serves_every_simulated_episode_and_counts_its_steps() -> None:
+    task, demos = box_push_demos()
+    source = RecordingSource(task, episodes_per_batch=4)
+    mixer = mixer_of(task, demos, source, 0.5, 4, total_batches=3)
+    batches = list(mixer)
+    served = torch.cat([batch[2:] for batch in batches])  # 2 demos, then 2 online episodes per batch
+    simulated = torch.cat(source.yielded)
+    assert len(source.yielded) == 2, "the second draw of 4 episodes serves batches 3 and 4"
+    assert mixer.online_frames == simulated.numel() == 8 * task.horizon
+    assert mixer.demo_frames == 6 * task.horizon and mixer.waiting_episodes == 2
+    torch.testing.assert_close(served["observation"], simulated[:6]["observation"])
+    torch.testing.assert_close(served["next", "observation"], simulated[:6]["next", "observation"])
+
+
+def test_mixing_collector_fills_every_batch_from_short_online_batches() -> None:
+    task, demos = box_push_demos()
+    mixer = mixer_of(task, demos, RecordingSource(task, episodes_per_batch=1), 0.25, 4, total_batches=2)
+    batches = list(mixer)
+    assert [batch.batch_size for batch in batches] == [torch.Size([4, task.horizon])] * 2
+    assert mixer.online_frames == sum(4 - n for n in (1, 1)) * task.horizon
+
+    def cut_episodes():
+        while True:
+            yield RecordingSource(task, 2).env.rollout(5, break_when_any_done=False)
+
+    with pytest.raises(ValueError, match=r"whole episodes \[k, horizon=75\], got batch size \(2, 5\)"):
+        next(iter(mixer_of(task, demos, cut_episodes(), 0.25, 4)))
+
+
+def test_mixing_collector_state_dict_keeps_the_waiting_episodes() -> None:
+    task, demos = box_push_demos()
+    a = mixer_of(task, demos, RecordingSource(task, 4), 0.5, 4)
+    it = iter(a)
+    next(it)
+    state = a.state_dict()
+    expected = next(it)
+    b = mixer_of(task, demos, RecordingSource(task, 4), 0.5, 4)
+    b.load_state_dict(state)
+    got = next(iter(b))
+    assert b.online_frames == a.online_frames == 4 * task.horizon, "served from the waiting episodes"
+    torch.testing.assert_close(got["observation"], expected["observation"])
+    assert torch.equal(got[TRAJ_IDS], expected[TRAJ_IDS])
+
+
+def generic_loop(collector, batches: int, buffer=None) -> list:
+    """What a training script does with any TorchRL collector."""
+    seen = []
+    collector.set_seed(7)
+    for i, batch in enumerate(collector):
+        if buffer is None:
+            assert batch.numel() == collector.requested_frames_per_batch
+            assert batch.batch_size[-1] == collector.frames_per_batch
+            ids = batch[TRAJ_IDS]
+            assert ids.shape == batch.batch_size and (ids >= 0).all()
+        else:
+            assert batch is None
+        seen.append(batch)
+        collector.update_policy_weights_()
+        if i + 1 == batches:
+            break
+    collector.shutdown()
+    return seen
+
+
+def test_collectors_work_in_a_generic_torchrl_loop() -> None:
+    from torchrl.collectors import Collector
+
+    from jacta_rl.networks import make_actor_critic
+
+    task, demos = box_push_demos()
+    env = JactaEnv(task, num_envs=2, device="cpu")
+    actor, _ = make_actor_critic(task.nq + task.nv, task.nu, hidden=16, depth=1)
+
+    def stock():
+        return Collector(env, actor, frames_per_batch=2 * task.horizon, total_frames=-1)
+
+    collectors = [
+        stock(),
+        PlannerCollector(demos, task.horizon, episodes_per_batch=2),
+        mixer_of(task, demos, stock(), 0.5, 2),
+    ]
+    for collector in collectors:
+        generic_loop(collector, batches=2)
+    for make in (
+        lambda rb: PlannerCollector(demos, task.horizon, episodes_per_batch=2, replay_buffer=rb),
+        lambda rb: mixer_of(task, demos, RecordingSource(task, 2), 0.5, 2, replay_buffer=rb),
+    ):
+        buffer = ReplayBuffer(storage=LazyTensorStorage(10_000), batch_size=8)
+        collector = make(buffer)
+        generic_loop(collector, batches=2, buffer=buffer)
+        assert len(buffer) == 2 * collector.requested_frames_per_batch
+        assert buffer[:][TRAJ_IDS].unique().numel() == 4, "each episode keeps its own id"
+
+
+def test_mixing_collector_seeds_and_updates_both_sources() -> None:
+    task, demos = box_push_demos()
+    source = RecordingSource(task, 2)
+    mixer = mixer_of(task, demos, source, 1.0, 2)
+    assert mixer.set_seed(3) == 4
+    mixer.update_policy_weights_()
+    assert source.calls == [("set_seed", 3), ("update_policy_weights_", ())]
+    fresh = PlannerCollector(demos, task.horizon, episodes_per_batch=2, seed=3)
+    torch.testing.assert_close(next(iter(mixer))["observation"], next(iter(fresh))["observation"])

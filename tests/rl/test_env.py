@@ -73,3 +73,91 @@ def test_online_transitions_have_the_demo_layout(env: JactaEnv) -> None:
     }
     for key, shape in expected.items():
         assert tuple(rollout[key].shape[2:]) == shape, key
+
+
+def test_out_of_range_actions_are_stored_as_executed(env: JactaEnv) -> None:
+    td = env.reset()
+    out = env.step(td.set("action", torch.tensor([[3.0], [-2.0], [0.5]])))
+    assert out["action"][:, 0].tolist() == [1.0, -1.0, 0.5]
+    strict = JactaEnv(env.task, num_envs=3, device="cpu", out_of_range="raise")
+    with pytest.raises(ValueError, match=r"outside \[-1, 1\] \(\|a\| = 3; out_of_range='raise'\)"):
+        strict.step(strict.reset().set("action", torch.tensor([[3.0], [0.0], [0.0]])))
+    with pytest.raises(ValueError, match="out_of_range must be 'clamp' or 'raise'"):
+        JactaEnv(env.task, num_envs=1, device="cpu", out_of_range="wrap")
+
+
+def test_a_missing_action_is_a_clear_error(env: JactaEnv) -> None:
+    with pytest.raises(KeyError, match=r"no 'action' entry \(\[3, 1\] in \[-1, 1\]\)"):
+        env.step(env.reset())
+
+
+def test_a_nan_action_flags_the_step_invalid(env: JactaEnv) -> None:
+    td = env.reset()
+    out = env.step(td.set("action", torch.tensor([[float("nan")], [0.0], [1.0]])))["next"]
+    assert out["invalid"][:, 0].tolist() == [True, False, False]
+    assert out["terminated"][:, 0].tolist() == [True, False, False]
+    assert out["reward"][0, 0] == -1.0 and not out["success"][0, 0]
+    assert not env.rollout(3)["next", "invalid"].any()
+
+
+def test_batch_size_and_default_device_follow_torchrl() -> None:
+    env = JactaEnv("box_push", batch_size=[2])
+    assert env.batch_size == torch.Size([2]) and env.num_envs == 2 and env.device == torch.device("cpu")
+    assert JactaEnv("box_push", 2, batch_size=(2,)).num_envs == 2
+    with pytest.raises(ValueError, match=r"num_envs=3 and batch_size=\[2\] disagree"):
+        JactaEnv("box_push", 3, batch_size=[2])
+    with pytest.raises(ValueError, match="one-dimensional"):
+        JactaEnv("box_push", batch_size=[2, 2])
+
+
+def test_perturbed_starts_differ_stay_small_and_repeat_after_rewind() -> None:
+    from jacta_rl.starts import StartNoise
+
+    env = JactaEnv("box_push", num_envs=8, device="cpu", start_noise=StartNoise(robot=0.03, object=0.01), seed=4)
+    first = env.reset()["observation"]
+    nominal = torch.cat((env.task.start_qpos, env.task.start_qvel))
+    shift = first - nominal
+    assert shift[:, 0].abs().max() <= 0.03 + 1e-6 and shift[:, 1].abs().max() <= 0.01 + 1e-6  # pusher, box
+    assert shift[:, 0].std() > 0.005 and shift[:, 1].std() > 0.001, "every episode its own start"
+    assert torch.equal(shift[:, 2:], torch.zeros_like(shift[:, 2:])), "velocities stay the start's"
+    torch.testing.assert_close(env.sim.get_state()["setpoint"][:, 0], first[:, 0])
+    env.reset()
+    env.rewind()
+    torch.testing.assert_close(env.reset()["observation"], first)
+    with pytest.raises(ValueError, match="robot must be a finite number >= 0"):
+        StartNoise(robot=-1.0)
+
+
+def test_free_object_starts_turn_about_the_vertical_only() -> None:
+    from jacta_rl.starts import StartNoise, perturb_start
+    from jacta_warp.simulator import start_state
+    from jacta_warp.task import load_task
+
+    task = load_task("spot_box_grasp")
+    state = start_state(task, 16)
+    moved = perturb_start(task, state, StartNoise(object=0.05), torch.Generator().manual_seed(0))["qpos"]
+    adr = int(task.mj_model.jnt_qposadr[task.mj_model.joint("box").id])
+    assert torch.equal(moved[:, adr + 2], state["qpos"][:, adr + 2]), "height unchanged"
+    assert (moved[:, adr : adr + 2] - state["qpos"][:, adr : adr + 2]).abs().max() <= 0.05 + 1e-6
+    quat = moved[:, adr + 3 : adr + 7]
+    torch.testing.assert_close(quat.norm(dim=-1), torch.ones(16))
+
+    # q' = q_z(δ) q: the box's up axis (R e_z) is that of the nominal orientation
+    def up(q):
+        w, x, y, z = q.unbind(-1)
+        return torch.stack((2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)), -1)
+
+    torch.testing.assert_close(up(quat), up(state["qpos"][:, adr + 3 : adr + 7]), atol=1e-5, rtol=0)
+    assert not torch.allclose(quat, state["qpos"][:, adr + 3 : adr + 7])
+
+
+def test_goal_fn_is_the_hook_for_a_task_goal_distribution() -> None:
+    def goals(n: int, generator: torch.Generator) -> torch.Tensor:
+        task = env.task
+        goal = torch.cat((task.goal_qpos, task.goal_qvel)).expand(n, -1).clone()
+        goal[:, 1] += torch.rand(n, generator=generator) * 0.1
+        return goal
+
+    env = JactaEnv("box_push", num_envs=4, device="cpu", goal_fn=goals)
+    goal = env.reset()["goal"]
+    assert goal[:, 1].min() >= 1.5 and goal[:, 1].unique().numel() == 4

@@ -74,6 +74,40 @@ def test_evaluation_reports_success_and_final_distance_ratio(tmp_path: Path) -> 
     assert trainer.evaluate() == (0.0, pytest.approx(1.0))  # a still pusher leaves the box where it started
     trainer.train(progress_bar=False)
     assert 0.0 <= trainer.history[-1]["eval_distance_ratio"] == pytest.approx(1.0)
+    assert trainer.history[-1]["success_rate_nominal"] == 0.0
+    assert trainer.history[-1]["eval_env_steps"] == (2 + 2 + 1) * trainer.task.horizon, "2 + 2 perturbed, 1 nominal"
+
+
+def test_evaluation_starts_are_a_stated_distribution_and_the_nominal_start(tmp_path: Path) -> None:
+    config = TrainConfig(**{**TINY, "eval_episodes": 6, "eval_robot_noise": 0.03, "eval_object_noise": 0.02})
+    trainer = Trainer("box_push", config, tmp_path)
+    starts = trainer.eval_env.reset()["observation"]
+    nominal = torch.cat((trainer.task.start_qpos, trainer.task.start_qvel))
+    assert starts[:, 0].unique().numel() == 6 and starts[:, 1].unique().numel() == 6, "episodes differ"
+    assert (starts[:, 0] - nominal[0]).abs().max() <= 0.03 + 1e-6 and (starts[:, 1] - nominal[1]).abs().max() <= 0.02
+    torch.testing.assert_close(trainer.eval_env_nominal.reset()["observation"], nominal[None])
+    trainer.evaluate()
+    trainer.eval_env.rewind()
+    torch.testing.assert_close(trainer.eval_env.reset()["observation"], starts, msg="the same draws every epoch")
+
+
+def test_invalid_steps_never_enter_the_replay_buffer(tmp_path: Path) -> None:
+    from tensordict.nn import TensorDictModule
+
+    config = TrainConfig(**{**TINY, "cycles": 1, "random_action_probability": 0.0, "noise_std": 0.0})
+    trainer = Trainer("box_push", config, tmp_path)
+
+    def nan_in_world_0(observation: torch.Tensor, goal: torch.Tensor) -> torch.Tensor:
+        action = torch.zeros(observation.shape[0], 1)
+        action[0] = float("nan")
+        return action
+
+    trainer.explore = TensorDictModule(nan_in_world_0, ["observation", "goal"], ["action"])
+    trainer.train(progress_bar=False)
+    stored = trainer.buffer[:]
+    assert len(trainer.buffer) == trainer.task.horizon, "world 0's steps were all invalid"
+    assert not stored["next", "invalid"].any() and stored["action"].isfinite().all()
+    assert trainer.env_steps == 2 * trainer.task.horizon, "the invalid steps were simulated all the same"
 
 
 def test_bad_checkpoints_are_refused(tmp_path: Path) -> None:
@@ -109,7 +143,11 @@ def test_demo_episodes_enter_the_buffer_at_the_scheduled_ratio(tmp_path: Path) -
     batch = trainer.collect(success_rate=0.0)
     assert batch.batch_size[0] == 2
     assert batch["next", "reward"][0].max() == 0.0, "the first episode is a demonstration that reaches the goal"
-    assert trainer.env_steps == trainer.task.horizon, "only one online episode was simulated"
+    horizon = trainer.task.horizon
+    assert (trainer.env_steps, trainer.demo_steps) == (2 * horizon, horizon), "both simulated episodes count"
+    assert trainer.mixer.waiting_episodes == 1
+    trainer.collect(success_rate=0.0)  # the waiting episode serves the next cycle: nothing more is simulated
+    assert (trainer.env_steps, trainer.demo_steps) == (2 * horizon, 2 * horizon)
 
 
 def test_imitation_baseline_pretrains_and_acts_with_the_better_policy(tmp_path: Path) -> None:
