@@ -6,6 +6,11 @@ signal), short ones are padded at the front by repeating the start state with th
 the robot where it is (relative command 0). The result has the keys and trailing shapes of a
 ``JactaEnv`` rollout, so demo and online episodes go into one TorchRL replay buffer.
 
+``demo_transitions`` (and ``load_demo_transitions`` for a saved folder) is the form for a replay buffer
+filled directly: the real steps only, flat [M], with every key of ``TRANSITION_KEYS``. The planner's own
+layout (``jacta_warp.planner.demos.load_demos``) is padded past ``mask`` and has no ``("next", "goal")``,
+so it must not go into a buffer as it is.
+
 ``DemoSchedule`` says how many of the ``n_rollouts`` episodes of a training cycle come from the
 planner: a fixed ratio n_p / n_r, a ratio that decreases with the policy's success rate, or
 demonstrations in the first epoch only.
@@ -15,10 +20,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Literal
 
 import torch
 from tensordict import TensorDict
+
+from jacta_warp.planner.demos import load_demos
 
 TRANSITION_KEYS = ("observation", "goal", "action", ("next", "observation"), ("next", "goal"), ("next", "reward"))
 TRANSITION_KEYS += (("next", "success"), ("next", "done"), ("next", "terminated"), ("next", "truncated"))
@@ -62,6 +70,31 @@ def demo_episodes(demos: TensorDict, horizon: int) -> TensorDict:
     for key, value in out.items():
         episodes.set(key, value)
     return episodes
+
+
+def demo_transitions(demos: TensorDict) -> TensorDict:
+    """Demos [n, T] with ``mask`` -> their real steps [M = mask.sum()], ``TRANSITION_KEYS`` only, in demo order.
+
+    ``("next", "goal")`` is the demo's goal, ``("next", "invalid")`` false; ``done``/``truncated`` mark each
+    demo's last real step (as the planner writes them)."""
+    mask = demos["mask"]
+    if mask.dim() != 2:
+        raise ValueError(f"expected demos [n, T] with mask [n, T], got mask of shape {tuple(mask.shape)}")
+    real = demos[mask]
+    out = TensorDict({}, batch_size=real.batch_size, device=demos.device)
+    for key in TRANSITION_KEYS:
+        if key == ("next", "goal"):
+            out.set(key, real["goal"].clone())
+        elif key == ("next", "invalid"):
+            out.set(key, torch.zeros_like(real["next", "done"]))
+        else:
+            out.set(key, real.get(key))
+    return out
+
+
+def load_demo_transitions(path: str | Path, task=None) -> TensorDict:
+    """``demo_transitions`` of a saved demo folder, checked by ``load_demos`` (against ``task`` if given)."""
+    return demo_transitions(load_demos(Path(path), task))
 
 
 @dataclass(frozen=True)

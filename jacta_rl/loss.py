@@ -12,6 +12,12 @@ The actor loss carries the quadratic action penalty of the HER implementation th
 (Andrychowicz et al. 2017, ``action_l2 = 1``): -Q(s, π(s), g) + λ mean(π(s)²). Without it a flat
 critic (every state at the clipped floor, as before the first successes) drives the tanh outputs
 into saturation, and the policy then pushes at full command regardless of the goal.
+
+Target networks: TorchRL's ``SoftUpdate(loss, tau=0.05)``, stepped ONCE PER CYCLE after the cycle's
+updates (Alg. 3; ``jacta-train``'s ``tau``), not after every update with TorchRL's usual τ = 0.005:
+stepped per update the box_push critic collapsed to the clipped floor (docs/learning.md). With
+``terminated_key="absorbing"`` and ``jacta_rl.transforms.AbsorbingSuccess`` in the buffer no value is
+bootstrapped past a success.
 """
 
 from __future__ import annotations
@@ -70,9 +76,15 @@ def sync_target_normalizer(loss: DDPGLoss) -> None:
 
 
 def make_ddpg_loss(
-    actor: TensorDictModule, critic: TensorDictModule, gamma: float, horizon: int, action_l2: float = 1.0
+    actor: TensorDictModule,
+    critic: TensorDictModule,
+    gamma: float,
+    horizon: int,
+    action_l2: float = 1.0,
+    terminated_key: str | None = None,
 ) -> DDPGLoss:
-    """DDPGLoss with target networks, the clipped TD(0) target and the action penalty ``action_l2``."""
+    """DDPGLoss with target networks, the clipped TD(0) target and the action penalty ``action_l2``;
+    ``terminated_key`` (e.g. ``"absorbing"``) replaces the ``terminated`` key that stops bootstrapping."""
     loss = PenalisedDDPGLoss(actor, critic, delay_actor=True, delay_value=True, action_l2=action_l2)
     low, high = value_bounds(gamma, horizon)
     estimator = ClippedTD0Estimator(low=low, high=high, gamma=gamma, value_network=loss.actor_critic)
@@ -83,4 +95,6 @@ def make_ddpg_loss(
         terminated=loss.tensor_keys.terminated,
     )
     loss._value_estimator = estimator  # DDPGLoss exposes no setter for a custom estimator instance
+    if terminated_key is not None:
+        loss.set_keys(terminated=terminated_key)
     return loss

@@ -39,6 +39,7 @@ from jacta_rl.networks import Actor, make_actor_critic
 from jacta_rl.pretrain import BetterOfTwo, pretrain
 from jacta_rl.starts import StartNoise
 from jacta_rl.threads import set_torch_threads
+from jacta_rl.transforms import ABSORBING_KEY, AbsorbingSuccess
 from jacta_warp import distributed
 from jacta_warp.config import Validated, bounded
 from jacta_warp.errors import RunFailed
@@ -49,9 +50,6 @@ from jacta_warp.task import Task, load_task
 
 CHECKPOINT_VERSION = 2
 """2: one set of normaliser statistics for state and goal (version 1 kept them apart)."""
-ABSORBING_KEY = "absorbing"
-"""Per-transition flag (under "next") that stops bootstrapping: terminated, or success when
-``absorbing_success``."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -195,8 +193,8 @@ class Trainer:
         self.actor.to(self.device)
         self.critic.to(self.device)
         self.normalizer = self.actor.module.normalizer
-        self.loss = make_ddpg_loss(self.actor, self.critic, config.gamma, task.horizon, config.action_l2)
-        self.loss.set_keys(terminated=ABSORBING_KEY)
+        self.loss = make_ddpg_loss(self.actor, self.critic, config.gamma, task.horizon, config.action_l2, ABSORBING_KEY)
+        self.absorbing = AbsorbingSuccess(config.absorbing_success)
         self.updater = SoftUpdate(self.loss, tau=config.tau)
         self.actor_optim = torch.optim.Adam(self.loss.actor_network_params.values(True, True), lr=config.actor_lr)
         self.critic_optim = torch.optim.Adam(self.loss.value_network_params.values(True, True), lr=config.critic_lr)
@@ -283,11 +281,7 @@ class Trainer:
         self.demo_steps += distributed.all_sum(self.mixer.demo_frames - demo)
         if self.config.her_fraction > 0:
             batch = her_relabel(batch, self.task, self.config.her_fraction, self.generator)
-        absorbing = batch["next", "terminated"]
-        if self.config.absorbing_success:
-            absorbing = absorbing | batch["next", "success"]
-        batch["next", ABSORBING_KEY] = absorbing
-        return batch
+        return self.absorbing(batch)
 
     def update(self) -> dict[str, float]:
         """``updates`` DDPG steps on minibatches from the whole buffer, then one Polyak step of the

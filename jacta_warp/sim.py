@@ -10,6 +10,7 @@ pool is shared, and its overflow flags every world, since any of them may have l
 
 from __future__ import annotations
 
+import os
 from collections.abc import Iterator
 from contextlib import contextmanager
 
@@ -158,10 +159,22 @@ def _record_base_step(
             end_sensor_out[world, s] = steps_sensor_out[world, j, s]
 
 
+VERBOSE_ENV = "JACTA_WARP_VERBOSE"
+"""Environment switch: ``JACTA_WARP_VERBOSE=1`` keeps warp's banner and per-module load lines."""
+
+
 def warp_quietly() -> None:
-    """Silence warp's banner and per-module load messages (for the command-line tools)."""
+    """Silence warp's banner and per-module load messages unless ``JACTA_WARP_VERBOSE=1``. Runs when this module
+    is imported (so every entry point, library use included, is quiet by default); the tools call it again
+    in case something switched warp's output back on."""
+    if os.environ.get(VERBOSE_ENV, "").strip().lower() in ("1", "true", "yes", "on"):
+        wp.config.quiet = False
+        return
     wp.config.quiet = True
     wp.config.log_level = wp.LOG_WARNING
+
+
+warp_quietly()
 
 
 class BatchedSim(Simulator):

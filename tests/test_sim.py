@@ -207,3 +207,17 @@ def test_snapshot_resumes_mid_action_exactly(backend: str) -> None:
     sim.restore(saved)
     sim.advance(2)
     assert (sim.end_state() == expected).all()
+
+
+@pytest.mark.parametrize("verbose", ["", "1"])
+def test_warp_module_lines_are_quiet_unless_asked_for(verbose: str) -> None:
+    import os
+    import subprocess
+    import sys
+
+    code = "from jacta_rl.env import JactaEnv; JactaEnv('box_push', 2, backend='warp').rollout(2)"
+    env = {**os.environ, "JACTA_WARP_VERBOSE": verbose}
+    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    printed = done.stdout + done.stderr
+    assert ("Module " in printed) == bool(verbose), printed[-2000:]

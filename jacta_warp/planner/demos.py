@@ -18,6 +18,10 @@ Layout, [n_demos, T] with ``mask`` marking the real steps of shorter demos:
     next/success      [n, T, 1]
     next/done, next/terminated, next/truncated  [n, T, 1]  (the last real step is truncated)
 
+This is the planner's file format, not replay-buffer data: steps past ``mask`` are padding and there is
+no ``next/goal``. For a TorchRL buffer use ``jacta_rl.buffers.load_demo_transitions`` (the real steps,
+flat, every transition key) or ``jacta_rl.collectors.PlannerCollector`` (episodes of the rollout horizon).
+
 A saved demo folder also holds ``task.json`` (the task's name and content digest): ``load_demos`` with a
 task refuses demonstrations of another task, or of other task files, and every load checks the layout,
 finiteness and mask above (``check_demos``).
@@ -161,7 +165,8 @@ def save_demos(demos: TensorDict, path: Path, task: Task) -> None:
 
 def load_demos(path: Path, task: Task | None = None) -> TensorDict:
     """Demos saved by ``save_demos``, checked by ``check_demos``; with ``task``, they must have been planned for
-    it (same name and content digest). Anything else is a ``DataFileError`` naming the folder."""
+    it (same name and content digest). Anything else is a ``DataFileError`` naming the folder. The planner's
+    padded layout (module docstring): for a replay buffer, ``jacta_rl.buffers.load_demo_transitions``."""
     path = Path(path)
     if (path / "demos" / DEMO_TASK_FILE).is_file():
         raise DataFileError(path, f"is a jacta-plan run folder: give its demonstrations, {path / 'demos'}")

@@ -106,3 +106,27 @@ def test_her_future_relabelling_uses_a_later_achieved_state() -> None:
     assert (out["next", "reward"][..., 0][same_step] == 0.0).all()
     untouched = her_relabel(episodes, task, fraction=0.0, generator=torch.Generator().manual_seed(0))
     torch.testing.assert_close(untouched["goal"], episodes["goal"])
+
+
+def test_demo_transitions_fill_a_buffer_with_real_steps_only(tmp_path) -> None:
+    from test_collectors import box_push_demos
+    from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+
+    from jacta_rl.buffers import TRANSITION_KEYS, load_demo_transitions
+    from jacta_warp.planner.demos import save_demos
+
+    task, demos = box_push_demos()
+    assert not demos["mask"].all(), "the fixture has demos of different lengths (padded rows)"
+    save_demos(demos, tmp_path / "demos", task)
+    transitions = load_demo_transitions(tmp_path / "demos", task)
+    buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(10_000), batch_size=16)
+    buffer.extend(transitions)
+    stored = buffer[:]
+    mask = demos["mask"]
+    assert len(buffer) == int(mask.sum()) and set(stored.keys(True, True)) == {*TRANSITION_KEYS, "index"}
+    torch.testing.assert_close(stored["observation"], demos["observation"][mask])
+    torch.testing.assert_close(stored["next", "observation"], demos["next", "observation"][mask])
+    torch.testing.assert_close(stored["next", "goal"], demos["goal"][mask])
+    assert all(value.isfinite().all() for value in stored.values(True, True) if value.is_floating_point())
+    assert int(stored["next", "done"].sum()) == demos.batch_size[0], "one episode end per demo, none from padding"
+    assert not stored["next", "invalid"].any()

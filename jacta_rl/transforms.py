@@ -1,0 +1,85 @@
+"""The recipe's data pieces as TorchRL transforms, for a stock script's ``TensorDictReplayBuffer``.
+
+TorchRL replay buffers call a transform's ``inv`` on ``extend`` and its ``forward`` on ``sample``. Here:
+
+- ``DropInvalid`` (extend): drops rows flagged ``("next", "invalid")`` by ``JactaEnv`` (a non-finite
+  action or world: no real transition);
+- ``AbsorbingSuccess`` (extend and sample): writes ``("next", "absorbing")`` = terminated | success,
+  the key to give the loss as ``terminated`` (``loss.set_keys(terminated="absorbing")``) so that no
+  value is bootstrapped past a success (``docs/learning.md``: what makes box_push learn);
+- ``NormalizerUpdate`` (extend): adds the written observations and goals to the running statistics of
+  the normaliser the actor and critic share (``jacta_rl.networks.RunningNormalizer``), so online
+  episodes and demonstrations that never passed through the env are normalised alike.
+
+``replay_transform`` composes the three in that order:
+
+    buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(1_000_000), batch_size=256,
+                                    transform=replay_transform(actor.module.normalizer))
+"""
+
+from __future__ import annotations
+
+import torch
+from tensordict import TensorDictBase
+from torchrl.envs.transforms import Compose, Transform
+
+from jacta_rl.networks import RunningNormalizer
+
+ABSORBING_KEY = "absorbing"
+"""Per-transition flag (under "next") that stops bootstrapping: terminated, or success when absorbing."""
+
+
+class AbsorbingSuccess(Transform):
+    """``("next", "absorbing")`` = ``("next", "terminated")`` | ``("next", "success")`` [..., 1] (without the
+    success term when ``enabled`` is false: the paper's target, bootstrapping through success)."""
+
+    def __init__(self, enabled: bool = True):
+        super().__init__(in_keys=[("next", "terminated"), ("next", "success")], out_keys=[("next", ABSORBING_KEY)])
+        self.enabled = enabled
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        absorbing = tensordict.get(("next", "terminated"))
+        if self.enabled:
+            absorbing = absorbing | tensordict.get(("next", "success"))
+        tensordict.set(("next", ABSORBING_KEY), absorbing)
+        return tensordict
+
+    def _inv_call(self, tensordict: TensorDictBase) -> TensorDictBase:
+        return self.forward(tensordict)
+
+
+class DropInvalid(Transform):
+    """On ``extend``: keeps only the rows of a flat batch [M] whose ``("next", "invalid")`` is false."""
+
+    def __init__(self):
+        super().__init__(in_keys=[("next", "invalid")])
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        return tensordict
+
+    def _inv_call(self, tensordict: TensorDictBase) -> TensorDictBase:
+        invalid = tensordict.get(("next", "invalid"), None)
+        if invalid is None:
+            return tensordict
+        return tensordict[~invalid.reshape(tensordict.batch_size)]
+
+
+class NormalizerUpdate(Transform):
+    """On ``extend``: ``normalizer.update`` with the rows' (observation, goal) [M, 2 x state]."""
+
+    def __init__(self, normalizer: RunningNormalizer):
+        super().__init__(in_keys=["observation", "goal"])
+        self.normalizer = normalizer
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        return tensordict
+
+    def _inv_call(self, tensordict: TensorDictBase) -> TensorDictBase:
+        self.normalizer.update(torch.cat((tensordict["observation"], tensordict["goal"]), -1))
+        return tensordict
+
+
+def replay_transform(normalizer: RunningNormalizer, absorbing_success: bool = True) -> Compose:
+    """Drop invalid rows, mark absorbing transitions, update ``normalizer``, on every ``extend`` (in this order)."""
+    # Compose.inv runs its transforms last to first
+    return Compose(NormalizerUpdate(normalizer), AbsorbingSuccess(absorbing_success), DropInvalid())
