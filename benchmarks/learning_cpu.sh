@@ -4,15 +4,18 @@
 #   TASK=box_push SEEDS="0 1 2 3 4" CONFIGS="demos ddpg her80" EPOCHS=12 bash benchmarks/learning_cpu.sh
 # (N_TREES=16 and PLAN_SECONDS=900 size the demo planning run when runs/learning/<task>/plan is missing)
 # Writes runs/learning/<task>/<config>_s<seed>/ (jacta-train run folders), then the curves with
-# tools/learning_report.py to benchmarks/results/learning/<task>.{json,png}.
+# tools/learning_report.py to benchmarks/results/learning/<task>.{json,png}. PYTHON picks the interpreter
+# (default .venv/bin/python); the tools run as modules of this checkout. No thread variables are needed:
+# jacta-train runs torch on one CPU thread by default (torch_threads=0, docs/learning.md).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-export TASK=${TASK:-box_push} EPOCHS=${EPOCHS:-12}
+export TASK=${TASK:-box_push} EPOCHS=${EPOCHS:-12} PYTHON=${PYTHON:-.venv/bin/python}
+export PYTHONPATH="$PWD${PYTHONPATH:+:$PYTHONPATH}"  # this checkout's code, also for tools/
 export ROOT=runs/learning/$TASK
 declare -A NODES=([box_push]=2000 [box_push_2d]=4000 [planar_hand]=12000 [spot_box_grasp]=4000 [allegro_hand]=4000
   [box_push_friction]=2000 [box_push_2d_friction]=4000 [planar_hand_flip]=12000)
 if [ ! -f "$ROOT/plan/summary.json" ]; then  # demonstrations: one jacta-plan run, N_TREES trees
-  .venv/bin/jacta-plan task="$TASK" device=cpu n_trees="${N_TREES:-16}" batch_per_tree=8 max_nodes="${NODES[$TASK]}" \
+  "$PYTHON" -m jacta_warp.cli.plan task="$TASK" device=cpu n_trees="${N_TREES:-16}" batch_per_tree=8 max_nodes="${NODES[$TASK]}" \
     capacity="${NODES[$TASK]}" max_seconds="${PLAN_SECONDS:-900}" seed=0 quiet=true render=false out="$ROOT/plan" \
     overwrite=true
 fi
@@ -28,7 +31,7 @@ run_one() {  # run_one <config> <seed>: one jacta-train run
   [ -f "$out/summary.json" ] && return 0
   rm -rf "$out"
   # shellcheck disable=SC2086
-  OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 .venv/bin/jacta-train task="$TASK" $args demos="$ROOT/plan/demos" \
+  "$PYTHON" -m jacta_rl.cli task="$TASK" $args demos="$ROOT/plan/demos" \
     epochs="$EPOCHS" seed="$2" device=cpu out="$out" > "$out.log" 2>&1
   tail -n 1 "$out.log"
 }
@@ -43,5 +46,5 @@ for job in "${jobs[@]}"; do
   read -r config seed <<< "$job"
   [ -f "$ROOT/${config}_s$seed/metrics.csv" ] && runs+=(--run "$config=$ROOT/${config}_s$seed")
 done
-.venv/bin/python tools/learning_report.py "${runs[@]}" --title "$TASK (CPU, $(nproc) cores)" \
+"$PYTHON" tools/learning_report.py "${runs[@]}" --title "$TASK (CPU, $(nproc) cores)" \
   --out "benchmarks/results/learning/$TASK"

@@ -16,6 +16,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import io
+import json
 import math
 import pickle
 import time
@@ -511,11 +512,26 @@ class Trainer:
             self.saved_epoch = self.epoch
 
 
+def planner_cost(demos: str | None) -> dict | None:
+    """What the demonstrations cost the planner, from the jacta-plan run folder holding ``demos`` (its
+    ``summary.json``): nodes expanded (one action each) and search seconds; None without one."""
+    if demos is None:
+        return None
+    path = Path(demos).parent / "summary.json"
+    try:
+        summary = json.loads(path.read_text())
+        return {"planner_run": str(path.parent), "nodes": sum(summary["nodes"]), "seconds": summary["search_seconds"]}
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+
+
 def run_summary(trainer: Trainer) -> dict:
-    """What jacta-train's ``summary.json`` holds: the configuration and the history of every epoch."""
+    """What jacta-train's ``summary.json`` holds: the configuration, the torch threads in use, the planner's
+    cost of the demonstrations (``planner_cost``) and the history of every epoch."""
     return {
         "config": dataclasses.asdict(trainer.config),
         "torch_threads": trainer.torch_threads,
+        "planner_cost": planner_cost(trainer.config.demos),
         "history": trainer.history,
     }
 

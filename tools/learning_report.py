@@ -78,6 +78,8 @@ def summarise(runs: list[dict], threshold: float) -> dict:
             "median_env_steps_to_success": median_or_none(steps),
             "median_seconds_to_success": median_or_none(seconds),
             "final_success_rates": [h[-1]["success_rate"] for h in group],
+            # the episode from the task's own start (runs that evaluate on a start distribution log it)
+            "final_success_rates_nominal": [h[-1].get("success_rate_nominal") for h in group],
             # median final d(s, s_g) / d(s_0, s_g) of the last evaluation (runs that log it)
             "final_distance_ratios": [h[-1].get("eval_distance_ratio") for h in group],
             "epochs": [len(h) for h in group],
@@ -103,8 +105,8 @@ def plot(runs: list[dict], path: Path, title: str, threshold: float) -> None:
                 label=label if i == 0 else None,
             )
     ax.axhline(threshold, color="grey", linestyle=":", linewidth=1)
-    ax.set_xlabel("online environment steps")
-    ax.set_ylabel("eval success rate (10 noiseless episodes)")
+    ax.set_xlabel("simulated environment steps")
+    ax.set_ylabel("eval success rate (noiseless, perturbed starts)")
     ax.set_ylim(-0.02, 1.02)
     ax.grid(alpha=0.3)
     ax.legend()

@@ -143,6 +143,11 @@ def test_demo_episodes_enter_the_buffer_at_the_scheduled_ratio(tmp_path: Path) -
     batch = trainer.collect(success_rate=0.0)
     assert batch.batch_size[0] == 2
     assert batch["next", "reward"][0].max() == 0.0, "the first episode is a demonstration that reaches the goal"
+    from jacta_rl.train import planner_cost
+
+    assert planner_cost(config.demos) is None, "not in a jacta-plan run folder"
+    (tmp_path / "summary.json").write_text(json.dumps({"nodes": [300, 280], "search_seconds": 4.5}))
+    assert planner_cost(config.demos) == {"planner_run": str(tmp_path), "nodes": 580, "seconds": 4.5}
     horizon = trainer.task.horizon
     assert (trainer.env_steps, trainer.demo_steps) == (2 * horizon, horizon), "both simulated episodes count"
     assert trainer.mixer.waiting_episodes == 1
