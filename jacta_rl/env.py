@@ -118,12 +118,12 @@ class JactaEnv(EnvBase):
 
     @property
     def generator(self) -> torch.Generator:
-        """The env's random generator (goals); training checkpoints save its state."""
+        """The env's random generator (goals and starts); training checkpoints save its state."""
         return self._generator
 
     def rewind(self) -> None:
-        """Restart the random stream at the constructor's seed: the next resets draw the same starts and goals
-        as the first (a fixed evaluation set)."""
+        """Restart the random stream at the last seed (the constructor's or ``set_seed``'s): the next resets draw
+        the same starts and goals as the first after it (a fixed evaluation set)."""
         self._generator.manual_seed(self._seed)
 
     @property
@@ -222,6 +222,7 @@ class JactaEnv(EnvBase):
     def _set_seed(self, seed: int | None) -> None:
         if seed is not None:
             self._generator.manual_seed(seed)
+            self._seed = seed
 
 
 def _num_envs(num_envs: int | None, batch_size) -> int:

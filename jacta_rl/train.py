@@ -3,8 +3,10 @@
 Training runs epochs x cycles; each cycle adds ``rollouts`` episodes to one replay buffer, of which
 ``DemoSchedule`` decides how many are planner demonstrations and the rest are online episodes of
 the exploring policy, then makes ``updates`` DDPG updates on minibatches drawn from the whole
-buffer. Each epoch ends with ``eval_episodes`` noiseless episodes; training stops early at success
-rate 1.0. Every epoch writes ``checkpoint.pt`` first (write then rename), then ``metrics.csv``
+buffer (online episodes a cycle does not take wait for the next, and ``env_steps`` counts every
+simulated step). Each epoch ends with ``eval_episodes`` noiseless episodes from starts drawn around the
+task's (``eval_*_noise``) and one from the task's own start; training stops early at success rate 1.0 on
+the former. Every epoch writes ``checkpoint.pt`` first (write then rename), then ``metrics.csv``
 (rewritten whole from the checkpoint's history, also write then rename) and TensorBoard scalars
 (``tensorboard/``); ``jacta-train`` ends with ``learning_curve.png``. The checkpoint holds everything
 a run carries from one epoch to the next (networks, optimisers, normaliser, replay buffer, collector
@@ -40,7 +42,7 @@ from jacta_rl.networks import Actor, make_actor_critic
 from jacta_rl.pretrain import BetterOfTwo, pretrain
 from jacta_rl.starts import StartNoise
 from jacta_rl.threads import set_torch_threads
-from jacta_rl.transforms import ABSORBING_KEY, AbsorbingSuccess
+from jacta_rl.transforms import ABSORBING_KEY, AbsorbingSuccess, DropInvalid
 from jacta_warp import distributed
 from jacta_warp.config import Validated, bounded
 from jacta_warp.errors import RunFailed
@@ -196,6 +198,7 @@ class Trainer:
         self.normalizer = self.actor.module.normalizer
         self.loss = make_ddpg_loss(self.actor, self.critic, config.gamma, task.horizon, config.action_l2, ABSORBING_KEY)
         self.absorbing = AbsorbingSuccess(config.absorbing_success)
+        self.drop_invalid = DropInvalid()
         self.updater = SoftUpdate(self.loss, tau=config.tau)
         self.actor_optim = torch.optim.Adam(self.loss.actor_network_params.values(True, True), lr=config.actor_lr)
         self.critic_optim = torch.optim.Adam(self.loss.value_network_params.values(True, True), lr=config.critic_lr)
@@ -340,7 +343,7 @@ class Trainer:
             losses = {"loss_actor": 0.0, "loss_value": 0.0}
             for _ in range(self.config.cycles):
                 episodes = self.collect(success).reshape(-1)
-                episodes = episodes[~episodes["next", "invalid"].view(-1)]  # never a non-transition in the buffer
+                episodes = self.drop_invalid.inv(episodes)  # a non-finite action or world is no transition
                 self.normalizer.update(
                     distributed.all_gather_cat(torch.cat((episodes["observation"], episodes["goal"]), -1))
                 )
