@@ -32,7 +32,18 @@ def test_the_stock_torchrl_example_runs_with_finite_losses(tmp_path: Path) -> No
     before = torch.get_num_threads()
     try:
         torch.set_num_threads(2)
-        args = ["--demos", str(tmp_path / "demos"), "--iterations", "2", "--updates", "3", "--batch-size", "32"]
+        args = [
+            "--task",
+            task.name,
+            "--demos",
+            str(tmp_path / "demos"),
+            "--iterations",
+            "2",
+            "--updates",
+            "3",
+            "--batch-size",
+            "32",
+        ]
         result = load_example().main([*args, "--eval-every", "1", "--eval-episodes", "2"])
         assert torch.get_num_threads() == 1, "one torch thread on the CPU by default"
     finally:
