@@ -181,7 +181,8 @@ class Trainer:
             backend=config.backend,
         )
         """Evaluation on the stated start distribution (``eval_*_noise``), the same draws every epoch."""
-        fixed_goal = config.goal_bias >= 1.0  # then every nominal episode is the same: one is enough
+        # with the task's one goal every nominal episode is the same: one is enough
+        fixed_goal = config.goal_bias >= 1.0 and task.goal_lower is None
         self.eval_env_nominal = JactaEnv(
             task,
             1 if fixed_goal else config.eval_episodes,

@@ -85,7 +85,8 @@ def test_evaluation_starts_are_a_stated_distribution_and_the_nominal_start(tmp_p
     nominal = torch.cat((trainer.task.start_qpos, trainer.task.start_qvel))
     assert starts[:, 0].unique().numel() == 6 and starts[:, 1].unique().numel() == 6, "episodes differ"
     assert (starts[:, 0] - nominal[0]).abs().max() <= 0.03 + 1e-6 and (starts[:, 1] - nominal[1]).abs().max() <= 0.02
-    torch.testing.assert_close(trainer.eval_env_nominal.reset()["observation"], nominal[None])
+    nominal_starts = trainer.eval_env_nominal.reset()["observation"]
+    torch.testing.assert_close(nominal_starts, nominal.expand_as(nominal_starts))
     trainer.evaluate()
     trainer.eval_env.rewind()
     torch.testing.assert_close(trainer.eval_env.reset()["observation"], starts, msg="the same draws every epoch")
@@ -171,3 +172,11 @@ def test_imitation_baseline_pretrains_and_acts_with_the_better_policy(tmp_path: 
     assert state["actor_il"] is not None
     with pytest.raises(ValueError, match="needs demos"):
         Trainer("box_push_friction", TrainConfig(**{**TINY, "imitation_steps": 5}), tmp_path / "other")
+
+
+def test_a_task_goal_distribution_gives_every_nominal_episode_its_own_goal(tmp_path: Path) -> None:
+    trainer = Trainer("box_push", TrainConfig(**{**TINY, "eval_episodes": 4}), tmp_path)
+    if trainer.task.goal_lower is None:
+        pytest.skip("box_push has no goal distribution")
+    goals = trainer.eval_env_nominal.reset()["goal"]
+    assert goals.shape[0] == 4 and goals.unique(dim=0).shape[0] == 4
