@@ -460,14 +460,14 @@ class SpotLink:
         self._closing.set()
         self._queue.put(None)
         outcome = self.outcome
-        if self.mode == "joint-stream":
-            outcome["commands_sent"] = self._sent
         if self._stream_thread is not None:
             self._stream_thread.join(timeout=2.0)
             if self._stream_thread.is_alive():
                 outcome["stream"] = "still open 2 s after its last message"
             else:
                 outcome["stream"] = self._stream_end or "ended"
+        if self.mode == "joint-stream":  # after the join: the stream thread may still be sending its last message
+            outcome["commands_sent"] = self._sent
         self.stream_closed_at = time.time()
         self._log(f"command stream {outcome['stream']}")
         robot = getattr(self, "robot", None)
