@@ -26,6 +26,7 @@ import torch
 from tensordict import TensorDictBase
 
 from jacta_warp.task import Task
+from jacta_warp.task_checks import limited_joint_ranges
 
 
 @dataclass(frozen=True)
@@ -67,16 +68,10 @@ def _perturbed_coordinates(task: Task) -> tuple[list[int], list[int], list[int]]
 
 def _joint_ranges(task: Task, addresses: list[int]) -> tuple[torch.Tensor, torch.Tensor]:
     """[nq] lower and upper qpos limits: the range of limited slide/hinge joints at ``addresses``, else ±inf."""
-    m = task.mj_model
     lower, upper = torch.full((task.nq,), -torch.inf), torch.full((task.nq,), torch.inf)
-    for j in range(m.njnt):
-        adr = int(m.jnt_qposadr[j])
-        if (
-            adr in addresses
-            and m.jnt_limited[j]
-            and int(m.jnt_type[j]) in (mujoco.mjtJoint.mjJNT_SLIDE, mujoco.mjtJoint.mjJNT_HINGE)
-        ):
-            lower[adr], upper[adr] = float(m.jnt_range[j, 0]), float(m.jnt_range[j, 1])
+    for _, adr, low, high in limited_joint_ranges(task.mj_model):
+        if adr in addresses:
+            lower[adr], upper[adr] = low, high
     return lower, upper
 
 

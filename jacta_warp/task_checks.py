@@ -125,12 +125,18 @@ def check_goal_box(
             if abs(value) > max_abs_qpos:
                 message = f"|{value:g}| exceeds sanity.max_abs_qpos = {max_abs_qpos:g}: such goals are invalid states"
                 raise ConfigError(source, f"{key}.{side}[{i}]", message)
-    for j in range(m.njnt):
-        kind, adr = int(m.jnt_type[j]), int(m.jnt_qposadr[j])
-        if kind not in (int(mujoco.mjtJoint.mjJNT_SLIDE), int(mujoco.mjtJoint.mjJNT_HINGE)) or not m.jnt_limited[j]:
-            continue
-        low, high = (float(x) for x in m.jnt_range[j])
+    for j, adr, low, high in limited_joint_ranges(m):
         for side, value in (("qpos_lower", lower[adr]), ("qpos_upper", upper[adr])):
             if not low - _LIMIT_TOLERANCE <= value <= high + _LIMIT_TOLERANCE:
                 message = f"{value:g} lies outside the range [{low:g}, {high:g}] of joint {m.joint(j).name!r}"
                 raise ConfigError(source, f"{key}.{side}[{adr}]", message)
+
+
+def limited_joint_ranges(m: mujoco.MjModel) -> list[tuple[int, int, float, float]]:
+    """(joint id, qpos address, lower, upper) of every limited slide or hinge joint (m or rad)."""
+    kinds = (int(mujoco.mjtJoint.mjJNT_SLIDE), int(mujoco.mjtJoint.mjJNT_HINGE))
+    return [
+        (j, int(m.jnt_qposadr[j]), float(m.jnt_range[j, 0]), float(m.jnt_range[j, 1]))
+        for j in range(m.njnt)
+        if int(m.jnt_type[j]) in kinds and m.jnt_limited[j]
+    ]
