@@ -42,25 +42,44 @@ def _stats_ms(x: list[float]) -> dict[str, float]:
     return {"mean": 1e3 * float(a.mean()), "p99": 1e3 * float(np.quantile(a, 0.99)), "max": 1e3 * float(a.max())}
 
 
+def _summary(
+    schedule: Schedule,
+    stop_reason: str | None,
+    stopped_at: float,
+    *,
+    measured: str,
+    sent: int = 0,
+    planned: int | None = None,
+    actions: int = 0,
+    ratio: float | None = None,
+    success: bool = False,
+    lateness: list[float] | None = None,
+    policy_s: list[float] | None = None,
+) -> dict:
+    """The run summary's keys (see ``run``); ``stopped_at`` is ``time.time()`` when the loop stopped."""
+    lateness, policy_s = lateness or [], policy_s or []
+    return {
+        "stop_reason": stop_reason,
+        "stopped_at": stopped_at,
+        "completed": stop_reason is None,
+        "ticks_sent": sent,
+        "planned_ticks": planned,
+        "actions": actions,
+        "rate_hz": schedule.rate,
+        "goal_distance_ratio": ratio,
+        "goal_distance_ratio_measured": measured,
+        "success": success,
+        "tick_lateness_ms": _stats_ms(lateness),
+        "overruns": int((np.array(lateness) > 1.0 / schedule.rate).sum()),
+        "policy_ms": {k: v for k, v in _stats_ms(policy_s).items() if k != "p99"},
+        "clamped_messages": schedule.clamped,
+    }
+
+
 def not_started(schedule: Schedule, reason: str) -> dict:
     """The summary of a run that stopped before its control loop (e.g. a robot failed to power on after its
     lease was taken): nothing was sent, nothing is claimed; the keys are those of ``run``'s summary."""
-    return {
-        "stop_reason": reason,
-        "stopped_at": time.time(),
-        "completed": False,
-        "ticks_sent": 0,
-        "planned_ticks": None,
-        "actions": 0,
-        "rate_hz": schedule.rate,
-        "goal_distance_ratio": None,
-        "goal_distance_ratio_measured": "never (the control loop did not start)",
-        "success": False,
-        "tick_lateness_ms": _stats_ms([]),
-        "overruns": 0,
-        "policy_ms": {k: v for k, v in _stats_ms([]).items() if k != "p99"},
-        "clamped_messages": 0,
-    }
+    return _summary(schedule, reason, time.time(), measured="never (the control loop did not start)")
 
 
 def run(
@@ -162,19 +181,16 @@ def run(
         stop_reason = "interrupted (Ctrl-C)"
     stopped_at = time.time()
     ratio = goal_ratio(dep, obs, start_obs) if obs is not None and start_obs is not None else None
-    return {
-        "stop_reason": stop_reason,
-        "stopped_at": stopped_at,
-        "completed": stop_reason is None,
-        "ticks_sent": sent,
-        "planned_ticks": planned,
-        "actions": int(actions),
-        "rate_hz": schedule.rate,
-        "goal_distance_ratio": ratio,
-        "goal_distance_ratio_measured": "after the last tick" if final else "at the last action start",
-        "success": final and ratio is not None and ratio <= dep.task.spec.success_threshold,
-        "tick_lateness_ms": _stats_ms(lateness),
-        "overruns": int((np.array(lateness) > period).sum()),
-        "policy_ms": {k: v for k, v in _stats_ms(policy_s).items() if k != "p99"},
-        "clamped_messages": schedule.clamped,
-    }
+    return _summary(
+        schedule,
+        stop_reason,
+        stopped_at,
+        measured="after the last tick" if final else "at the last action start",
+        sent=sent,
+        planned=planned,
+        actions=int(actions),
+        ratio=ratio,
+        success=final and ratio is not None and ratio <= dep.task.spec.success_threshold,
+        lateness=lateness,
+        policy_s=policy_s,
+    )
