@@ -18,7 +18,6 @@ from __future__ import annotations
 import csv
 import dataclasses
 import io
-import json
 import math
 import pickle
 import time
@@ -46,7 +45,7 @@ from jacta_rl.transforms import ABSORBING_KEY, AbsorbingSuccess, DropInvalid
 from jacta_warp import distributed
 from jacta_warp.config import Validated, bounded
 from jacta_warp.errors import RunFailed
-from jacta_warp.files import temporary, write_text
+from jacta_warp.files import read_json, temporary, write_text
 from jacta_warp.planner.demos import load_demos
 from jacta_warp.simulator import resolve_device
 from jacta_warp.task import Task, load_task
@@ -523,9 +522,9 @@ def planner_cost(demos: str | None) -> dict | None:
         return None
     path = Path(demos).parent / "summary.json"
     try:
-        summary = json.loads(path.read_text())
+        summary = read_json(path)
         return {"planner_run": str(path.parent), "nodes": sum(summary["nodes"]), "seconds": summary["search_seconds"]}
-    except (OSError, ValueError, KeyError, TypeError):
+    except (ValueError, KeyError, TypeError):  # DataFileError (missing, corrupt) is a ValueError
         return None
 
 
