@@ -36,7 +36,7 @@ import torch
 from mujoco import rollout as mj_rollout
 from tensordict import TensorDict
 
-from jacta_warp.simulator import Simulator, action_start, device_type, resolve_device
+from jacta_warp.simulator import Simulator, action_start, device_type, resolve_device, retarget
 from jacta_warp.task import Task
 
 _FULL = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
@@ -176,7 +176,7 @@ class MujocoSim(Simulator):
         self._qpos, self._qvel, self._act = zeros(nworld, nq), zeros(nworld, nv), zeros(nworld, na)
         self.setpoint = zeros(nworld, nu, dtype=dtype)
         self._count, self._total, self._k = zeros(nworld, dtype=i64), zeros(nworld, dtype=i64), zeros(nworld, dtype=i64)
-        self._from, self._to = zeros(nworld, nu), zeros(nworld, nu)
+        self._from, self._to, self._action = zeros(nworld, nu), zeros(nworld, nu), zeros(nworld, nu)
         self._qpos_start, self._qvel_start, self._act_start = zeros(nworld, nq), zeros(nworld, nv), zeros(nworld, na)
         self._valid = zeros(nworld, dtype=torch.bool)
         self._end_qpos, self._end_qvel, self._end_act = zeros(nworld, nq), zeros(nworld, nv), zeros(nworld, na)
@@ -241,6 +241,7 @@ class MujocoSim(Simulator):
             (self._act_start, begin.act),
             (self._from, begin.setpoint_from),
             (self._to, begin.setpoint_to),
+            (self._action, action.to(torch.float64)),
             (self._k, k),
             (self._total, k * self._updates),
             (self._count, torch.zeros_like(k)),
@@ -251,6 +252,13 @@ class MujocoSim(Simulator):
     def advance(self, base_steps: int = 1) -> None:
         """Run every world for ``base_steps`` base action steps (one rollout call per block of worlds each)."""
         for _ in range(base_steps):
+            if self.retargets:
+                running = self._valid & (self._count < self._total)
+                ends = retarget(
+                    self.task, self._qpos, self._action, self._from, self._to, self._count, self._total, running
+                )
+                self._from.copy_(ends[0])
+                self._to.copy_(ends[1])
             running = torch.nonzero(self._count < self._total).flatten()
             for start in range(0, running.numel(), self._block):
                 self._base_step(running[start : start + self._block])
@@ -297,6 +305,7 @@ class MujocoSim(Simulator):
             "action_steps": self._k,
             "setpoint_from": self._from,
             "setpoint_to": self._to,
+            "action": self._action,
             "qpos_start": self._qpos_start,
             "qvel_start": self._qvel_start,
             "act_start": self._act_start,

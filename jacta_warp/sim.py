@@ -19,7 +19,7 @@ import torch
 import warp as wp
 from tensordict import TensorDict
 
-from jacta_warp.simulator import Simulator, action_start, resolve_device
+from jacta_warp.simulator import Simulator, action_start, resolve_device, retarget
 from jacta_warp.task import Task
 
 _CAPACITY_OVERFLOW = int(mjw.OverflowType.ALL) & ~int(mjw.OverflowType.ITERATIONS | mjw.OverflowType.LS_ITERATIONS)
@@ -233,6 +233,7 @@ class BatchedSim(Simulator):
         self._action_steps = buffer(nworld, dtype=int)
         self._setpoint_from = buffer(nworld, nu)
         self._setpoint_to = buffer(nworld, nu)
+        self._action = buffer(nworld, nu)
         self._qpos_start = buffer(nworld, nq)
         self._qvel_start = buffer(nworld, nv)
         self._act_start = buffer(nworld, na)
@@ -309,7 +310,20 @@ class BatchedSim(Simulator):
         """Run every world for ``base_steps`` base action steps (captured graph replays)."""
         with self._on_sim_stream():
             for _ in range(base_steps):
+                if self.retargets:
+                    self._retarget()
                 self._base_step()
+
+    def _retarget(self) -> None:
+        """Re-aim the next base step of every valid world inside a multi-step action (``retarget``)."""
+        t = wp.to_torch
+        count, total, start, end = (
+            t(a) for a in (self._control_count, self._control_total, self._setpoint_from, self._setpoint_to)
+        )
+        running = (t(self._valid) != 0) & (count < total)
+        ends = retarget(self.task, self.qpos, t(self._action), start, end, count, total, running)
+        start.copy_(ends[0])
+        end.copy_(ends[1])
 
     def finished(self) -> torch.Tensor:
         """[nworld] bool: the world's action has ended (its end state is in ``end_state``)."""
@@ -361,6 +375,7 @@ class BatchedSim(Simulator):
         "_recorded",
         "_setpoint_from",
         "_setpoint_to",
+        "_action",
         "_qpos_start",
         "_qvel_start",
         "_act_start",
@@ -419,6 +434,7 @@ class BatchedSim(Simulator):
             put(buffer, value)
         put(t(self._setpoint_from), begin.setpoint_from)
         put(t(self._setpoint_to), begin.setpoint_to)
+        put(t(self._action), action.float())
         put(t(self._action_steps), k.int())
         put(t(self._control_total), k.int() * self.task.control_steps)
         zeros = torch.zeros(self.nworld, dtype=torch.int32, device=self.device)

@@ -14,7 +14,8 @@ CPU or CUDA; ``jacta_warp/sim.py``) and ``MujocoSim`` (MuJoCo's threaded C rollo
 action steps (``task.action_time_step`` each) in world ``w``. The position reference is the
 first-order hold of the paper's Appendix A: it moves linearly from the last setpoint to
 ``qpos_robot + action`` (clamped to the actuator's ctrlrange) over the whole ``k[w]`` steps and is
-updated every ``task.control_substeps`` physics steps. A world's end state is recorded at its own
+updated every ``task.control_substeps`` physics steps. A task whose ``action.multi_step`` is
+``retarget`` re-aims every base step instead (``retarget``, below). A world's end state is recorded at its own
 ``k``; ``start`` / ``advance`` / ``finished`` / ``end_state`` let a caller restart each world as soon
 as its action ends (continuous batching).
 
@@ -115,6 +116,41 @@ def action_start(task: Task, state: TensorDict, action: torch.Tensor, dtype: tor
     return ActionStart(qpos, qvel, act, start, torch.where(commanded[:, None], target, start), commanded)
 
 
+def retarget(
+    task: Task,
+    qpos: torch.Tensor,
+    action: torch.Tensor,
+    setpoint_from: torch.Tensor,
+    setpoint_to: torch.Tensor,
+    count: torch.Tensor,
+    total: torch.Tensor,
+    worlds: torch.Tensor,
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """The ramp ends [n, nu] that re-aim the selected worlds' next base step (``action.multi_step: retarget``).
+
+    Both backends keep one linear ramp per action, ``from + (c / total) (to - from)`` at reference update
+    c of ``total = k n_c``. At the start of base step j (c = j n_c, 0 <= j < k) of a world in ``worlds``
+    [n] bool, base step j must ramp from the setpoint reached so far, S = ramp(c), to
+    G = clamp(q_robot + action) over its n_c updates. The line through (j n_c, S) and ((j + 1) n_c, G)
+    is the ramp with from = S - j (G - S) and to = S + (k - j) (G - S): the kernels stay as they are,
+    and the recorded setpoint after base step j, ramp((j + 1) n_c), is G. Other worlds keep their ends.
+
+    Args:
+        qpos: [n, nq] current positions; action: [n, nu] the worlds' relative commands;
+        setpoint_from, setpoint_to: [n, nu] current ramp ends; count, total: [n] reference updates
+            done and in the whole action; worlds: [n] bool, the worlds to re-aim (valid, inside an action).
+    """
+    dtype = setpoint_from.dtype
+    lower, upper = task.ctrl_lower.to(qpos.device, dtype), task.ctrl_upper.to(qpos.device, dtype)
+    c, n_c = count.to(dtype)[:, None], float(task.control_steps)
+    reached = setpoint_from + (c / total.to(dtype)[:, None]) * (setpoint_to - setpoint_from)
+    aim = torch.clamp(qpos[:, task.robot_qpos.to(qpos.device)].to(dtype) + action.to(dtype), lower, upper)
+    j, k = c / n_c, total.to(dtype)[:, None] / n_c
+    step = aim - reached
+    use = worlds[:, None]
+    return torch.where(use, reached - j * step, setpoint_from), torch.where(use, reached + (k - j) * step, setpoint_to)
+
+
 class Simulator(ABC):
     """``nworld`` worlds of one task stepped with first-order-hold position commands (module docstring).
 
@@ -139,6 +175,8 @@ class Simulator(ABC):
         self.nworld = nworld
         self.device = device
         self.max_action_steps = max_action_steps
+        self.retargets = task.spec.action.multi_step == "retarget"
+        """Every base step of a multi-step action re-aims at the current robot position (``retarget``)."""
 
     # ------------------------------------------------------------------------- state access
     @property

@@ -12,6 +12,7 @@ import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Literal
 
 import mujoco
 import numpy as np
@@ -85,6 +86,11 @@ class ActionSpec(Validated):
     """Physics steps per update of the first-order-hold position reference."""
     magnitude: list[float] = bounded(gt=0)
     """Maximum relative command α_max per actuator, joint units (m or rad)."""
+    multi_step: Literal["ramp", "retarget"] = "ramp"
+    """How a k-step action commands its k base steps: ``ramp`` moves the reference once, from the last
+    setpoint to q_robot(start) + a over all k steps; ``retarget`` re-aims every base step at
+    q_robot(now) + a, ramping from the last setpoint over that step, so it commands up to k a in total
+    (the public reference's end mode "relative to current state")."""
 
 
 @dataclass(frozen=True, kw_only=True)

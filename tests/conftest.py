@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 
 import mujoco
@@ -43,6 +44,14 @@ def cached_sim(name: str, nworld: int, device: str = "cpu", backend: str = "warp
 
 
 @functools.cache
+def retargeting_task(name: str) -> Task:
+    """``name`` with ``action.multi_step: retarget`` (every base step re-aims at the current position)."""
+    task = cached_task(name)
+    action = dataclasses.replace(task.spec.action, multi_step="retarget")
+    return dataclasses.replace(task, spec=dataclasses.replace(task.spec, action=action))
+
+
+@functools.cache
 def reference_sim(name: str, nworld: int) -> MujocoSim:
     """The float64 mujoco backend: the reference the warp backend is held to."""
     return MujocoSim(cached_task(name), nworld, dtype=torch.float64)
@@ -50,7 +59,8 @@ def reference_sim(name: str, nworld: int) -> MujocoSim:
 
 def plain_mujoco_rollout(task: Task, state: TensorDict, action: torch.Tensor, k: torch.Tensor) -> dict[str, np.ndarray]:
     """Float64 ``mj_step`` in a Python loop, one world and one physics step at a time: the independent
-    oracle of the mujoco backend. Returns the end ``qpos`` [n, nq], ``qvel`` [n, nv], ``sensor``
+    oracle of the mujoco backend. A ``retarget`` task (``action.multi_step``) runs each base step as a
+    one-step action from the state it starts in. Returns the end ``qpos`` [n, nq], ``qvel`` [n, nv], ``sensor``
     [n, n_sensors] and ``steps_qpos`` [n, max k, nq] (the state after each base step; zeros past k)."""
     m, d = task.mj_model, mujoco.MjData(task.mj_model)
     s = {key: state[key].double().numpy() for key in ("qpos", "qvel", "act", "setpoint")}
@@ -64,12 +74,18 @@ def plain_mujoco_rollout(task: Task, state: TensorDict, action: torch.Tensor, k:
     for w in range(n):
         mujoco.mj_resetData(m, d)
         d.qpos[:], d.qvel[:], d.act[:] = s["qpos"][w], s["qvel"][w], s["act"][w]
-        controls = foh_controls(task, s["qpos"][w : w + 1], s["setpoint"][w : w + 1], a[w : w + 1], int(k[w]))[0]
-        for i, u in enumerate(controls):
-            d.ctrl[:] = u
-            mujoco.mj_step(m, d)
-            if (i + 1) % per_step == 0:
-                out["steps_qpos"][w, i // per_step] = d.qpos
+        kw, setpoint = int(k[w]), s["setpoint"][w : w + 1]
+        segments = [kw] if task.spec.action.multi_step == "ramp" else [1] * kw
+        done = 0
+        for steps in segments:
+            controls = foh_controls(task, d.qpos[None].copy(), setpoint, a[w : w + 1], steps)[0]
+            setpoint = controls[-1:, task.actuators.numpy()]
+            for u in controls:
+                d.ctrl[:] = u
+                mujoco.mj_step(m, d)
+                done += 1
+                if done % per_step == 0:
+                    out["steps_qpos"][w, done // per_step - 1] = d.qpos
         mujoco.mj_kinematics(m, d)
         out["qpos"][w], out["qvel"][w] = d.qpos, d.qvel
         for j, (robot, obj) in enumerate(task.sensor_sites.tolist()):

@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
+import pytest
 import torch
-from conftest import cached_task
+from conftest import cached_task, retargeting_task
 
 from jacta_warp.cli.plan import demo_targets
 from jacta_warp.planner.config import load_planner_config
@@ -12,8 +13,9 @@ from jacta_warp.planner.search import Search
 from jacta_warp.sim import BatchedSim
 
 
-def test_demos_replay_the_tree_and_step_like_the_base_control(tmp_path) -> None:
-    task = cached_task("box_push_2d")
+@pytest.mark.parametrize("multi_step", ["ramp", "retarget"])
+def test_demos_replay_the_tree_and_step_like_the_base_control(tmp_path, multi_step: str) -> None:
+    task = cached_task("box_push_2d") if multi_step == "ramp" else retargeting_task("box_push_2d")
     config = load_planner_config(
         {"device": "cpu", "n_trees": 2, "batch_per_tree": 4, "capacity": 300, "max_nodes": 300}
     )
