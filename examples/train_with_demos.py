@@ -31,7 +31,7 @@ from jacta_rl.collectors import PlannerCollector
 from jacta_rl.env import JactaEnv
 from jacta_rl.loss import make_ddpg_loss, sync_target_normalizer
 from jacta_rl.networks import make_actor_critic
-from jacta_rl.starts import StartNoise
+from jacta_rl.starts import evaluation_noise
 from jacta_rl.threads import set_torch_threads
 from jacta_rl.transforms import ABSORBING_KEY, replay_transform
 from jacta_warp import Task, load_task
@@ -69,7 +69,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--batch-size", type=int, default=256)
     parser.add_argument("--tau", type=float, default=0.05, help="Polyak factor, one step per iteration")
     parser.add_argument("--eval-every", type=int, default=50, help="iterations between evaluations")
-    parser.add_argument("--eval-episodes", type=int, default=10, help="starts drawn around the task's (±2 cm/rad)")
+    parser.add_argument(
+        "--eval-episodes", type=int, default=10, help="the task's start distribution, else ±2 cm/rad around its start"
+    )
     parser.add_argument("--device", default="cpu", help="cpu, cuda[:N] or auto")
     parser.add_argument("--torch-threads", type=int, default=0, help="torch CPU threads; 0: 1 on the CPU")
     parser.add_argument("--seed", type=int, default=0)
@@ -83,8 +85,9 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
     device, task = env.device, load_task(args.task)
     set_torch_threads(args.torch_threads, device)
     torch.manual_seed(args.seed)
-    eval_env = JactaEnv(task, args.eval_episodes, device, start_noise=StartNoise(0.02, 0.02), seed=args.seed + 1)
-    nominal_env = JactaEnv(task, 1, device, seed=args.seed + 2)
+    noise = evaluation_noise(task, 0.02, 0.02)  # the task's start distribution if it has one
+    eval_env = JactaEnv(task, args.eval_episodes, device, start_noise=noise, seed=args.seed + 1)
+    nominal_env = JactaEnv(task, 1, device, nominal_start=True, seed=args.seed + 2)
 
     # agent and loss: DDPGLoss with the action penalty, bootstrapping stopped at absorbing transitions
     actor, critic = make_actor_critic(task.nq + task.nv, task.nu)

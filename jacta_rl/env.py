@@ -17,7 +17,8 @@ means. Keys, batch [num_envs]:
 An action outside [-1, 1] is clamped and the clamped action is written back into the step's input (so
 the rollout stores what was executed); ``out_of_range="raise"`` refuses it instead. Resets honour
 TorchRL's ``"_reset"`` mask: only the masked worlds get a new start and goal. Starts are the task's
-start state, or draws around it with ``start_noise`` (``jacta_rl.starts``); goals are the task's
+(``Task.sample_starts``: its start distribution, or the nominal start; ``nominal_start`` keeps the nominal
+one), perturbed by ``start_noise`` if given (``jacta_rl.starts``); goals are the task's
 (``Task.sample_goals``: its goal distribution, or the nominal goal), goals sampled from the state bounds
 (``goal_bias`` < 1), or those of ``goal_fn``.
 """
@@ -36,7 +37,7 @@ from jacta_rl.starts import StartNoise, perturb_start
 from jacta_warp.backends import make_sim
 from jacta_warp.planner.goals import GoalSampler
 from jacta_warp.planner.rewards import weighted_distance
-from jacta_warp.simulator import resolve_device, start_state
+from jacta_warp.simulator import resolve_device, start_state, state_at
 from jacta_warp.task import Task, load_task
 
 
@@ -53,7 +54,10 @@ class JactaEnv(EnvBase):
             task's state bounds (as the planner's goal sampling).
         goal_fn: ``(n, generator) -> [n, nq + nv]`` goal states for n resetting worlds; replaces the
             task's goals and ``goal_bias`` (a hook for goal distributions defined outside the task).
-        start_noise: perturbations of the start state (``StartNoise``; None: the nominal start).
+        start_noise: perturbations of each episode's start (``StartNoise``), applied on top of the task's start
+            (its start distribution's draw, or the nominal start); None: no perturbation.
+        nominal_start: every episode starts from the task's nominal start (``start``), not from draws of its
+            ``start_distribution`` (a task without one: no difference).
         out_of_range: ``clamp`` (actions outside [-1, 1] are clamped and written back) or ``raise``.
         seed: seed of the env's random generator (goals and starts).
         backend: simulator backend, ``warp``, ``mujoco`` (CPU) or ``auto`` (``jacta_warp.backends``).
@@ -69,6 +73,7 @@ class JactaEnv(EnvBase):
         goal_bias: float = 1.0,
         goal_fn: Callable[[int, torch.Generator], torch.Tensor] | None = None,
         start_noise: StartNoise | None = None,
+        nominal_start: bool = False,
         out_of_range: Literal["clamp", "raise"] = "clamp",
         seed: int = 0,
         backend: str = "auto",
@@ -80,6 +85,7 @@ class JactaEnv(EnvBase):
         super().__init__(device=device, batch_size=torch.Size([num_envs]))
         task = load_task(task) if isinstance(task, str) else task
         self.start_noise = start_noise if start_noise is not None else StartNoise()
+        self.nominal_start = nominal_start
         self.goal_fn = goal_fn
         self.out_of_range = out_of_range
         self.task = task.to(device)
@@ -153,13 +159,18 @@ class JactaEnv(EnvBase):
         qpos, qvel = self._goals.sample(self.goal_bias, self._generator, task_goal)
         return torch.cat((qpos, qvel), dim=-1)
 
+    def _new_starts(self) -> TensorDictBase:
+        """[N] episode start states (before ``start_noise``): draws of the task's start distribution
+        (``Task.sample_starts``, from the env's generator; none drawn without one) or the nominal start."""
+        if self.nominal_start:
+            return start_state(self.task, self.num_envs, self.device)
+        return state_at(self.task, *self.task.sample_starts(self.num_envs, self._generator))
+
     # ------------------------------------------------------------------------- EnvBase
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
         reset = tensordict.get("_reset", None) if tensordict is not None else None
         mask = torch.ones(self.num_envs, dtype=torch.bool, device=self.device) if reset is None else reset.view(-1)
-        start = perturb_start(
-            self.task, start_state(self.task, self.num_envs, self.device), self.start_noise, self._generator
-        )
+        start = perturb_start(self.task, self._new_starts(), self.start_noise, self._generator)
         current = self.sim.get_state()
         state = start.apply(lambda new, old: torch.where(mask.view(-1, *[1] * (new.dim() - 1)), new, old), current)
         self.sim.set_state(state)

@@ -14,6 +14,10 @@ over them is 0 or 1. ``StartNoise`` draws each episode's start uniformly around 
 
 Perturbed robot and object can touch where the nominal ones nearly do (fingers at a box); MuJoCo then
 separates them in the first physics steps.
+
+A task with a ``start_distribution`` states its own starts: ``JactaEnv`` draws them, and evaluation
+(``evaluation_noise``) uses those draws in place of the perturbations (a perturbation on top would widen the
+task's box, partly beyond it).
 """
 
 from __future__ import annotations
@@ -46,6 +50,12 @@ class StartNoise:
     @property
     def nominal(self) -> bool:
         return self.robot == 0.0 and self.object == 0.0
+
+
+def evaluation_noise(task: Task, robot: float, object: float) -> StartNoise:
+    """The perturbations of evaluation episodes: ±``robot``, ±``object`` around a task's one start state, none for a
+    task with a start distribution (its draws are the stated start distribution)."""
+    return StartNoise() if task.has_start_distribution else StartNoise(robot, object)
 
 
 def _perturbed_coordinates(task: Task) -> tuple[list[int], list[int], list[int]]:

@@ -39,7 +39,7 @@ from jacta_rl.env import JactaEnv
 from jacta_rl.loss import make_ddpg_loss, sync_target_normalizer
 from jacta_rl.networks import Actor, make_actor_critic
 from jacta_rl.pretrain import BetterOfTwo, pretrain
-from jacta_rl.starts import StartNoise
+from jacta_rl.starts import evaluation_noise
 from jacta_rl.threads import set_torch_threads
 from jacta_rl.transforms import ABSORBING_KEY, AbsorbingSuccess, DropInvalid
 from jacta_warp import distributed
@@ -86,14 +86,16 @@ class TrainConfig(Validated):
     noise_std: float = bounded(0.2, ge=0)
     """Gaussian noise on the policy's action, in [-1, 1] units."""
     eval_episodes: int = bounded(10, ge=1)
-    """Noiseless evaluation episodes per epoch from starts drawn around the task's start state (the
-    ``eval_*_noise`` keys; the same draws every epoch, seed + 1) with the training goals; ``success_rate``.
-    The nominal start is evaluated beside them (``success_rate_nominal``)."""
+    """Noiseless evaluation episodes per epoch with the training goals; ``success_rate``. Their starts are draws
+    of the task's ``start_distribution`` if it has one, else drawn around its start state (the ``eval_*_noise``
+    keys); the same draws every epoch (seed + 1). The nominal start is evaluated beside them
+    (``success_rate_nominal``)."""
     eval_robot_noise: float = bounded(0.02, ge=0)
     """Half-width of the uniform perturbation of each robot joint's start, m or rad (``jacta_rl.starts``)."""
     eval_object_noise: float = bounded(0.02, ge=0)
     """Half-width of the start perturbation of the object in the horizontal plane: m for positions, rad for
-    yaw (``jacta_rl.starts``). Both zero: every evaluation episode starts from the task's start state."""
+    yaw (``jacta_rl.starts``). Both zero: every evaluation episode starts from the task's start state. Neither
+    applies to a task with a ``start_distribution``: its own draws replace the perturbations."""
     demos: str | None = None
     """Folder of planner demonstrations (a jacta-plan run's demos/)."""
     demo_strategy: Literal["fixed", "decreasing", "initial", "none"] = "fixed"
@@ -169,7 +171,7 @@ class Trainer:
         self.env = JactaEnv(
             task, config.rollouts, self.device, goal_bias=config.goal_bias, seed=seed, backend=config.backend
         )
-        noise = StartNoise(config.eval_robot_noise, config.eval_object_noise)
+        noise = evaluation_noise(task, config.eval_robot_noise, config.eval_object_noise)
         self.eval_env = JactaEnv(
             task,
             config.eval_episodes,
@@ -179,7 +181,8 @@ class Trainer:
             seed=config.seed + 1,
             backend=config.backend,
         )
-        """Evaluation on the stated start distribution (``eval_*_noise``), the same draws every epoch."""
+        """Evaluation on the stated start distribution (the task's, else ``eval_*_noise``), the same draws every
+        epoch."""
         # with the task's one goal every nominal episode is the same: one is enough
         fixed_goal = config.goal_bias >= 1.0 and task.goal_lower is None
         self.eval_env_nominal = JactaEnv(
@@ -187,6 +190,7 @@ class Trainer:
             1 if fixed_goal else config.eval_episodes,
             self.device,
             goal_bias=config.goal_bias,
+            nominal_start=True,
             seed=config.seed + 2,
             backend=config.backend,
         )

@@ -66,12 +66,20 @@ def resolve_device(device: str | torch.device | None) -> torch.device:
 
 
 def start_state(task: Task, n: int, device: str | torch.device = "cpu") -> TensorDict:
-    """The task's start state repeated ``n`` times, TensorDict [n]; setpoint = robot joint positions."""
-    qpos = task.start_qpos.to(device).expand(n, -1).clone()
+    """The task's nominal start state (``start``) repeated ``n`` times, TensorDict [n]; see ``state_at``.
+    Draws of its ``start_distribution`` are ``state_at(task, *task.sample_starts(n, generator))``."""
+    return state_at(task, task.start_qpos.to(device).expand(n, -1), task.start_qvel.to(device).expand(n, -1))
+
+
+def state_at(task: Task, qpos: torch.Tensor, qvel: torch.Tensor) -> TensorDict:
+    """Simulator states [n] at qpos [n, nq], qvel [n, nv] (copied): zero activations, setpoint = robot joint
+    positions (the robot holds where it is), on ``qpos``'s device."""
+    n, device = qpos.shape[0], qpos.device
+    qpos = qpos.clone()
     return TensorDict(
         {
             "qpos": qpos,
-            "qvel": task.start_qvel.to(device).expand(n, -1).clone(),
+            "qvel": qvel.to(device).clone(),
             "act": torch.zeros(n, task.mj_model.na, device=device),
             "setpoint": qpos[:, task.robot_qpos.to(device)].clone(),
         },

@@ -19,10 +19,12 @@ import torch
 
 from jacta_warp.config import ConfigError, Validated, bounded, parse, read_yaml_mapping
 from jacta_warp.state import JointLayout, normalize_quaternions, state_difference
-from jacta_warp.task_checks import check_goal_box, check_inside, check_model_finite, check_state
+from jacta_warp.task_checks import check_inside, check_model_finite, check_qpos_box, check_state
 from jacta_warp.task_digest import task_digest
 
 ENVS_DIR_VARIABLE = "JACTA_ENVS"
+_START_STREAM = 0x5354415254
+"""Tags the entropy of ``Task.start_generator`` (ASCII "START"), so its seeds differ from goal seeds."""
 _REPO_ENVS = Path(__file__).resolve().parent.parent / "envs"
 
 
@@ -44,14 +46,24 @@ class StateBoundsSpec:
 
 
 @dataclass(frozen=True, kw_only=True)
-class GoalDistributionSpec(Validated):
-    """Goals drawn uniformly from a box of joint positions (velocities: ``goal.qvel``)."""
+class QposBoxSpec(Validated):
+    """A box of joint positions that states are drawn from uniformly."""
 
     qpos_lower: list[float]
     """Lower corner, length nq (a quaternion's components are drawn in the box, then normalised)."""
     qpos_upper: list[float]
     seed: int = bounded(0, ge=0)
-    """Base seed of the draws; a search or an env adds its own stream (``Task.goal_generator``)."""
+    """Base seed of the draws; a search adds its own stream (``Task.goal_generator``, ``Task.start_generator``)."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class GoalDistributionSpec(QposBoxSpec):
+    """Goals drawn uniformly from a box of joint positions (velocities: ``goal.qvel``)."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class StartDistributionSpec(QposBoxSpec):
+    """Starts drawn uniformly from a box of joint positions (velocities: ``start.qvel``)."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -117,6 +129,8 @@ class TaskSpec(Validated):
     robot_joints: list[str]
     object_joints: list[str]
     start: StateSpec
+    """The nominal start; with ``start_distribution`` it lies in that box, and searches and episodes draw theirs."""
+    start_distribution: StartDistributionSpec | None = None
     goal: StateSpec
     """The nominal goal; with ``goal_distribution`` it lies in that box, and searches and episodes draw theirs."""
     goal_distribution: GoalDistributionSpec | None = None
@@ -177,6 +191,9 @@ class Task:
     goal_lower: torch.Tensor | None
     """[nq] lower corner of the goal distribution's box, or None (every goal is the nominal goal)."""
     goal_upper: torch.Tensor | None
+    start_lower: torch.Tensor | None
+    """[nq] lower corner of the start distribution's box, or None (every start is the nominal start)."""
+    start_upper: torch.Tensor | None
     digest: str
     """SHA-256 of task.yaml and the model's files (``jacta_warp.task_digest``): what data made with it records."""
 
@@ -247,11 +264,44 @@ class Task:
         Uniform in the ``goal_distribution`` box (quaternions normalised), velocities ``goal.qvel``;
         without a distribution the nominal goal ``n`` times, drawing no random numbers.
         """
+        return self._sample_box(n, generator, self.goal_lower, self.goal_upper, self.goal_qpos, self.goal_qvel)
+
+    @property
+    def has_start_distribution(self) -> bool:
+        return self.start_lower is not None
+
+    def start_generator(self, stream: int, device: str | torch.device = "cpu") -> torch.Generator:
+        """The random generator of one search's starts (stream: its seed), seeded by the distribution's seed
+        and ``stream`` through a hash, so the same search draws the same starts again and they are independent
+        of its goals (``goal_generator``'s seed for the same stream would repeat the goals' uniform numbers)."""
+        base = self.spec.start_distribution.seed if self.spec.start_distribution else 0
+        entropy = (base, stream % 2**64, _START_STREAM)
+        seed = int(np.random.SeedSequence(entropy).generate_state(1, np.uint64)[0])
+        return torch.Generator(device).manual_seed(seed % 2**63)
+
+    def sample_starts(self, n: int, generator: torch.Generator) -> tuple[torch.Tensor, torch.Tensor]:
+        """``n`` starts from the start distribution: qpos [n, nq], qvel [n, nv] on ``generator``'s device.
+
+        Uniform in the ``start_distribution`` box (quaternions normalised), velocities ``start.qvel``;
+        without a distribution the nominal start ``n`` times, drawing no random numbers.
+        """
+        return self._sample_box(n, generator, self.start_lower, self.start_upper, self.start_qpos, self.start_qvel)
+
+    def _sample_box(
+        self,
+        n: int,
+        generator: torch.Generator,
+        lower: torch.Tensor | None,
+        upper: torch.Tensor | None,
+        qpos: torch.Tensor,
+        qvel: torch.Tensor,
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """qpos [n, nq] uniform in [lower, upper] (quaternions normalised; ``qpos`` itself if no box), qvel [n, nv]."""
         device = generator.device
-        qvel = self.goal_qvel.to(device).expand(n, -1).clone()
-        if self.goal_lower is None:
-            return self.goal_qpos.to(device).expand(n, -1).clone(), qvel
-        lower, upper = self.goal_lower.to(device), self.goal_upper.to(device)
+        qvel = qvel.to(device).expand(n, -1).clone()
+        if lower is None:
+            return qpos.to(device).expand(n, -1).clone(), qvel
+        lower, upper = lower.to(device), upper.to(device)
         u = torch.rand(n, self.nq, generator=generator, device=device)
         return normalize_quaternions(self.layout, lower + u * (upper - lower)), qvel
 
@@ -391,29 +441,51 @@ def _build_task(name: str, folder: Path, spec: TaskSpec, m: mujoco.MjModel, sour
         check_state(m, state.qpos, state.qvel, key, source, sanity.max_abs_qpos, sanity.max_abs_qvel)
     check_inside(spec.goal.qpos, bounds.qpos_lower, bounds.qpos_upper, "goal.qpos", "state_bounds.qpos", source)
     check_inside(spec.goal.qvel, bounds.qvel_lower, bounds.qvel_upper, "goal.qvel", "state_bounds.qvel", source)
-    goal_lower = goal_upper = None
-    if spec.goal_distribution is not None:
-        dist = spec.goal_distribution
-        goal_lower = vector(dist.qpos_lower, nq, "goal_distribution.qpos_lower")
-        goal_upper = vector(dist.qpos_upper, nq, "goal_distribution.qpos_upper")
-        check_goal_box(m, dist.qpos_lower, dist.qpos_upper, "goal_distribution", source, sanity.max_abs_qpos)
-        check_inside(spec.goal.qpos, dist.qpos_lower, dist.qpos_upper, "goal.qpos", "goal_distribution", source)
+    boxes: dict[str, tuple[torch.Tensor, torch.Tensor]] = {}
+    for key, dist, nominal in (
+        ("goal", spec.goal_distribution, spec.goal),
+        ("start", spec.start_distribution, spec.start),
+    ):
+        if dist is not None:
+            box = f"{key}_distribution"
+            boxes[key] = (
+                vector(dist.qpos_lower, nq, f"{box}.qpos_lower"),
+                vector(dist.qpos_upper, nq, f"{box}.qpos_upper"),
+            )
+            check_qpos_box(m, dist.qpos_lower, dist.qpos_upper, box, source, sanity.max_abs_qpos)
+            check_inside(nominal.qpos, dist.qpos_lower, dist.qpos_upper, f"{key}.qpos", box, source)
+    goal_lower, goal_upper = boxes.get("goal", (None, None))
+    start_lower, start_upper = boxes.get("start", (None, None))
     ctrl = m.actuator_ctrlrange[actuators]
-    start_robot = [spec.start.qpos[int(layout.qpos_of(j)[0])] for j in robot_ids]
-    check_inside(start_robot, ctrl[:, 0].tolist(), ctrl[:, 1].tolist(), "start.qpos (robot joint)", "ctrlrange", source)
+    robot_adr = [int(layout.qpos_of(j)[0]) for j in robot_ids]
+    starts = {"start.qpos": spec.start.qpos}
+    if spec.start_distribution is not None:  # every start it draws: its corners' robot joints
+        dist = spec.start_distribution
+        starts |= {"start_distribution.qpos_lower": dist.qpos_lower, "start_distribution.qpos_upper": dist.qpos_upper}
+    for key, qpos in starts.items():
+        robot = [qpos[adr] for adr in robot_adr]
+        check_inside(robot, ctrl[:, 0].tolist(), ctrl[:, 1].tolist(), f"{key} (robot joint)", "ctrlrange", source)
     offset = state_difference(layout, start_qpos, start_qvel, goal_qpos, goal_qvel)
     start_distance = float((weights * offset.square()).sum())
     if not start_distance > 0:
         raise ConfigError(source, "goal", "the start already is the goal under distance_weights (distance 0)")
     if not math.isfinite(start_distance):
         raise ConfigError(source, "distance_weights", "d(start, goal)^2 overflows float32: the weights are too large")
-    if goal_lower is not None:
-        # the goal of the box nearest to the start (per coordinate, for diagonal weights) must not be the start
-        nearest = torch.minimum(torch.maximum(start_qpos, goal_lower), goal_upper)
-        nearest_offset = state_difference(layout, start_qpos, start_qvel, nearest, goal_qvel)
+    if goal_lower is not None or start_lower is not None:
+        # the nearest start and goal of their boxes (per coordinate, for diagonal weights) must not coincide
+        s_low, s_high = (start_qpos, start_qpos) if start_lower is None else (start_lower, start_upper)
+        g_low, g_high = (goal_qpos, goal_qpos) if goal_lower is None else (goal_lower, goal_upper)
+        start_near = torch.minimum(torch.maximum(g_low, s_low), s_high)
+        goal_near = torch.minimum(torch.maximum(start_near, g_low), g_high)
+        nearest_offset = state_difference(layout, start_near, start_qvel, goal_near, goal_qvel)
         if not float((weights * nearest_offset.square()).sum()) > 0:
+            if start_lower is None:
+                raise ConfigError(
+                    source, "goal_distribution", "contains the start under distance_weights (a goal at distance 0)"
+                )
+            goals = "goal_distribution" if goal_lower is not None else "the goal"
             raise ConfigError(
-                source, "goal_distribution", "contains the start under distance_weights (a goal at distance 0)"
+                source, "start_distribution", f"holds a start at distance 0 from {goals} under distance_weights"
             )
 
     ctrl_range = torch.tensor(m.actuator_ctrlrange[actuators], dtype=torch.float32).reshape(nu, 2)
@@ -443,5 +515,7 @@ def _build_task(name: str, folder: Path, spec: TaskSpec, m: mujoco.MjModel, sour
         qvel_upper=qvel_upper,
         goal_lower=goal_lower,
         goal_upper=goal_upper,
+        start_lower=start_lower,
+        start_upper=start_upper,
         digest=digest,
     )

@@ -113,17 +113,17 @@ def check_inside(values: list[float], lower: list[float], upper: list[float], ke
             raise ConfigError(source, f"{key}[{i}]", f"{value:g} lies outside {box} [{low:g}, {high:g}]")
 
 
-def check_goal_box(
+def check_qpos_box(
     m: mujoco.MjModel, lower: list[float], upper: list[float], key: str, source: str, max_abs_qpos: float
 ) -> None:
-    """A box of goal positions: lower <= upper, inside the ranges of limited slide and hinge joints and
-    inside the sanity bound on qpos."""
+    """A box of joint positions (``key``: ``goal_distribution`` or ``start_distribution``): lower <= upper,
+    inside the ranges of limited slide and hinge joints and inside the sanity bound on qpos."""
     for i, (low, high) in enumerate(zip(lower, upper, strict=True)):
         if low > high:
             raise ConfigError(source, f"{key}.qpos_lower[{i}]", f"{low:g} exceeds qpos_upper[{i}] = {high:g}")
         for side, value in (("qpos_lower", low), ("qpos_upper", high)):
             if abs(value) > max_abs_qpos:
-                message = f"|{value:g}| exceeds sanity.max_abs_qpos = {max_abs_qpos:g}: such goals are invalid states"
+                message = f"|{value:g}| exceeds sanity.max_abs_qpos = {max_abs_qpos:g}: such states are invalid"
                 raise ConfigError(source, f"{key}.{side}[{i}]", message)
     for j, adr, low, high in limited_joint_ranges(m):
         for side, value in (("qpos_lower", lower[adr]), ("qpos_upper", upper[adr])):

@@ -3,7 +3,8 @@
 A search's best node may be a moment in motion (a box in flight, tipping over an edge). This tool takes
 each demo's last state (``next/observation`` at its last step) and its last setpoint, holds that setpoint
 on the task's MuJoCo model for ``--seconds``, and reports per demo: the object joints' values before and
-after, what the object's geoms touch at the end, and Eq. 1 (d / d0 <= ε) before and after settling.
+after, what the object's geoms touch at the end, and Eq. 1 (d / d0 <= ε) before and after settling, against
+the demo's own start (its tree's root) and goal.
 
     python tools/settle_demos.py runs/acceptance/planar_hand_throw --seconds 1 --out settled.json
 """
@@ -37,28 +38,45 @@ def object_contacts(m: mujoco.MjModel, d: mujoco.MjData, object_bodies: set[int]
     return sorted(touching)
 
 
-def goal_ratio(task: Task, qpos: np.ndarray, qvel: np.ndarray) -> float:
-    """d(s, s_g) / d(s_0, s_g) of Eq. 1 for one state, s_0 the task's start."""
-    ratio = goal_distance_ratio(task, torch.from_numpy(qpos), torch.from_numpy(qvel), task.start_qpos, task.start_qvel)
+def goal_ratio(task: Task, qpos: np.ndarray, qvel: np.ndarray, start: np.ndarray, goal: np.ndarray) -> float:
+    """d(s, s_g) / d(s_0, s_g) of Eq. 1 for one state, s_0 = ``start`` and s_g = ``goal`` [nq + nv]."""
+    nq = task.nq
+    s0, sg = torch.from_numpy(start).double(), torch.from_numpy(goal).double()
+    ratio = goal_distance_ratio(
+        task, torch.from_numpy(qpos), torch.from_numpy(qvel), s0[:nq], s0[nq:], sg[:nq], sg[nq:]
+    )
     return float(ratio)
 
 
-def settle(task: Task, qpos: np.ndarray, qvel: np.ndarray, setpoint: np.ndarray, seconds: float) -> dict:
-    """Hold ``setpoint`` [nu] from (qpos [nq], qvel [nv]) for ``seconds``; the object before and after."""
+def settle(
+    task: Task,
+    qpos: np.ndarray,
+    qvel: np.ndarray,
+    setpoint: np.ndarray,
+    seconds: float,
+    reference: tuple[np.ndarray, np.ndarray] | None = None,
+) -> dict:
+    """Hold ``setpoint`` [nu] from (qpos [nq], qvel [nv]) for ``seconds``; the object before and after.
+    ``reference``: (s_0, s_g) [nq + nv] of Eq. 1, default the task's nominal start and goal."""
+    if reference is None:
+        reference = tuple(
+            torch.cat(pair).double().numpy()
+            for pair in ((task.start_qpos, task.start_qvel), (task.goal_qpos, task.goal_qvel))
+        )
     m = task.mj_model
     d = mujoco.MjData(m)
     d.qpos[:], d.qvel[:] = qpos, qvel
     d.ctrl[task.actuators.numpy()] = setpoint
     object_q = task.object_qpos.numpy()
     object_bodies = {int(m.jnt_bodyid[m.joint(name).id]) for name in task.spec.object_joints}
-    before = {"object_qpos": qpos[object_q].tolist(), "goal_ratio": goal_ratio(task, qpos, qvel)}
+    before = {"object_qpos": qpos[object_q].tolist(), "goal_ratio": goal_ratio(task, qpos, qvel, *reference)}
     mujoco.mj_step(m, d, nstep=round(seconds / m.opt.timestep))
     speed = float(np.abs(d.qvel[task.object_dofs.numpy()]).max())
     after = {
         "object_qpos": d.qpos[object_q].tolist(),
         "object_speed_max": speed,
         "touches": object_contacts(m, d, object_bodies),
-        "goal_ratio": goal_ratio(task, d.qpos.copy(), d.qvel.copy()),
+        "goal_ratio": goal_ratio(task, d.qpos.copy(), d.qvel.copy(), *reference),
     }
     if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
         raise ValueError("the settling simulation went non-finite")
@@ -85,7 +103,9 @@ def main(argv: list[str] | None = None) -> dict:
         last = int(demos["mask"][i].sum()) - 1
         state = demos["next", "observation"][i, last].double().numpy()
         setpoint = demos["setpoint"][i, last].double().numpy()
-        results.append({"demo": i, "steps": last + 1, **settle(task, state[:nq], state[nq:], setpoint, args.seconds)})
+        reference = demos["observation"][i, 0].double().numpy(), demos["goal"][i, 0].double().numpy()
+        settled = settle(task, state[:nq], state[nq:], setpoint, args.seconds, reference)
+        results.append({"demo": i, "steps": last + 1, **settled})
     eps = task.spec.success_threshold
     report = {
         "task": task.name,

@@ -4,18 +4,22 @@
 #     q_m = 1, n_epochs 150; Appendix C text: object velocity weight 0.1, robot weights 0; Table
 #     tab:plannerparameters: base action step 0.4 s.
 #   public reference bdaiinstitute/jacta-manipulation (examples/learning/config/box_push.yml and
-#     examples/planner/config/task/box_push.yml, the same task): start (box at 9.0, pusher at 0), the goal
-#     box [10.5, 11.5] that its searches and episodes draw the box goal from, and the relative action range
-#     1 m/s, i.e. alpha_max = 1 x 0.4 s = 0.4 m. The reference also names a goal "state" of 10.0, outside its
-#     own sampling box; its searches never use it, so the nominal goal here is the box's centre, 11.0.
-#   The reference also draws the start from a box (box 8.5 .. 9.5, pusher -0.5 .. 0.5); here the start is
-#     fixed at its nominal value (start distributions are not supported yet).
+#     examples/planner/config/task/box_push.yml, the same task): the start box (box 8.5 .. 9.5, pusher
+#     -0.5 .. 0.5; its bound_lower [8.5, -0.5], bound_upper [9.5, 0.5] in (box, pusher) order) that its
+#     searches and episodes draw the start from, around the nominal start (box at 9.0, pusher at 0); the goal
+#     box [10.5, 11.5] that they draw the box goal from; and the relative action range 1 m/s, i.e.
+#     alpha_max = 1 x 0.4 s = 0.4 m. The reference also names a goal "state" of 10.0, outside its own
+#     sampling box; its searches never use it, so the nominal goal here is the box's centre, 11.0.
 model: scene.xml
 robot_joints: [pusher_x]
 object_joints: [box_x]
 start:
   qpos: [0.0, 9.0]
   qvel: [0.0, 0.0]
+start_distribution:   # start velocities: start.qvel
+  seed: 0
+  qpos_lower: [-0.5, 8.5]
+  qpos_upper: [0.5, 9.5]
 goal:
   qpos: [0.0, 11.0]   # pusher position is irrelevant (robot weight 0)
   qvel: [0.0, 0.0]

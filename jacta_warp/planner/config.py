@@ -20,7 +20,8 @@ class PlannerConfig(Validated):
     declared with its field and checked when the config is built."""
 
     n_trees: int = bounded(4, ge=1)
-    """Independent trees searched in parallel (own seed stream; same task goal)."""
+    """Independent trees searched in parallel (own seed stream; each its own draw of the task's start and goal
+    distributions, if it has them)."""
     batch_per_tree: int = bounded(32, ge=1)
     """Extension chains running at once in each tree (parallel node selections)."""
     capacity: int = bounded(20000, ge=1)
@@ -77,6 +78,8 @@ class PlannerConfig(Validated):
     demo_mode: Literal["best", "per_goal"] = "best"
     """Demos: root -> best node per tree, or root -> closest node for each goal reached."""
     seed: int = bounded(0, ge=0)
+    """Seeds the search's random stream and the trees' start and goal draws (``Task.start_generator``,
+    ``Task.goal_generator``), so the same seed gives the same trees again."""
     device: str = "auto"
     backend: Literal["warp", "mujoco", "auto"] = "auto"
     """Simulator: MuJoCo Warp, MuJoCo's threaded C rollout (CPU only), or auto (warp on CUDA, mujoco on

@@ -15,11 +15,11 @@ def weighted_distance(task: Task, qpos, qvel, goal_qpos, goal_qvel) -> torch.Ten
     return torch.sqrt((weights * diff.square()).sum(-1))
 
 
-def goal_distance_ratio(task: Task, qpos, qvel, start_qpos, start_qvel) -> torch.Tensor:
-    """d(s, s_g) / d(s_0, s_g) of Eq. 1 against the task goal (success when <= the task's ε):
-    [..., nq], [..., nv] for s and s_0 -> [...]."""
-    goal_qpos = task.goal_qpos.to(qpos.device, qpos.dtype)
-    goal_qvel = task.goal_qvel.to(qvel.device, qvel.dtype)
+def goal_distance_ratio(task: Task, qpos, qvel, start_qpos, start_qvel, goal_qpos=None, goal_qvel=None) -> torch.Tensor:
+    """d(s, s_g) / d(s_0, s_g) of Eq. 1 (success when <= the task's ε) against ``goal`` (default the task's nominal
+    goal): [..., nq], [..., nv] for s, s_0 and s_g -> [...]."""
+    goal_qpos = (task.goal_qpos if goal_qpos is None else goal_qpos).to(qpos.device, qpos.dtype)
+    goal_qvel = (task.goal_qvel if goal_qvel is None else goal_qvel).to(qvel.device, qvel.dtype)
     d = weighted_distance(task, qpos, qvel, goal_qpos, goal_qvel)
     d0 = weighted_distance(task, start_qpos.to(goal_qpos), start_qvel.to(goal_qvel), goal_qpos, goal_qvel)
     return d / d0.clamp_min(1e-9)

@@ -34,7 +34,7 @@ from jacta_warp.planner.goals import GoalSampler
 from jacta_warp.planner.rewards import node_rewards, weighted_distance
 from jacta_warp.planner.selection import select_nodes
 from jacta_warp.planner.tree import Tree
-from jacta_warp.simulator import resolve_device, start_state
+from jacta_warp.simulator import resolve_device, state_at
 from jacta_warp.state import state_difference
 from jacta_warp.task import Task
 
@@ -104,17 +104,19 @@ class Search:
         # on the task and config.seed (so a loaded search gets the same goals again)
         self.task_goal_qpos, self.task_goal_qvel = task.sample_goals(t, task.goal_generator(config.seed, self.device))
         """[T, nq], [T, nv] the task goal per tree (progress is measured against it; demos are conditioned on it)."""
+        # the start per tree likewise: the nominal start, or a draw of the task's start distribution
+        self.start_qpos, self.start_qvel = task.sample_starts(t, task.start_generator(config.seed, self.device))
+        """[T, nq], [T, nv] the start state per tree (its root holds still there for one action)."""
         self.generator = torch.Generator(self.device)
         self._alpha_max = task.action_magnitude.to(self.device)
         self._p_a = torch.tensor(p_a, device=self.device)
         self._q = task.distance_weights.to(self.device)
-        root = start_state(task, t, self.device)
         self.start_distance = weighted_distance(
-            task, root["qpos"], root["qvel"], self.task_goal_qpos, self.task_goal_qvel
+            task, self.start_qpos, self.start_qvel, self.task_goal_qpos, self.task_goal_qvel
         )
         """[T] d(s_0, s_task) per tree."""
         if not bool((self.start_distance > 0).all()):
-            raise ValueError(f"task {task.name}: the start state already is the goal (distance 0)")
+            raise ValueError(f"task {task.name}: a tree's start state already is its goal (distance 0)")
 
     def _initial_state(self) -> dict[str, torch.Tensor]:
         """The per-tree (``_TREE_STATE``) and per-slot (``_SLOT_STATE``) state of a fresh search; a loaded
@@ -147,10 +149,12 @@ class Search:
 
     # ------------------------------------------------------------------------- setup
     def _add_roots(self) -> None:
-        """Root nodes: the start state, with the Jacobian of holding still for one action."""
+        """Root nodes: each tree's start state, with the Jacobian of holding still for one action."""
         t, s = self.config.n_trees, self.config.batch_per_tree
         n_slots = t * s
-        root = start_state(self.task, n_slots, self.device)
+        root = state_at(
+            self.task, self.start_qpos.repeat_interleave(s, dim=0), self.start_qvel.repeat_interleave(s, dim=0)
+        )
         zero = torch.zeros(n_slots, self.task.nu, device=self.device)
         one = torch.ones(n_slots, dtype=torch.int64, device=self.device)
         states, actions, ks = self._expand(root, zero, one)

@@ -113,7 +113,8 @@ def test_batch_size_and_default_device_follow_torchrl() -> None:
 def test_perturbed_starts_differ_stay_small_and_repeat_after_rewind() -> None:
     from jacta_rl.starts import StartNoise
 
-    env = JactaEnv("box_push", num_envs=8, device="cpu", start_noise=StartNoise(robot=0.03, object=0.01), seed=4)
+    noise = StartNoise(robot=0.03, object=0.01)
+    env = JactaEnv("box_push_friction", num_envs=8, device="cpu", start_noise=noise, seed=4)  # one start
     first = env.reset()["observation"]
     nominal = torch.cat((env.task.start_qpos, env.task.start_qvel))
     shift = first - nominal
@@ -126,6 +127,32 @@ def test_perturbed_starts_differ_stay_small_and_repeat_after_rewind() -> None:
     torch.testing.assert_close(env.reset()["observation"], first)
     with pytest.raises(ValueError, match="robot must be a finite number >= 0"):
         StartNoise(robot=-1.0)
+
+
+def test_a_start_distribution_gives_every_episode_its_draw_and_noise_goes_on_top() -> None:
+    from jacta_rl.starts import StartNoise
+    from jacta_warp.task import load_task
+
+    task = load_task("box_push")  # starts: pusher [-0.5, 0.5], box [8.5, 9.5]
+    env = JactaEnv(task, num_envs=64, device="cpu", seed=5)
+    first = env.reset()["observation"]
+    qpos = first[:, : task.nq]
+    assert ((qpos >= task.start_lower) & (qpos <= task.start_upper)).all()
+    assert (qpos.amax(0) - qpos.amin(0) > 0.8).all(), "spread over the box"
+    assert torch.equal(first[:, task.nq :], torch.zeros(64, task.nv)), "velocities: start.qvel"
+    torch.testing.assert_close(env.sim.get_state()["setpoint"][:, 0], qpos[:, 0], msg="the pusher holds its start")
+    torch.testing.assert_close(env.start_distance, env.distance_to_goal(first))
+    assert not torch.equal(env.reset()["observation"], first), "a new draw per episode"
+    env.rewind()
+    assert torch.equal(env.reset()["observation"], first), "the same draws after a rewind"
+    # the draws come from the env's generator, before the goals: starts and goals of a seed repeat together
+    generator = torch.Generator().manual_seed(5)
+    assert torch.equal(qpos, task.sample_starts(64, generator)[0])
+    nominal = JactaEnv(task, num_envs=4, device="cpu", nominal_start=True, seed=5).reset()["observation"]
+    assert torch.equal(nominal, torch.cat((task.start_qpos, task.start_qvel)).expand(4, -1))
+    noisy = JactaEnv(task, num_envs=64, device="cpu", start_noise=StartNoise(robot=0.2), seed=5).reset()
+    shift = noisy["observation"][:, 0] - qpos[:, 0]  # the same draws, then the pusher perturbed
+    assert torch.equal(noisy["observation"][:, 1], qpos[:, 1]) and 0.0 < shift.abs().max() <= 0.2 + 1e-6
 
 
 def test_free_object_starts_turn_about_the_vertical_only() -> None:

@@ -80,7 +80,7 @@ def test_evaluation_reports_success_and_final_distance_ratio(tmp_path: Path) -> 
 
 def test_evaluation_starts_are_a_stated_distribution_and_the_nominal_start(tmp_path: Path) -> None:
     config = TrainConfig(**{**TINY, "eval_episodes": 6, "eval_robot_noise": 0.03, "eval_object_noise": 0.02})
-    trainer = Trainer("box_push", config, tmp_path)
+    trainer = Trainer("box_push_friction", config, tmp_path)  # one start state: evaluation perturbs it
     starts = trainer.eval_env.reset()["observation"]
     nominal = torch.cat((trainer.task.start_qpos, trainer.task.start_qvel))
     assert starts[:, 0].unique().numel() == 6 and starts[:, 1].unique().numel() == 6, "episodes differ"
@@ -90,6 +90,18 @@ def test_evaluation_starts_are_a_stated_distribution_and_the_nominal_start(tmp_p
     trainer.evaluate()
     trainer.eval_env.rewind()
     torch.testing.assert_close(trainer.eval_env.reset()["observation"], starts, msg="the same draws every epoch")
+
+
+def test_a_task_start_distribution_replaces_the_evaluation_perturbations(tmp_path: Path) -> None:
+    config = TrainConfig(**{**TINY, "eval_episodes": 64, "eval_robot_noise": 0.03, "eval_object_noise": 0.02})
+    trainer = Trainer("box_push", config, tmp_path)
+    task = trainer.task
+    starts = trainer.eval_env.reset()["observation"][:, : task.nq]
+    assert ((starts >= task.start_lower) & (starts <= task.start_upper)).all()
+    assert (starts.amax(0) - starts.amin(0) > 0.8).all(), "the task's box, not ±0.03 around its start"
+    assert torch.equal(starts, task.sample_starts(64, torch.Generator().manual_seed(config.seed + 1))[0])
+    nominal = trainer.eval_env_nominal.reset()["observation"]
+    assert torch.equal(nominal, torch.cat((task.start_qpos, task.start_qvel)).expand_as(nominal))
 
 
 def test_invalid_steps_never_enter_the_replay_buffer(tmp_path: Path) -> None:

@@ -48,3 +48,13 @@ def test_the_throw_goal_rests_on_the_shelf_and_misses_do_not() -> None:
 def test_a_folder_without_demos_is_refused(tmp_path) -> None:
     with pytest.raises(SystemExit):
         settle_demos.main([str(tmp_path)])
+
+
+def test_eq1_is_measured_from_the_demos_own_start_and_goal() -> None:
+    task = load_task("box_push")  # starts and goals drawn from boxes: a demo's are not the nominal ones
+    start = np.array([0.3, 8.7, 0.0, 0.0])
+    goal = np.array([0.0, 11.4, 0.0, 0.0])
+    held = settle_demos.settle(task, start[:2], start[2:], start[:1], 0.1, reference=(start, goal))
+    assert held["before"]["goal_ratio"] == pytest.approx(1.0)
+    nominal = settle_demos.settle(task, start[:2], start[2:], start[:1], 0.1)
+    assert nominal["before"]["goal_ratio"] == pytest.approx((11.0 - 8.7) / (11.0 - 9.0))

@@ -1,0 +1,220 @@
+"""Start distributions of task.yaml: seeded draws inside the box, one start per search tree (its root, its
+progress, its demos) that a resumed search draws again, bad boxes refused with the file and key, and a task
+without one unchanged."""
+
+from __future__ import annotations
+
+import shutil
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+import torch
+import yaml
+
+from jacta_warp.backends import make_sim
+from jacta_warp.config import ConfigError
+from jacta_warp.planner.config import load_planner_config
+from jacta_warp.planner.demos import DemoTarget, extract_demos
+from jacta_warp.planner.rewards import weighted_distance
+from jacta_warp.planner.search import Search
+from jacta_warp.simulator import start_state
+from jacta_warp.task import envs_dir, load_task
+from tests.conftest import cached_task
+
+
+def copy_of(name: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Callable[[Callable[[dict], object]], None]:
+    """Write task ``name`` with ``edit(spec)`` applied as task ``copy``."""
+    folder = tmp_path / "copy"
+    shutil.copytree(envs_dir() / name, folder)
+    monkeypatch.setenv("JACTA_ENVS", str(tmp_path))
+
+    def write(edit: Callable[[dict], object]) -> None:
+        spec = yaml.safe_load((folder / "task.yaml").read_text())
+        edit(spec)
+        (folder / "task.yaml").write_text(yaml.safe_dump(spec))
+
+    return write
+
+
+def search(task_name: str = "box_push", **overrides) -> Search:
+    config = {"device": "cpu", "n_trees": 3, "batch_per_tree": 2, "capacity": 64, "max_nodes": 64, **overrides}
+    return Search(cached_task(task_name), load_planner_config(config))
+
+
+def test_draws_lie_in_the_box_and_repeat_per_stream() -> None:
+    task = cached_task("box_push")
+    assert task.has_start_distribution
+    assert task.start_lower.tolist() == [-0.5, 8.5] and task.start_upper.tolist() == [0.5, 9.5]
+    qpos, qvel = task.sample_starts(256, task.start_generator(3))
+    assert qpos.shape == (256, task.nq) and qvel.shape == (256, task.nv)
+    assert ((qpos >= task.start_lower) & (qpos <= task.start_upper)).all()
+    assert (qvel == task.start_qvel).all()
+    again, _ = task.sample_starts(256, task.start_generator(3))
+    other, _ = task.sample_starts(256, task.start_generator(4))
+    assert torch.equal(qpos, again) and not torch.equal(qpos, other)
+    spread = (qpos.amax(0) - qpos.amin(0)) / (task.start_upper - task.start_lower)
+    assert (spread > 0.9).all(), "every coordinate spread over its range"
+
+
+def test_starts_are_independent_of_the_goals_of_the_same_stream() -> None:
+    task = cached_task("box_push")  # both distributions have seed 0: a shared seed would repeat the numbers
+    starts, _ = task.sample_starts(64, task.start_generator(0))
+    goals, _ = task.sample_goals(64, task.goal_generator(0))
+    box = task.object_qpos[0]
+    u_start = (starts[:, box] - task.start_lower[box]) / (task.start_upper[box] - task.start_lower[box])
+    u_goal = (goals[:, box] - task.goal_lower[box]) / (task.goal_upper[box] - task.goal_lower[box])
+    assert abs(float(torch.corrcoef(torch.stack((u_start, u_goal)))[0, 1])) < 0.3
+
+
+def test_the_seed_of_the_distribution_changes_the_draws(tmp_path, monkeypatch) -> None:
+    copy_of("box_push", tmp_path, monkeypatch)(lambda s: s["start_distribution"].update(seed=7))
+    task, base = load_task("copy"), cached_task("box_push")
+    assert not torch.equal(
+        task.sample_starts(8, task.start_generator(0))[0], base.sample_starts(8, base.start_generator(0))[0]
+    )
+
+
+def test_quaternions_are_drawn_in_the_box_then_normalised(tmp_path, monkeypatch) -> None:
+    def edit(spec: dict) -> None:
+        start = spec["start"]["qpos"]
+        lower, upper = list(start), list(start)
+        for i in range(10, 14):  # the box's free-joint quaternion (w, x, y, z)
+            lower[i], upper[i] = start[i] - 0.2, start[i] + 0.2
+        spec["start_distribution"] = {"qpos_lower": lower, "qpos_upper": upper}
+
+    copy_of("spot_box_grasp", tmp_path, monkeypatch)(edit)
+    task = load_task("copy")
+    qpos, _ = task.sample_starts(32, task.start_generator(0))
+    torch.testing.assert_close(qpos[:, 10:14].norm(dim=-1), torch.ones(32))
+    assert qpos[:, 10:14].unique(dim=0).shape[0] == 32
+    assert torch.equal(qpos[:, :10], task.start_qpos[:10].expand(32, -1))
+
+
+@pytest.mark.parametrize("name", ["box_push_friction", "box_push_2d", "planar_hand", "floating_hand"])
+def test_a_task_without_a_distribution_gives_its_start_and_draws_nothing(name: str) -> None:
+    task = cached_task(name)
+    assert not task.has_start_distribution
+    generator = task.start_generator(0)
+    state = generator.get_state()
+    qpos, qvel = task.sample_starts(5, generator)
+    assert torch.equal(qpos, task.start_qpos.expand(5, -1)) and torch.equal(qvel, task.start_qvel.expand(5, -1))
+    assert torch.equal(generator.get_state(), state)
+
+
+def test_without_a_distribution_every_root_is_the_nominal_start_held_still() -> None:
+    s = search("box_push_friction")
+    task = s.task
+    assert torch.equal(s.start_qpos, task.start_qpos.expand(3, -1))
+    assert torch.equal(s.start_qvel, task.start_qvel.expand(3, -1))
+    held = make_sim(task, 1, "cpu", s.config.backend, max_action_steps=1).rollout(
+        start_state(task, 1), torch.zeros(1, task.nu), 1, k_max=1
+    )
+    roots = s.tree.data["qpos"][:, 0]
+    torch.testing.assert_close(roots, held["qpos"].expand(3, -1), rtol=0, atol=1e-6)
+    distance = weighted_distance(task, task.start_qpos, task.start_qvel, task.goal_qpos, task.goal_qvel)
+    torch.testing.assert_close(s.start_distance, distance.expand(3))
+
+
+def test_every_tree_gets_its_own_start_as_root_the_same_for_the_same_seed() -> None:
+    s = search()
+    task = s.task
+    starts, velocities = task.sample_starts(3, task.start_generator(0))
+    assert torch.equal(s.start_qpos, starts) and torch.equal(s.start_qvel, velocities)
+    assert len(set(starts[:, 1].tolist())) == 3 and len(set(starts[:, 0].tolist())) == 3
+    # box_push at rest: holding still for one action leaves pusher and box where they start
+    torch.testing.assert_close(s.tree.data["qpos"][:, 0], starts, rtol=0, atol=1e-6)
+    torch.testing.assert_close(s.tree.data["setpoint"][:, 0], starts[:, task.robot_qpos])
+    expected = weighted_distance(task, starts, velocities, s.task_goal_qpos, s.task_goal_qvel)
+    torch.testing.assert_close(s.start_distance, expected)
+    torch.testing.assert_close(s.progress(), torch.zeros(3), rtol=0, atol=1e-5)
+    assert torch.equal(search().start_qpos, starts)
+    assert not torch.equal(search(seed=1).start_qpos, starts)
+
+
+def test_a_resumed_search_draws_the_same_starts_and_continues_unchanged(tmp_path: Path) -> None:
+    straight = search(seed=2)
+    for _ in range(10):
+        straight.tick()
+    interrupted = search(seed=2)
+    for _ in range(5):
+        interrupted.tick()
+    interrupted.save(tmp_path / "search")
+    resumed = Search.load(tmp_path / "search", cached_task("box_push"), interrupted.config)
+    assert torch.equal(resumed.start_qpos, interrupted.start_qpos)
+    assert torch.equal(resumed.start_distance, interrupted.start_distance)
+    for _ in range(5):
+        resumed.tick()
+    assert torch.equal(straight.tree.count, resumed.tree.count)
+    assert torch.equal(straight.progress(), resumed.progress())
+
+
+def test_demos_start_at_their_trees_root() -> None:
+    s = search(seed=3)
+    for _ in range(12):
+        s.tick()
+    last = (s.tree.count - 1).tolist()  # each tree's newest node: a path of at least one action
+    targets = [DemoTarget(t, n, s.task_goal_qpos[t], s.task_goal_qvel[t]) for t, n in enumerate(last)]
+    assert min(last) > 0
+    demos, errors = extract_demos(s.task, s.tree, targets, s.task.spec.success_threshold, backend=s.config.backend)
+    roots = torch.cat((s.tree.data["qpos"][:, 0], s.tree.data["qvel"][:, 0]), -1)
+    assert torch.equal(demos["observation"][:, 0], roots)
+    assert float(errors.max()) < 1e-5
+
+
+@pytest.mark.parametrize(
+    ("edit", "match"),
+    [
+        (
+            lambda s: s["start_distribution"].update(qpos_lower=[0.6, 8.5]),
+            r"copy/task\.yaml: start_distribution\.qpos_lower\[0\]: 0\.6 exceeds qpos_upper\[0\] = 0\.5",
+        ),
+        (
+            lambda s: s["start_distribution"].update(qpos_upper=[0.5]),
+            r"copy/task\.yaml: start_distribution\.qpos_upper: expected 2 values, got 1",
+        ),
+        (
+            lambda s: s["start_distribution"].update(qpos_lower=[-0.5, float("nan")]),
+            r"copy/task\.yaml: start_distribution\.qpos_lower\[1\]: expected a finite number",
+        ),
+        (
+            lambda s: s["start_distribution"].update(seed=-1),
+            r"copy/task\.yaml: start_distribution\.seed: must be >= 0, got -1",
+        ),
+        (
+            lambda s: s["start_distribution"].update(qpos_upper=[0.5, 400.0]),
+            r"copy/task\.yaml: start_distribution\.qpos_upper\[1\]: \|400\| exceeds sanity\.max_abs_qpos = 100",
+        ),
+        (
+            lambda s: s["start"].update(qpos=[0.0, 9.7]),
+            r"copy/task\.yaml: start\.qpos\[1\]: 9\.7 lies outside start_distribution \[8\.5, 9\.5\]",
+        ),
+        (
+            lambda s: s["start_distribution"].update(qpos_lower=[-11.0, 8.5]),
+            r"copy/task\.yaml: start_distribution\.qpos_lower \(robot joint\)\[0\]: -11 lies outside ctrlrange",
+        ),
+        (
+            lambda s: s["start_distribution"].update(qpos_upper=[0.5, 10.6]),
+            r"copy/task\.yaml: start_distribution: holds a start at distance 0 from goal_distribution",
+        ),
+        (
+            lambda s: s["start_distribution"].update(bound_lower=[8.5, -0.5]),
+            r"copy/task\.yaml: start_distribution\.bound_lower: unknown key",
+        ),
+    ],
+)
+def test_bad_distributions_name_file_and_key(tmp_path, monkeypatch, edit, match) -> None:
+    copy_of("box_push", tmp_path, monkeypatch)(edit)
+    with pytest.raises(ConfigError, match=match) as error:
+        load_task("copy")
+    assert "\n" not in str(error.value)
+
+
+def test_a_start_box_beyond_a_joint_range_is_refused(tmp_path, monkeypatch) -> None:
+    def edit(spec: dict) -> None:
+        start = spec["start"]["qpos"]
+        spec["start_distribution"] = {"qpos_lower": list(start), "qpos_upper": [*start[:6], 3.0]}
+
+    copy_of("planar_hand", tmp_path, monkeypatch)(edit)
+    with pytest.raises(ConfigError, match=r"start_distribution\.qpos_upper\[6\]: 3 lies outside the range \[0, 2\.4\]"):
+        load_task("copy")
