@@ -44,11 +44,16 @@ def cached_sim(name: str, nworld: int, device: str = "cpu", backend: str = "warp
 
 
 @functools.cache
+def task_with_multi_step(name: str, multi_step: str) -> Task:
+    """``name`` with ``action.multi_step`` set to ``multi_step`` (``ramp`` or ``retarget``)."""
+    task = cached_task(name)
+    action = dataclasses.replace(task.spec.action, multi_step=multi_step)
+    return dataclasses.replace(task, spec=dataclasses.replace(task.spec, action=action))
+
+
 def retargeting_task(name: str) -> Task:
     """``name`` with ``action.multi_step: retarget`` (every base step re-aims at the current position)."""
-    task = cached_task(name)
-    action = dataclasses.replace(task.spec.action, multi_step="retarget")
-    return dataclasses.replace(task, spec=dataclasses.replace(task.spec, action=action))
+    return task_with_multi_step(name, "retarget")
 
 
 @functools.cache

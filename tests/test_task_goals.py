@@ -120,7 +120,7 @@ def test_search_trees_get_their_own_goals_the_same_for_the_same_seed() -> None:
                 s["goal_distribution"].update(qpos_lower=[-0.1, 0.2, 0.0, 0, 0, 0, 0]),
                 s["state_bounds"].update(qpos_lower=[-0.1, 0.2, 0.0, 0, 0, 0, 0]),
             ),
-            r"goal_distribution: contains the start under distance_weights",
+            r"start_distribution: holds a start at distance 0 from goal_distribution under distance_weights",
         ),
     ],
 )

@@ -91,7 +91,9 @@ def test_quaternions_are_drawn_in_the_box_then_normalised(tmp_path, monkeypatch)
     assert torch.equal(qpos[:, :10], task.start_qpos[:10].expand(32, -1))
 
 
-@pytest.mark.parametrize("name", ["box_push_friction", "box_push_2d", "planar_hand", "floating_hand"])
+@pytest.mark.parametrize(
+    "name", ["box_push_friction", "box_push_2d_friction", "planar_hand_flip", "floating_hand_quarter_turn"]
+)
 def test_a_task_without_a_distribution_gives_its_start_and_draws_nothing(name: str) -> None:
     task = cached_task(name)
     assert not task.has_start_distribution

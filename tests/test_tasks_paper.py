@@ -51,8 +51,13 @@ def _common(name: str, horizon: int, p_a: list[float], object_weights: list[floa
     assert w[nv + task.object_dofs.numpy()] == pytest.approx([0.1] * len(object_weights))
     assert w[task.robot_dofs.numpy()] == pytest.approx(0.0) and w[nv + task.robot_dofs.numpy()] == pytest.approx(0.0)
     assert task.spec.proximity.weight == q_p and task.spec.reachability_weight == q_m
-    assert task.has_goal_distribution
+    assert task.has_goal_distribution and task.has_start_distribution
+    assert task.spec.action.multi_step == "retarget"  # the reference's end mode RELATIVE_TO_CURRENT_STATE
     return task, m
+
+
+def _start_box(task, lower: list[float], upper: list[float]) -> None:
+    assert task.start_lower.tolist() == pytest.approx(lower) and task.start_upper.tolist() == pytest.approx(upper)
 
 
 def test_box_push() -> None:
@@ -68,6 +73,7 @@ def test_box_push() -> None:
     assert task.start_qpos.tolist() == pytest.approx([0.0, 9.0])
     assert task.goal_lower[task.object_qpos].tolist() == pytest.approx([10.5])
     assert task.goal_upper[task.object_qpos].tolist() == pytest.approx([11.5])
+    _start_box(task, [-0.5, 8.5], [0.5, 9.5])
     # the floor never touches the boxes: nothing but the pusher acts on the box
     floor = m.geom("floor").id
     assert m.geom_contype[floor] == 0 and m.geom_conaffinity[floor] == 0
@@ -87,6 +93,7 @@ def test_box_push_2d() -> None:
     assert task.start_qpos.tolist() == pytest.approx([0.0, 0.0, 2.0, 0.0])
     assert task.goal_lower[task.object_qpos].tolist() == pytest.approx([-2.5, -0.5])
     assert task.goal_upper[task.object_qpos].tolist() == pytest.approx([-1.5, 0.5])
+    _start_box(task, [-0.5, -0.5, 1.5, -0.5], [0.5, 0.5, 2.5, 0.5])
 
 
 def _check_fingers(m: mujoco.MjModel, kp: float, distal_ctrl: float, signs: dict[str, int]) -> None:
@@ -122,6 +129,7 @@ def test_planar_hand() -> None:
     assert task.start_qpos[task.object_qpos].tolist() == pytest.approx([0.0, 0.2, 0.0])
     assert task.goal_lower[task.object_qpos].tolist() == pytest.approx([-0.1, 0.2, math.pi])
     assert task.goal_upper[task.object_qpos].tolist() == pytest.approx([0.1, 0.4, math.pi])
+    _start_box(task, [-0.1, 0.2, 0, 0, 0, 0, 0], [0.1, 0.2, 0, 0, 0, 0, 0])
 
 
 def test_floating_hand() -> None:
@@ -144,6 +152,7 @@ def test_floating_hand() -> None:
     assert task.start_qpos.tolist() == pytest.approx([0.0, 0.5, 0, 0, 0, 0, 0.0, 0.15, 0.0])
     assert task.goal_lower[task.object_qpos].tolist() == pytest.approx([-0.5, 0.15, math.pi])
     assert task.goal_upper[task.object_qpos].tolist() == pytest.approx([0.5, 0.5, math.pi])
+    _start_box(task, [-0.5, 0.5, 0, 0, 0, 0, -0.5, 0.15, 0], [0.5, 1.0, 0, 0, 0, 0, 0.5, 0.15, 0])
 
 
 @pytest.mark.parametrize("name", ["box_push", "box_push_2d", "planar_hand", "floating_hand"])

@@ -10,6 +10,8 @@
 #     box [10.5, 11.5] that they draw the box goal from; and the relative action range 1 m/s, i.e.
 #     alpha_max = 1 x 0.4 s = 0.4 m. The reference also names a goal "state" of 10.0, outside its own
 #     sampling box; its searches never use it, so the nominal goal here is the box's centre, 11.0.
+#   Multi-step actions (action.multi_step: retarget): each base step re-aims at the current robot position
+#     plus the action, the reference's action end mode RELATIVE_TO_CURRENT_STATE (examples/planner/config/base.yml).
 model: scene.xml
 robot_joints: [pusher_x]
 object_joints: [box_x]
@@ -46,6 +48,7 @@ action:
   time_step: 0.4
   control_substeps: 1
   magnitude: [0.4]
+  multi_step: retarget   # each base step re-aims at q_robot(now) + a, as the reference's end mode
 horizon: 75
 planner:
   action_distribution: [1.0, 1.0, 2.0, 2.0]

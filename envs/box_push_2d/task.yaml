@@ -7,14 +7,20 @@
 #     (box at (2, 0), pusher at (0, 0)), the goal box x [-2.5, -1.5], y [-0.5, 0.5] that its searches and
 #     episodes draw the box goal from (nominal goal (-2, 0), the box's centre), and the relative action range
 #     2 m/s, i.e. alpha_max = 2 x 0.4 s = 0.8 m per axis.
-#   The reference also draws the start from a box (pusher and box x, y within 0.5 m of the nominal start);
-#     here the start is fixed (start distributions are not supported yet).
+#     Its start box, that searches and episodes draw the start from: pusher x, y [-0.5, 0.5], box x
+#     [1.5, 2.5], y [-0.5, 0.5] (bound_lower / bound_upper of its start).
+#   Multi-step actions (action.multi_step: retarget): each base step re-aims at the current robot position
+#     plus the action, the reference's action end mode RELATIVE_TO_CURRENT_STATE (examples/planner/config/base.yml).
 model: scene.xml
 robot_joints: [pusher_x, pusher_y]
 object_joints: [box_x, box_y]
 start:
   qpos: [0.0, 0.0, 2.0, 0.0]
   qvel: [0.0, 0.0, 0.0, 0.0]
+start_distribution:   # start velocities: start.qvel
+  seed: 0
+  qpos_lower: [-0.5, -0.5, 1.5, -0.5]
+  qpos_upper: [0.5, 0.5, 2.5, 0.5]
 goal:
   qpos: [0.0, 0.0, -2.0, 0.0]   # pusher position is irrelevant (robot weight 0)
   qvel: [0.0, 0.0, 0.0, 0.0]
@@ -41,6 +47,7 @@ action:
   time_step: 0.4
   control_substeps: 1
   magnitude: [0.8, 0.8]
+  multi_step: retarget   # each base step re-aims at q_robot(now) + a, as the reference's end mode
 horizon: 100
 planner:
   action_distribution: [6.0, 2.0, 2.0, 1.0]

@@ -9,14 +9,20 @@
 #     x [-0.5, 0.5], z [0.15, 0.5], theta pi that its searches and episodes draw the goal from (nominal goal
 #     x 0, z 0.5, theta pi; wrist there at z 1, irrelevant), and the relative action range (2, 2, 2, 4, 2, 4)
 #     per second, i.e. alpha_max = 0.4 s x range.
-#   The reference also draws the start (box x and wrist x in [-0.5, 0.5], wrist z in [0.5, 1.0]); here the
-#     start is fixed (start distributions are not supported yet).
+#     Its start box, that searches and episodes draw the start from: box x and wrist x [-0.5, 0.5], wrist z
+#     [0.5, 1.0], the rest nominal.
+#   Multi-step actions (action.multi_step: retarget): each base step re-aims at the current robot position
+#     plus the action, the reference's action end mode RELATIVE_TO_CURRENT_STATE (examples/planner/config/base.yml).
 model: scene.xml
 robot_joints: [wrist_x, wrist_z, left_proximal, left_distal, right_proximal, right_distal]
 object_joints: [box_x, box_z, box_theta]
 start:
   qpos: [0.0, 0.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.15, 0.0]
   qvel: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+start_distribution:   # start velocities: start.qvel
+  seed: 0
+  qpos_lower: [-0.5, 0.5, 0.0, 0.0, 0.0, 0.0, -0.5, 0.15, 0.0]
+  qpos_upper: [0.5, 1.0, 0.0, 0.0, 0.0, 0.0, 0.5, 0.15, 0.0]
 goal:
   qpos: [0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.5, 3.14159265]   # hand pose irrelevant (robot weight 0)
   qvel: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
@@ -46,6 +52,7 @@ action:
   time_step: 0.4
   control_substeps: 1
   magnitude: [0.8, 0.8, 0.8, 1.6, 0.8, 1.6]
+  multi_step: retarget   # each base step re-aims at q_robot(now) + a, as the reference's end mode
 horizon: 100
 planner:
   action_distribution: [1.0, 1.0, 1.0, 1.0]

@@ -8,14 +8,19 @@
 #     (fingers straight, box resting on the base at x 0, z 0.2, theta 0), the goal box x [-0.1, 0.1],
 #     z [0.2, 0.4], theta pi that its searches and episodes draw the goal from (nominal goal x 0.1, z 0.3,
 #     theta pi), and the relative action range (2, 4, 2, 4) rad/s, i.e. alpha_max = 0.4 s x range.
-#   The reference also draws the start box x from [-0.1, 0.1]; here the start is fixed (start distributions
-#     are not supported yet).
+#     Its start box, that searches and episodes draw the start from: box x [-0.1, 0.1], the rest nominal.
+#   Multi-step actions (action.multi_step: retarget): each base step re-aims at the current robot position
+#     plus the action, the reference's action end mode RELATIVE_TO_CURRENT_STATE (examples/planner/config/base.yml).
 model: scene.xml
 robot_joints: [right_proximal, right_distal, left_proximal, left_distal]   # the reference's actuator order
 object_joints: [box_x, box_z, box_theta]
 start:
   qpos: [0.0, 0.2, 0.0, 0.0, 0.0, 0.0, 0.0]
   qvel: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+start_distribution:   # start velocities: start.qvel
+  seed: 0
+  qpos_lower: [-0.1, 0.2, 0.0, 0.0, 0.0, 0.0, 0.0]
+  qpos_upper: [0.1, 0.2, 0.0, 0.0, 0.0, 0.0, 0.0]
 goal:
   qpos: [0.1, 0.3, 3.14159265, 0.0, 0.0, 0.0, 0.0]   # finger pose irrelevant (robot weight 0)
   qvel: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
@@ -45,6 +50,7 @@ action:
   time_step: 0.4
   control_substeps: 1
   magnitude: [0.8, 1.6, 0.8, 1.6]   # (2, 4, 2, 4) x 0.4 s
+  multi_step: retarget   # each base step re-aims at q_robot(now) + a, as the reference's end mode
 horizon: 80
 planner:
   action_distribution: [1.0, 1.0, 2.0, 2.0]

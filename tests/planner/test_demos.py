@@ -6,11 +6,11 @@ import pytest
 import torch
 from conftest import cached_task, retargeting_task
 
+from jacta_warp.backends import make_sim
 from jacta_warp.cli.plan import demo_targets
 from jacta_warp.planner.config import load_planner_config
 from jacta_warp.planner.demos import DemoTarget, extract_demos, load_demos, save_demos
 from jacta_warp.planner.search import Search
-from jacta_warp.sim import BatchedSim
 
 
 @pytest.mark.parametrize("multi_step", ["ramp", "retarget"])
@@ -44,7 +44,9 @@ def test_demos_replay_the_tree_and_step_like_the_base_control(tmp_path, multi_st
     # each transition is one base step of the same control law: replay them all at once
     m = demos["mask"]
     obs, nxt = demos["observation"][m], demos["next", "observation"][m]
-    sim = BatchedSim(task, obs.shape[0], "cpu", max_action_steps=1)
+    # on the backend that grew the tree (mujoco on the CPU: every base step starts from a cold solver warm start,
+    # so a base step replayed alone is the same physics; warp's float32 warm start within an action is not)
+    sim = make_sim(task, obs.shape[0], "cpu", config.backend, max_action_steps=1)
     state = sim.default_state()
     state["qpos"], state["qvel"], state["setpoint"] = obs[:, :nq], obs[:, nq:], demos["setpoint"][m]
     out = sim.rollout(state, demos["action"][m] * task.action_magnitude, 1)
