@@ -1,7 +1,7 @@
 """Planner acceptance on the paper's four planar tasks, beside the public reference's figures (issue 19).
 
-Per task, two CPU searches of 5 trees (the 5 seeds; each tree draws its own goal from the task's goal
-distribution) with ``jacta-plan`` (``python -m jacta_warp.cli.plan``, backend default): at
+Per task, two CPU searches of ``--trees`` trees (default 5, one per seed; each tree draws its own start and goal
+from the task's start and goal distributions) with ``jacta-plan`` (``python -m jacta_warp.cli.plan``, backend default): at
 ``batch_per_tree=1`` (one extension chain per tree, as the reference grows its one tree) and at the
 defaults of ``configs/planner.yaml``. A tree is solved when its progress reaches 0.95 within the node
 budget; its nodes to solution are the tree's nodes then. Writes ``reference_acceptance_cpu_<date>.json``
@@ -9,6 +9,7 @@ and ``.md`` under ``--out``::
 
     OMP_NUM_THREADS=1 flock /tmp/jacta-bench.lock python -m benchmarks.reference_acceptance
     python -m benchmarks.reference_acceptance --tasks box_push --runs runs/acceptance_ref
+    python -m benchmarks.reference_acceptance --tasks box_push,planar_hand --trees 15 --stem acceptance_15trees
 """
 
 from __future__ import annotations
@@ -41,7 +42,9 @@ SETTINGS = {"batch_per_tree=1": ["batch_per_tree=1"], "defaults": []}
 TREES = 5
 
 
-def run_one(task: str, label: str, extra: list[str], nodes: int, runs: Path, seed: int, reuse: bool) -> dict:
+def run_one(
+    task: str, label: str, extra: list[str], nodes: int, runs: Path, seed: int, reuse: bool, trees: int = TREES
+) -> dict:
     """One jacta-plan search (or, with ``reuse``, the finished run of the same command in its folder): its
     per-tree solve nodes and seconds, or the error of a run that failed."""
     out = runs / f"{task}_{label.replace('=', '')}"
@@ -51,7 +54,7 @@ def run_one(task: str, label: str, extra: list[str], nodes: int, runs: Path, see
         "jacta_warp.cli.plan",
         f"task={task}",
         "device=cpu",
-        f"n_trees={TREES}",
+        f"n_trees={trees}",
         f"max_nodes={nodes}",
         f"capacity={nodes}",
         "progress_threshold=0.95",
@@ -104,7 +107,8 @@ def markdown(result: dict) -> str:
     lines = [
         f"# Planner acceptance on the paper's planar tasks ({result['date'][:10]}, {result['device_name']})",
         "",
-        f"`{result['command']}`; {TREES} trees per search (each its own goal from the task's goal distribution), "
+        f"`{result['command']}`; {result['trees']} trees per search (each its own start and goal from the task's "
+        "start and goal distributions), "
         "solved = progress 0.95 within the budget; nodes = the tree's nodes when it was reached. Reference: the "
         "public reference planner on its own task files, 10 seeds (issue 19). Load average "
         f"{result['load_average_at_start']:.1f} at start, {result['load_average_at_end']:.1f} at end.",
@@ -134,6 +138,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--tasks", default=",".join(REFERENCE))
     parser.add_argument("--settings", default=",".join(SETTINGS))
     parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--trees", type=int, default=TREES, help="trees per search (each one seed of the reference)")
+    parser.add_argument("--stem", default=None, help="output file stem (default reference_acceptance_cpu_<date>)")
     parser.add_argument("--runs", type=Path, default=Path("runs/acceptance_reference"))
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results"))
     parser.add_argument("--reuse", action="store_true", help="take finished runs of the same command from --runs")
@@ -141,14 +147,15 @@ def main(argv: list[str] | None = None) -> None:
     result = provenance([], torch.device("cpu"))
     result["command"] = " ".join(["python -m benchmarks.reference_acceptance", *(argv or sys.argv[1:])])
     result["reference"] = REFERENCE
+    result["trees"] = args.trees
     result["tasks"] = {}
     for task in args.tasks.split(","):
         result["tasks"][task] = {
-            label: run_one(task, label, SETTINGS[label], NODES[task], args.runs, args.seed, args.reuse)
+            label: run_one(task, label, SETTINGS[label], NODES[task], args.runs, args.seed, args.reuse, args.trees)
             for label in args.settings.split(",")
         }
     result.update(finished())
-    stem = f"reference_acceptance_cpu_{dt.datetime.now(dt.UTC):%Y%m%d}"
+    stem = args.stem or f"reference_acceptance_cpu_{dt.datetime.now(dt.UTC):%Y%m%d}"
     args.out.mkdir(parents=True, exist_ok=True)
     write_json(args.out / f"{stem}.json", result)
     if set(args.settings.split(",")) == set(SETTINGS):

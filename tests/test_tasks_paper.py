@@ -8,7 +8,10 @@ import math
 import mujoco
 import numpy as np
 import pytest
+import torch
 
+from jacta_warp.mujoco_sim import MujocoSim
+from jacta_warp.simulator import start_state
 from tests.conftest import cached_task
 
 EULER = int(mujoco.mjtIntegrator.mjINT_EULER)
@@ -166,3 +169,19 @@ def test_start_rests(name: str) -> None:
     for _ in range(100):
         mujoco.mj_step(m, d)
     assert np.abs(d.qpos[task.object_qpos.numpy()] - start).max() < 1e-3
+
+
+def test_box_push_cannot_send_the_box_past_about_11_1_m() -> None:
+    """Why box_push goals beyond ~11.2 m go unsolved (here and, with the same model, in the reference): the
+    pusher's setpoint is clamped at 10 m and leads it by at most alpha_max = 0.4 m, so even pushing at full
+    magnitude every step from the nominal start leaves the box near 11.1 m once it has slid to rest."""
+    task = cached_task("box_push")
+    sim = MujocoSim(task, 2, max_action_steps=3)
+    state = start_state(task, 2)
+    push = torch.tensor([[0.4], [-0.4]])  # world 0 pushes, world 1 backs off
+    for step in range(60):
+        out = sim.rollout(state, push if step < 40 else -push.abs(), torch.tensor([1, 3], dtype=torch.int32))
+        state = out.select("qpos", "qvel", "act", "setpoint")
+    box = state["qpos"][:, 1]
+    assert 11.0 < float(box[0]) < 11.2 and abs(float(state["qvel"][0, 1])) < 1e-3
+    assert float(box[1]) == pytest.approx(9.0)
