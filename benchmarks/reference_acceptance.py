@@ -1,11 +1,14 @@
 """Planner acceptance on the paper's four planar tasks, beside the public reference's figures (issue 19).
 
-Per task, two CPU searches of ``--trees`` trees (default 5, one per seed; each tree draws its own start and goal
-from the task's start and goal distributions) with ``jacta-plan`` (``python -m jacta_warp.cli.plan``, backend default): at
-``batch_per_tree=1`` (one extension chain per tree, as the reference grows its one tree) and at the
-defaults of ``configs/planner.yaml``. A tree is solved when its progress reaches 0.95 within the node
-budget; its nodes to solution are the tree's nodes then. Writes ``reference_acceptance_cpu_<date>.json``
-and ``.md`` under ``--out``::
+Per task, two CPU searches of ``--trees`` trees (default 5, one per seed; each tree draws its own start
+and goal from the task's start and goal distributions) with ``jacta-plan`` (``python -m
+jacta_warp.cli.plan``, backend default): at the reference's search settings for these tasks
+(``reference``: ``batch_per_tree=1``, one extension chain per tree as the reference grows its one tree,
+and ``goal_bias=0.0``, every chain aimed at one of 30 sub-goals of 30 iterations each drawn from the
+goal box, as its task files set ``goal_bias: 0.0``, ``num_sub_goals: 30``, ``steps_per_goal: 30``) and
+at the defaults of ``configs/planner.yaml``. A tree is solved when its progress reaches 0.95 within the
+node budget; its nodes to solution are the tree's nodes then. Writes ``reference_acceptance_cpu_<date>``
+(or ``--stem``) ``.json`` and ``.md`` under ``--out``::
 
     OMP_NUM_THREADS=1 flock /tmp/jacta-bench.lock python -m benchmarks.reference_acceptance
     python -m benchmarks.reference_acceptance --tasks box_push --runs runs/acceptance_ref
@@ -38,7 +41,8 @@ REFERENCE = {
 }
 NODES = {"box_push": 1000, "box_push_2d": 6000, "planar_hand": 3000, "floating_hand": 6000}
 """Node budget per tree: several times the reference's median, bounded so the set fits ~40 min of CPU."""
-SETTINGS = {"batch_per_tree=1": ["batch_per_tree=1"], "defaults": []}
+SETTINGS = {"reference": ["batch_per_tree=1", "goal_bias=0.0"], "defaults": []}
+"""jacta-plan keys per setting: the reference's search settings (module docstring) and our defaults."""
 TREES = 5
 
 
@@ -93,7 +97,7 @@ def run_one(
 
 
 def verdict(row: dict, reference: dict) -> str:
-    """Issue 19's bar at batch 1: median nodes within 1.5x of the reference's, solve rate at least its."""
+    """Issue 19's bar at the reference's settings: median nodes within 1.5x of its, solve rate at least its."""
     if "error" in row:
         return row["error"]
     if row["median_nodes_solved"] is None:
@@ -113,7 +117,7 @@ def markdown(result: dict) -> str:
         "public reference planner on its own task files, 10 seeds (issue 19). Load average "
         f"{result['load_average_at_start']:.1f} at start, {result['load_average_at_end']:.1f} at end.",
         "",
-        "| task | reference: median nodes, solved | batch 1: median nodes, solved | batch 1 vs reference "
+        "| task | reference: median nodes, solved | ours, reference settings: median nodes, solved | vs reference "
         "| defaults: median nodes, solved | budget / tree |",
         "| --- | --- | --- | --- | --- | --- |",
     ]
@@ -121,15 +125,18 @@ def markdown(result: dict) -> str:
         ref = REFERENCE[task]
         cells = [f"{ref['nodes']}, {ref['solved']}/{ref['seeds']}"]
         for label in SETTINGS:
-            row = rows[label]
+            row = rows.get(label)
+            if row is None:
+                cells.extend(["not run", "-"] if label == "reference" else ["not run"])
+                continue
             if "error" in row:
                 cells.append(f"failed ({row['error']})")
             else:
                 median = row["median_nodes_solved"]
                 cells.append(f"{median if median is not None else '-'}, {row['solved']}/{row['trees']}")
-            if label == "batch_per_tree=1":
+            if label == "reference":
                 cells.append(verdict(row, ref))
-        lines.append(f"| {task} | " + " | ".join(cells) + f" | {rows['defaults']['budget_nodes']} |")
+        lines.append(f"| {task} | " + " | ".join(cells) + f" | {NODES[task]} |")
     return "\n".join(lines) + "\n"
 
 
@@ -148,6 +155,9 @@ def main(argv: list[str] | None = None) -> None:
     result["command"] = " ".join(["python -m benchmarks.reference_acceptance", *(argv or sys.argv[1:])])
     result["reference"] = REFERENCE
     result["trees"] = args.trees
+    unknown = set(args.settings.split(",")) - set(SETTINGS)
+    if unknown:
+        parser.error(f"unknown settings {sorted(unknown)}: choose from {', '.join(SETTINGS)}")
     result["tasks"] = {}
     for task in args.tasks.split(","):
         result["tasks"][task] = {
@@ -158,8 +168,7 @@ def main(argv: list[str] | None = None) -> None:
     stem = args.stem or f"reference_acceptance_cpu_{dt.datetime.now(dt.UTC):%Y%m%d}"
     args.out.mkdir(parents=True, exist_ok=True)
     write_json(args.out / f"{stem}.json", result)
-    if set(args.settings.split(",")) == set(SETTINGS):
-        (args.out / f"{stem}.md").write_text(markdown(result))
+    (args.out / f"{stem}.md").write_text(markdown(result))
     print(f"wrote {args.out / stem}.json (OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS')})")
 
 
