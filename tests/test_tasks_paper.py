@@ -171,10 +171,11 @@ def test_start_rests(name: str) -> None:
     assert np.abs(d.qpos[task.object_qpos.numpy()] - start).max() < 1e-3
 
 
-def test_box_push_cannot_send_the_box_past_about_11_1_m() -> None:
-    """Why box_push goals beyond ~11.2 m go unsolved (here and, with the same model, in the reference): the
-    pusher's setpoint is clamped at 10 m and leads it by at most alpha_max = 0.4 m, so even pushing at full
-    magnitude every step from the nominal start leaves the box near 11.1 m once it has slid to rest."""
+def test_a_steady_push_leaves_the_box_near_11_1_m() -> None:
+    """box_push's pusher setpoint is clamped at 10 m and, pushing at full magnitude every step, leads the
+    pusher by at most alpha_max = 0.4 m: the box slides to rest near 11.1 m. Goals beyond about 11.2 m
+    (tolerance 5 % of ~2 m) need a swing (back off, then strike: the servo is underdamped), which the
+    searches find only sometimes, so box_push's solve rate depends on how many goals a draw puts there."""
     task = cached_task("box_push")
     sim = MujocoSim(task, 2, max_action_steps=3)
     state = start_state(task, 2)
