@@ -186,3 +186,13 @@ def test_a_steady_push_leaves_the_box_near_11_1_m() -> None:
     box = state["qpos"][:, 1]
     assert 11.0 < float(box[0]) < 11.2 and abs(float(state["qvel"][0, 1])) < 1e-3
     assert float(box[1]) == pytest.approx(9.0)
+
+
+@pytest.mark.parametrize("name", ["box_push", "box_push_2d", "planar_hand", "floating_hand"])
+def test_starts_drawn_from_the_start_box_do_not_penetrate(name: str) -> None:
+    """Start draws are not checked for contact at run time, so each paper task's start box must hold only
+    poses whose deepest contact penetration stays below the goal sampler's default bound (1 mm)."""
+    task = cached_task(name)
+    qpos, _ = task.sample_starts(64, task.start_generator(0))
+    depth = MujocoSim(task, 64).penetration(qpos)
+    assert float(depth.max()) < 1e-3
