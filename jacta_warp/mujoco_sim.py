@@ -253,12 +253,9 @@ class MujocoSim(Simulator):
         """Run every world for ``base_steps`` base action steps (one rollout call per block of worlds each)."""
         for _ in range(base_steps):
             if self.retargets:
-                running = self._valid & (self._count < self._total)
-                ends = retarget(
-                    self.task, self._qpos, self._action, self._from, self._to, self._count, self._total, running
+                retarget(
+                    self.task, self._qpos, self._action, self._from, self._to, self._count, self._total, self._valid
                 )
-                self._from.copy_(ends[0])
-                self._to.copy_(ends[1])
             running = torch.nonzero(self._count < self._total).flatten()
             for start in range(0, running.numel(), self._block):
                 self._base_step(running[start : start + self._block])

@@ -317,13 +317,10 @@ class BatchedSim(Simulator):
     def _retarget(self) -> None:
         """Re-aim the next base step of every valid world inside a multi-step action (``retarget``)."""
         t = wp.to_torch
-        count, total, start, end = (
-            t(a) for a in (self._control_count, self._control_total, self._setpoint_from, self._setpoint_to)
+        start, end, count, total = (
+            t(a) for a in (self._setpoint_from, self._setpoint_to, self._control_count, self._control_total)
         )
-        running = (t(self._valid) != 0) & (count < total)
-        ends = retarget(self.task, self.qpos, t(self._action), start, end, count, total, running)
-        start.copy_(ends[0])
-        end.copy_(ends[1])
+        retarget(self.task, self.qpos, t(self._action), start, end, count, total, t(self._valid) != 0)
 
     def finished(self) -> torch.Tensor:
         """[nworld] bool: the world's action has ended (its end state is in ``end_state``)."""

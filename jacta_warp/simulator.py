@@ -119,9 +119,16 @@ def action_start(task: Task, state: TensorDict, action: torch.Tensor, dtype: tor
     act = torch.where(finite[:, None], act, 0.0)
     commanded = finite & torch.isfinite(action).all(dim=1) & torch.isfinite(setpoint).all(dim=1)
     start = torch.where(commanded[:, None], setpoint, qpos[:, robot])
-    lower, upper = task.ctrl_lower.to(device, dtype), task.ctrl_upper.to(device, dtype)
-    target = torch.clamp(qpos[:, robot] + action, lower, upper)
+    target = action_target(task, qpos, action)
     return ActionStart(qpos, qvel, act, start, torch.where(commanded[:, None], target, start), commanded)
+
+
+def action_target(task: Task, qpos: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+    """Where ``action`` [n, nu] aims from ``qpos`` [n, nq]: q_robot + action clamped to the ctrlrange, [n, nu]
+    in ``action``'s dtype."""
+    dtype, device = action.dtype, action.device
+    lower, upper = task.ctrl_lower.to(device, dtype), task.ctrl_upper.to(device, dtype)
+    return torch.clamp(qpos[:, task.robot_qpos.to(device)].to(dtype) + action, lower, upper)
 
 
 def retarget(
@@ -132,31 +139,30 @@ def retarget(
     setpoint_to: torch.Tensor,
     count: torch.Tensor,
     total: torch.Tensor,
-    worlds: torch.Tensor,
-) -> tuple[torch.Tensor, torch.Tensor]:
-    """The ramp ends [n, nu] that re-aim the selected worlds' next base step (``action.multi_step: retarget``).
+    valid: torch.Tensor,
+) -> None:
+    """Re-aim the next base step of every valid world inside an action (``action.multi_step: retarget``), in place.
 
     Both backends keep one linear ramp per action, ``from + (c / total) (to - from)`` at reference update
-    c of ``total = k n_c``. At the start of base step j (c = j n_c, 0 <= j < k) of a world in ``worlds``
-    [n] bool, base step j must ramp from the setpoint reached so far, S = ramp(c), to
-    G = clamp(q_robot + action) over its n_c updates. The line through (j n_c, S) and ((j + 1) n_c, G)
-    is the ramp with from = S - j (G - S) and to = S + (k - j) (G - S): the kernels stay as they are,
-    and the recorded setpoint after base step j, ramp((j + 1) n_c), is G. Other worlds keep their ends.
+    c of ``total = k n_c``. At the start of base step j (c = j n_c, 0 <= j < k), base step j must ramp from
+    the setpoint reached so far, S = ramp(c), to G = clamp(q_robot + action) over its n_c updates. The line
+    through (j n_c, S) and ((j + 1) n_c, G) is the ramp with from = S - j (G - S) and to = S + (k - j) (G - S):
+    the kernels stay as they are, and the recorded setpoint after base step j, ramp((j + 1) n_c), is G.
+    Worlds that are invalid or whose action has ended keep their ends.
 
     Args:
         qpos: [n, nq] current positions; action: [n, nu] the worlds' relative commands;
-        setpoint_from, setpoint_to: [n, nu] current ramp ends; count, total: [n] reference updates
-            done and in the whole action; worlds: [n] bool, the worlds to re-aim (valid, inside an action).
+        setpoint_from, setpoint_to: [n, nu] the ramp ends, overwritten; count, total: [n] reference updates
+            done and in the whole action; valid: [n] bool.
     """
     dtype = setpoint_from.dtype
-    lower, upper = task.ctrl_lower.to(qpos.device, dtype), task.ctrl_upper.to(qpos.device, dtype)
     c, n_c = count.to(dtype)[:, None], float(task.control_steps)
     reached = setpoint_from + (c / total.to(dtype)[:, None]) * (setpoint_to - setpoint_from)
-    aim = torch.clamp(qpos[:, task.robot_qpos.to(qpos.device)].to(dtype) + action.to(dtype), lower, upper)
+    step = action_target(task, qpos, action.to(dtype)) - reached
     j, k = c / n_c, total.to(dtype)[:, None] / n_c
-    step = aim - reached
-    use = worlds[:, None]
-    return torch.where(use, reached - j * step, setpoint_from), torch.where(use, reached + (k - j) * step, setpoint_to)
+    use = (valid & (count < total))[:, None]
+    setpoint_from.copy_(torch.where(use, reached - j * step, setpoint_from))
+    setpoint_to.copy_(torch.where(use, reached + (k - j) * step, setpoint_to))
 
 
 class Simulator(ABC):
