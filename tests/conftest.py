@@ -4,19 +4,23 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import shutil
+from collections.abc import Callable
+from pathlib import Path
 
 import mujoco
 import numpy as np
 import pytest
 import torch
 import warp as wp
+import yaml
 from tensordict import TensorDict
 
 from jacta_warp.mujoco_sim import MujocoSim
 from jacta_warp.reference import foh_controls
 from jacta_warp.sim import BatchedSim
 from jacta_warp.simulator import Simulator
-from jacta_warp.task import Task, load_task
+from jacta_warp.task import Task, envs_dir, load_task
 
 wp.config.quiet = True
 
@@ -41,6 +45,23 @@ def cached_sim(name: str, nworld: int, device: str = "cpu", backend: str = "warp
     if backend == "mujoco":
         return MujocoSim(cached_task(name), nworld, device)
     return BatchedSim(cached_task(name), nworld, device)
+
+
+def edited_task_copy(
+    name: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> Callable[[Callable[[dict], object]], None]:
+    """Copy task ``name`` to ``tmp_path / "copy"`` (loadable as task ``copy``): the returned ``write(edit)`` writes
+    its task.yaml with ``edit(spec)`` applied."""
+    folder = tmp_path / "copy"
+    shutil.copytree(envs_dir() / name, folder)
+    monkeypatch.setenv("JACTA_ENVS", str(tmp_path))
+
+    def write(edit: Callable[[dict], object]) -> None:
+        spec = yaml.safe_load((folder / "task.yaml").read_text())
+        edit(spec)
+        (folder / "task.yaml").write_text(yaml.safe_dump(spec))
+
+    return write
 
 
 @functools.cache

@@ -5,8 +5,18 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
-from conftest import BACKENDS, DEVICES, VARIANT_TASKS, cached_sim, cached_task, plain_mujoco_rollout, reference_sim
+from conftest import (
+    BACKENDS,
+    DEVICES,
+    VARIANT_TASKS,
+    cached_sim,
+    cached_task,
+    plain_mujoco_rollout,
+    reference_sim,
+    task_with_multi_step,
+)
 
+from jacta_warp.backends import make_sim
 from jacta_warp.sim import BatchedSim
 from jacta_warp.simulator import start_state
 
@@ -193,9 +203,10 @@ def test_restarting_finished_worlds_gives_the_same_result_as_a_fresh_rollout(bac
     torch.testing.assert_close(out["qpos"][~done], fresh_first["qpos"][~done], atol=1e-6, rtol=0)
 
 
+@pytest.mark.parametrize("multi_step", ["ramp", "retarget"])
 @pytest.mark.parametrize("backend", BACKENDS)
-def test_snapshot_resumes_mid_action_exactly(backend: str) -> None:
-    sim = cached_sim("planar_hand_flip", NWORLD, backend=backend)
+def test_snapshot_resumes_mid_action_exactly(backend: str, multi_step: str) -> None:
+    sim = make_sim(task_with_multi_step("planar_hand_flip", multi_step), NWORLD, "cpu", backend)
     state, action, k = scenario("planar_hand_flip", NWORLD)
     sim.start(state, action, k)
     sim.advance()

@@ -69,19 +69,3 @@ def test_a_free_robot_travels_about_k_actions_and_one_step_actions_are_unchanged
     assert (far > 2.5 * near).all() and (far < 3.0 * near + 1e-6).all()
     one_r, one_p = retargeted.rollout(state, action, 1), ramp.rollout(state, action, 1)
     torch.testing.assert_close(one_r["qpos"], one_p["qpos"], atol=1e-7, rtol=0)
-
-
-@pytest.mark.parametrize("backend", BACKENDS)
-def test_snapshot_resumes_a_retargeted_action_exactly(backend: str) -> None:
-    sim = _sim("planar_hand_flip", backend)
-    state, action, k = scenario("planar_hand_flip", NWORLD)
-    sim.start(state, action, k)
-    sim.advance()
-    saved = sim.snapshot()
-    sim.advance(2)
-    expected = sim.end_state()
-    sim.start(start_state(retargeting_task("planar_hand_flip"), NWORLD), -action, 1)  # overwrite everything
-    sim.advance()
-    sim.restore(saved)
-    sim.advance(2)
-    assert (sim.end_state() == expected).all()

@@ -3,32 +3,21 @@ boxes refused with the file and key."""
 
 from __future__ import annotations
 
-import shutil
 from collections.abc import Callable
 from pathlib import Path
 
 import pytest
 import torch
-import yaml
 
 from jacta_warp.config import ConfigError
-from jacta_warp.task import envs_dir, load_task
-from tests.conftest import cached_task
+from jacta_warp.task import load_task
+from tests.conftest import cached_task, edited_task_copy
 
 
 @pytest.fixture
 def planar_hand(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Callable[[Callable[[dict], object]], None]:
     """Write planar_hand with ``edit(spec)`` applied as task ``copy``."""
-    folder = tmp_path / "copy"
-    shutil.copytree(envs_dir() / "planar_hand", folder)
-    monkeypatch.setenv("JACTA_ENVS", str(tmp_path))
-
-    def write(edit: Callable[[dict], object]) -> None:
-        spec = yaml.safe_load((folder / "task.yaml").read_text())
-        edit(spec)
-        (folder / "task.yaml").write_text(yaml.safe_dump(spec))
-
-    return write
+    return edited_task_copy("planar_hand", tmp_path, monkeypatch)
 
 
 @pytest.mark.parametrize("name", ["box_push", "box_push_2d", "planar_hand", "floating_hand"])

@@ -1,16 +1,11 @@
 """Start distributions of task.yaml: seeded draws inside the box, one start per search tree (its root, its
-progress, its demos) that a resumed search draws again, bad boxes refused with the file and key, and a task
-without one unchanged."""
+progress, its demos; a resumed search draws them again: tests/planner/test_search.py), bad boxes refused with
+the file and key, and a task without one unchanged."""
 
 from __future__ import annotations
 
-import shutil
-from collections.abc import Callable
-from pathlib import Path
-
 import pytest
 import torch
-import yaml
 
 from jacta_warp.backends import make_sim
 from jacta_warp.config import ConfigError
@@ -19,22 +14,8 @@ from jacta_warp.planner.demos import DemoTarget, extract_demos
 from jacta_warp.planner.rewards import weighted_distance
 from jacta_warp.planner.search import Search
 from jacta_warp.simulator import start_state
-from jacta_warp.task import envs_dir, load_task
-from tests.conftest import cached_task
-
-
-def copy_of(name: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Callable[[Callable[[dict], object]], None]:
-    """Write task ``name`` with ``edit(spec)`` applied as task ``copy``."""
-    folder = tmp_path / "copy"
-    shutil.copytree(envs_dir() / name, folder)
-    monkeypatch.setenv("JACTA_ENVS", str(tmp_path))
-
-    def write(edit: Callable[[dict], object]) -> None:
-        spec = yaml.safe_load((folder / "task.yaml").read_text())
-        edit(spec)
-        (folder / "task.yaml").write_text(yaml.safe_dump(spec))
-
-    return write
+from jacta_warp.task import load_task
+from tests.conftest import cached_task, edited_task_copy
 
 
 def search(task_name: str = "box_push", **overrides) -> Search:
@@ -68,7 +49,7 @@ def test_starts_are_independent_of_the_goals_of_the_same_stream() -> None:
 
 
 def test_the_seed_of_the_distribution_changes_the_draws(tmp_path, monkeypatch) -> None:
-    copy_of("box_push", tmp_path, monkeypatch)(lambda s: s["start_distribution"].update(seed=7))
+    edited_task_copy("box_push", tmp_path, monkeypatch)(lambda s: s["start_distribution"].update(seed=7))
     task, base = load_task("copy"), cached_task("box_push")
     assert not torch.equal(
         task.sample_starts(8, task.start_generator(0))[0], base.sample_starts(8, base.start_generator(0))[0]
@@ -83,7 +64,7 @@ def test_quaternions_are_drawn_in_the_box_then_normalised(tmp_path, monkeypatch)
             lower[i], upper[i] = start[i] - 0.2, start[i] + 0.2
         spec["start_distribution"] = {"qpos_lower": lower, "qpos_upper": upper}
 
-    copy_of("spot_box_grasp", tmp_path, monkeypatch)(edit)
+    edited_task_copy("spot_box_grasp", tmp_path, monkeypatch)(edit)
     task = load_task("copy")
     qpos, _ = task.sample_starts(32, task.start_generator(0))
     torch.testing.assert_close(qpos[:, 10:14].norm(dim=-1), torch.ones(32))
@@ -132,23 +113,6 @@ def test_every_tree_gets_its_own_start_as_root_the_same_for_the_same_seed() -> N
     torch.testing.assert_close(s.progress(), torch.zeros(3), rtol=0, atol=1e-5)
     assert torch.equal(search().start_qpos, starts)
     assert not torch.equal(search(seed=1).start_qpos, starts)
-
-
-def test_a_resumed_search_draws_the_same_starts_and_continues_unchanged(tmp_path: Path) -> None:
-    straight = search(seed=2)
-    for _ in range(10):
-        straight.tick()
-    interrupted = search(seed=2)
-    for _ in range(5):
-        interrupted.tick()
-    interrupted.save(tmp_path / "search")
-    resumed = Search.load(tmp_path / "search", cached_task("box_push"), interrupted.config)
-    assert torch.equal(resumed.start_qpos, interrupted.start_qpos)
-    assert torch.equal(resumed.start_distance, interrupted.start_distance)
-    for _ in range(5):
-        resumed.tick()
-    assert torch.equal(straight.tree.count, resumed.tree.count)
-    assert torch.equal(straight.progress(), resumed.progress())
 
 
 def test_demos_start_at_their_trees_root() -> None:
@@ -206,7 +170,7 @@ def test_demos_start_at_their_trees_root() -> None:
     ],
 )
 def test_bad_distributions_name_file_and_key(tmp_path, monkeypatch, edit, match) -> None:
-    copy_of("box_push", tmp_path, monkeypatch)(edit)
+    edited_task_copy("box_push", tmp_path, monkeypatch)(edit)
     with pytest.raises(ConfigError, match=match) as error:
         load_task("copy")
     assert "\n" not in str(error.value)
@@ -217,6 +181,6 @@ def test_a_start_box_beyond_a_joint_range_is_refused(tmp_path, monkeypatch) -> N
         start = spec["start"]["qpos"]
         spec["start_distribution"] = {"qpos_lower": list(start), "qpos_upper": [*start[:6], 3.0]}
 
-    copy_of("planar_hand", tmp_path, monkeypatch)(edit)
+    edited_task_copy("planar_hand", tmp_path, monkeypatch)(edit)
     with pytest.raises(ConfigError, match=r"start_distribution\.qpos_upper\[6\]: 3 lies outside the range \[0, 2\.4\]"):
         load_task("copy")

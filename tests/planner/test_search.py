@@ -12,9 +12,9 @@ from jacta_warp.planner.config import load_planner_config
 from jacta_warp.planner.search import Search
 
 
-def small_search(**overrides) -> Search:
+def small_search(task: str = "box_push_friction", **overrides) -> Search:
     config = {"device": "cpu", "n_trees": 2, "batch_per_tree": 4, "capacity": 400, "max_nodes": 400, **overrides}
-    return Search(cached_task(overrides.pop("task", "box_push_friction")), load_planner_config(config))
+    return Search(cached_task(task), load_planner_config(config))
 
 
 def assert_same_trees(a: Search, b: Search) -> None:
@@ -63,16 +63,19 @@ def test_same_seed_same_tree_and_different_seed_differs() -> None:
     assert not torch.equal(a.tree.data["action"], c.tree.data["action"])
 
 
-def test_save_load_continue_equals_uninterrupted(tmp_path: Path) -> None:
-    straight = small_search(seed=5)
+@pytest.mark.parametrize("task", ["box_push_friction", "box_push"])  # box_push: start box, retarget law
+def test_save_load_continue_equals_uninterrupted(tmp_path: Path, task: str) -> None:
+    straight = small_search(task, seed=5)
     for _ in range(16):
         straight.tick()
-    interrupted = small_search(seed=5)
+    interrupted = small_search(task, seed=5)
     for _ in range(8):
         interrupted.tick()
     interrupted.save(tmp_path / "search")
     assert not (tmp_path / "search.tmp").exists()
-    resumed = Search.load(tmp_path / "search", cached_task("box_push_friction"), interrupted.config)
+    resumed = Search.load(tmp_path / "search", cached_task(task), interrupted.config)
+    assert torch.equal(resumed.start_qpos, interrupted.start_qpos)
+    assert torch.equal(resumed.start_distance, interrupted.start_distance)
     for _ in range(8):
         resumed.tick()
     assert_same_trees(straight, resumed)
