@@ -79,6 +79,7 @@ class JactaEnv(EnvBase):
         backend: str = "auto",
     ):
         num_envs = _num_envs(num_envs, batch_size)
+        _check_seed(seed)
         if out_of_range not in ("clamp", "raise"):
             raise ValueError(f"out_of_range must be 'clamp' or 'raise', got {out_of_range!r}")
         device = torch.device("cpu") if device is None else resolve_device(device)
@@ -232,6 +233,7 @@ class JactaEnv(EnvBase):
 
     def _set_seed(self, seed: int | None) -> None:
         if seed is not None:
+            _check_seed(seed)
             self._generator.manual_seed(seed)
             self._seed = seed
 
@@ -247,6 +249,13 @@ def _num_envs(num_envs: int | None, batch_size) -> int:
         if num_envs is not None and num_envs != size[0]:
             raise ValueError(f"JactaEnv: num_envs={num_envs} and batch_size={list(size)} disagree")
         n = size[0]
-    if not isinstance(n, int) or n < 1:
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
         raise ValueError(f"JactaEnv: num_envs must be an integer >= 1, got {n!r}")
     return n
+
+
+def _check_seed(seed: int) -> None:
+    """The env's seed is one torch's generator takes as itself: an integer in [0, 2**64) (torch reads -1 as
+    2**64 - 1 and fails deep inside on a float or a larger number)."""
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**64:
+        raise ValueError(f"JactaEnv: seed must be an integer in [0, 2**64), got {seed!r}")

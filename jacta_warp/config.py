@@ -10,6 +10,7 @@ whenever the dataclass is built, so a config made in Python is held to the same 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import re
 import types
@@ -60,14 +61,20 @@ class Bounds:
         return not (self.high is not None and (value > self.high or (value == self.high and not self.high_inclusive)))
 
     def describe(self) -> str:
+        low, high = _number(self.low), _number(self.high)
         if self.low is not None and self.high is not None:
             left, right = "[" if self.low_inclusive else "(", "]" if self.high_inclusive else ")"
-            return f"in {left}{self.low:g}, {self.high:g}{right}"
+            return f"in {left}{low}, {high}{right}"
         if self.low is not None:
-            return f"{'>=' if self.low_inclusive else '>'} {self.low:g}"
+            return f"{'>=' if self.low_inclusive else '>'} {low}"
         if self.high is not None:
-            return f"{'<=' if self.high_inclusive else '<'} {self.high:g}"
+            return f"{'<=' if self.high_inclusive else '<'} {high}"
         return "finite"
+
+
+def _number(value: float | None) -> str:
+    """``value`` for a message: an integer in full (a seed limit of 2**63), a float in ``:g`` form."""
+    return str(value) if isinstance(value, int | None) else f"{value:g}"
 
 
 def bounded(
@@ -96,8 +103,25 @@ def field_bounds(cls: Any, name: str) -> Bounds | None:
     return next((f.metadata.get(_BOUNDS) for f in dataclasses.fields(cls) if f.name == name), None)
 
 
+@functools.cache
+def _literal_fields(cls: type) -> dict[str, tuple[Any, ...]]:
+    """Field name -> allowed values, for each ``Literal[...]`` field of dataclass ``cls``."""
+    hints = typing.get_type_hints(cls)
+    return {
+        f.name: typing.get_args(hints[f.name])
+        for f in dataclasses.fields(cls)
+        if typing.get_origin(hints[f.name]) is typing.Literal
+    }
+
+
 def check_bounds(obj: Any) -> None:
-    """Raise ``FieldError`` for the first field of dataclass ``obj`` outside its declared ``Bounds``."""
+    """Raise ``FieldError`` for the first field of dataclass ``obj`` outside its declared ``Bounds``, or a
+    ``Literal`` field holding none of its values (``parse`` refuses those first; this holds a config built in
+    Python, e.g. by ``dataclasses.replace``, to the same values)."""
+    for name, options in _literal_fields(type(obj)).items():
+        value = getattr(obj, name)
+        if value not in options:
+            raise FieldError(name, f"expected one of {list(options)}, got {value!r}")
     for f in dataclasses.fields(obj):
         bounds = f.metadata.get(_BOUNDS)
         value = getattr(obj, f.name)
@@ -123,7 +147,8 @@ class Validated:
 class _Loader(yaml.SafeLoader):
     """YAML's safe loader, reading ``1e-4`` and ``1.0e30`` as numbers (YAML 1.1 wants ``1.0e-4``, so PyYAML
     returned the string '1e-4' and a learning rate typed that way was refused as "not a number"), and
-    refusing a key given twice in one mapping (PyYAML keeps the last silently)."""
+    refusing a key given twice in one mapping (PyYAML keeps the last silently) and an integer too long to read
+    (Python's ValueError, not a YAML error, from PyYAML)."""
 
     def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict:
         self.flatten_mapping(node)
@@ -137,7 +162,16 @@ class _Loader(yaml.SafeLoader):
             seen.add(key)
         return super().construct_mapping(node, deep=deep)
 
+    def construct_yaml_int(self, node: yaml.ScalarNode) -> int:
+        """An integer; one too long for Python to read (over 4300 digits) is a YAML error at its position."""
+        try:
+            return super().construct_yaml_int(node)
+        except ValueError as err:
+            problem = f"integer of {len(node.value)} characters is too long to read"
+            raise yaml.constructor.ConstructorError(None, None, problem, node.start_mark) from err
 
+
+_Loader.add_constructor("tag:yaml.org,2002:int", _Loader.construct_yaml_int)
 _Loader.add_implicit_resolver(
     "tag:yaml.org,2002:float",
     re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$"),
@@ -231,9 +265,14 @@ def _parse_value(tp: Any, value: Any, source: str, key: str) -> Any:
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise ConfigError(source, key, f"expected a number, got {value!r}")
-        if not math.isfinite(value):
-            raise ConfigError(source, key, f"expected a finite number, got {value!r}")
-        return float(value)
+        try:
+            number = float(value)
+        except OverflowError:  # an integer literal beyond float64
+            number = math.inf
+        if not math.isfinite(number):
+            shown = value if isinstance(value, float) else f"an integer of about 1e{int(math.log10(abs(value)))}"
+            raise ConfigError(source, key, f"expected a finite number, got {shown}")
+        return number
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, int):
             raise ConfigError(source, key, f"expected an integer, got {value!r}")

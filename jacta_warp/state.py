@@ -17,6 +17,8 @@ import torch
 
 _FREE = int(mujoco.mjtJoint.mjJNT_FREE)
 _BALL = int(mujoco.mjtJoint.mjJNT_BALL)
+_MIN_QUAT_NORM = 1e-15
+"""A quaternion shorter than this normalises to the identity (MuJoCo's mjMINVAL)."""
 _QPOS_WIDTH = {_FREE: 7, _BALL: 4, int(mujoco.mjtJoint.mjJNT_SLIDE): 1, int(mujoco.mjtJoint.mjJNT_HINGE): 1}
 _DOF_WIDTH = {_FREE: 6, _BALL: 3, int(mujoco.mjtJoint.mjJNT_SLIDE): 1, int(mujoco.mjtJoint.mjJNT_HINGE): 1}
 
@@ -165,11 +167,16 @@ def state_difference(
 
 
 def normalize_quaternions(layout: JointLayout, qpos: torch.Tensor) -> torch.Tensor:
-    """Return qpos [..., nq] with every quaternion scaled to unit length."""
+    """Return qpos [..., nq] with every quaternion scaled to unit length; one of norm below 1e-15 (a box draw
+    of (0, 0, 0, 0), where the box holds it) becomes the identity (1, 0, 0, 0), as MuJoCo's ``mju_normalize4``
+    makes it (it used to stay (0, 0, 0, 0), no rotation at all)."""
     if not layout.quat_qpos.numel():
         return qpos
     out = qpos.clone()
     qq = layout.quat_qpos.to(qpos.device)
     quat = out[..., qq]
-    out[..., qq] = quat / torch.linalg.vector_norm(quat, dim=-1, keepdim=True).clamp_min(1e-12)
+    norm = torch.linalg.vector_norm(quat, dim=-1, keepdim=True)
+    identity = torch.zeros_like(quat)
+    identity[..., 0] = 1.0
+    out[..., qq] = torch.where(norm < _MIN_QUAT_NORM, identity, quat / norm.clamp_min(_MIN_QUAT_NORM))
     return out

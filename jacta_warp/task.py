@@ -24,6 +24,9 @@ from jacta_warp.task_checks import check_inside, check_model_finite, check_qpos_
 from jacta_warp.task_digest import task_digest
 
 ENVS_DIR_VARIABLE = "JACTA_ENVS"
+SEED_LIMIT = 2**63
+"""Distribution seeds and the streams of ``Task.goal_generator``/``start_generator`` lie in [0, 2**63): the
+goals' seed mix is one-to-one there (a seed of 2**63 would draw seed 0's goals again)."""
 _START_STREAM = 0x5354415254
 """Tags the entropy of ``Task.start_generator`` (ASCII "START"), so its seeds differ from goal seeds."""
 _REPO_ENVS = Path(__file__).resolve().parent.parent / "envs"
@@ -51,9 +54,10 @@ class QposBoxSpec(Validated):
     """A box of joint positions that states are drawn from uniformly."""
 
     qpos_lower: list[float]
-    """Lower corner, length nq (a quaternion's components are drawn in the box, then normalised)."""
+    """Lower corner, length nq (a quaternion's components are drawn in the box, then normalised:
+    ``normalize_quaternions``)."""
     qpos_upper: list[float]
-    seed: int = bounded(0, ge=0)
+    seed: int = bounded(0, ge=0, lt=SEED_LIMIT)
     """Base seed of the draws; a search adds its own stream (``Task.goal_generator``, ``Task.start_generator``)."""
 
 
@@ -262,7 +266,8 @@ class Task:
         """The random generator of one consumer's goals (a search's seed, an env's seed): seeded by the
         distribution's seed and ``stream``, so the same search or env draws the same goals again."""
         base = self.spec.goal_distribution.seed if self.spec.goal_distribution else 0
-        return torch.Generator(device).manual_seed((base * 1_000_003 + stream) % 2**63)
+        stream = _check_stream(stream)
+        return torch.Generator(device).manual_seed((base * 1_000_003 + stream) % SEED_LIMIT)
 
     def sample_goals(self, n: int, generator: torch.Generator) -> tuple[torch.Tensor, torch.Tensor]:
         """``n`` goals from the goal distribution: qpos [n, nq], qvel [n, nv] on ``generator``'s device.
@@ -270,7 +275,9 @@ class Task:
         Uniform in the ``goal_distribution`` box (quaternions normalised), velocities ``goal.qvel``;
         without a distribution the nominal goal ``n`` times, drawing no random numbers.
         """
-        return self._sample_box(n, generator, self.goal_lower, self.goal_upper, self.goal_qpos, self.goal_qvel)
+        return self._sample_box(
+            "sample_goals", n, generator, self.goal_lower, self.goal_upper, self.goal_qpos, self.goal_qvel
+        )
 
     @property
     def has_start_distribution(self) -> bool:
@@ -281,9 +288,9 @@ class Task:
         and ``stream`` through a hash, so the same search draws the same starts again and they are independent
         of its goals (``goal_generator``'s seed for the same stream would repeat the goals' uniform numbers)."""
         base = self.spec.start_distribution.seed if self.spec.start_distribution else 0
-        entropy = (base, stream % 2**64, _START_STREAM)
-        seed = int(np.random.SeedSequence(entropy).generate_state(1, np.uint64)[0])
-        return torch.Generator(device).manual_seed(seed % 2**63)
+        stream = _check_stream(stream)
+        seed = int(np.random.SeedSequence((base, stream, _START_STREAM)).generate_state(1, np.uint64)[0])
+        return torch.Generator(device).manual_seed(seed % SEED_LIMIT)
 
     def sample_starts(self, n: int, generator: torch.Generator) -> tuple[torch.Tensor, torch.Tensor]:
         """``n`` starts from the start distribution: qpos [n, nq], qvel [n, nv] on ``generator``'s device.
@@ -291,10 +298,13 @@ class Task:
         Uniform in the ``start_distribution`` box (quaternions normalised), velocities ``start.qvel``;
         without a distribution the nominal start ``n`` times, drawing no random numbers.
         """
-        return self._sample_box(n, generator, self.start_lower, self.start_upper, self.start_qpos, self.start_qvel)
+        return self._sample_box(
+            "sample_starts", n, generator, self.start_lower, self.start_upper, self.start_qpos, self.start_qvel
+        )
 
     def _sample_box(
         self,
+        caller: str,
         n: int,
         generator: torch.Generator,
         lower: torch.Tensor | None,
@@ -303,13 +313,23 @@ class Task:
         qvel: torch.Tensor,
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """qpos [n, nq] uniform in [lower, upper] (quaternions normalised; ``qpos`` itself if no box), qvel [n, nv]."""
-        device = generator.device
+        if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 0:
+            raise ValueError(f"Task.{caller}: n must be an integer >= 0, got {n!r}")
+        n, device = int(n), generator.device
         qvel = qvel.to(device).expand(n, -1).clone()
         if lower is None:
             return qpos.to(device).expand(n, -1).clone(), qvel
         lower, upper = lower.to(device), upper.to(device)
         u = torch.rand(n, self.nq, generator=generator, device=device)
         return normalize_quaternions(self.layout, lower + u * (upper - lower)), qvel
+
+
+def _check_stream(stream: int) -> int:
+    """``stream`` (a search's or env's seed) as an int, refused outside [0, 2**63): there one stream would
+    silently draw another's goals or starts (2**63 those of 0, -1 those of 2**64 - 1)."""
+    if isinstance(stream, bool) or not isinstance(stream, int | np.integer) or not 0 <= stream < SEED_LIMIT:
+        raise ValueError(f"stream must be an integer in [0, 2**63), got {stream!r}")
+    return int(stream)
 
 
 def envs_dir() -> Path:

@@ -99,6 +99,12 @@ def check_state(
                     f"{key}.qpos[{quat}:{quat + 4}]",
                     f"quaternion of joint {name!r} has norm {norm:g}, expected a unit quaternion (w, x, y, z)",
                 )
+        if kind == int(mujoco.mjtJoint.mjJNT_BALL) and m.jnt_limited[j]:
+            q = qpos[adr : adr + 4]
+            angle, limit = max_turn(q, q), float(max(m.jnt_range[j]))
+            if angle > limit + _LIMIT_TOLERANCE:
+                message = f"joint {name!r} turns {angle:.3g} rad, beyond its range {limit:.3g} rad"
+                raise ConfigError(source, f"{key}.qpos[{adr}:{adr + 4}]", message)
     for vector, bound, part in ((qpos, max_abs_qpos, "qpos"), (qvel, max_abs_qvel, "qvel")):
         for i, value in enumerate(vector):
             if abs(value) > bound:
@@ -117,7 +123,8 @@ def check_qpos_box(
     m: mujoco.MjModel, lower: list[float], upper: list[float], key: str, source: str, max_abs_qpos: float
 ) -> None:
     """A box of joint positions (``key``: ``goal_distribution`` or ``start_distribution``): lower <= upper,
-    inside the ranges of limited slide and hinge joints and inside the sanity bound on qpos."""
+    inside the ranges of limited slide and hinge joints and inside the sanity bound on qpos, and turning no
+    limited ball joint beyond its range (quaternions are drawn per component, then normalised)."""
     for i, (low, high) in enumerate(zip(lower, upper, strict=True)):
         if low > high:
             raise ConfigError(source, f"{key}.qpos_lower[{i}]", f"{low:g} exceeds qpos_upper[{i}] = {high:g}")
@@ -130,6 +137,23 @@ def check_qpos_box(
             if not low - _LIMIT_TOLERANCE <= value <= high + _LIMIT_TOLERANCE:
                 message = f"{value:g} lies outside the range [{low:g}, {high:g}] of joint {m.joint(j).name!r}"
                 raise ConfigError(source, f"{key}.{side}[{adr}]", message)
+    for j in range(m.njnt):  # a limited ball joint: the largest turn of the box's (normalised) quaternions
+        if int(m.jnt_type[j]) == int(mujoco.mjtJoint.mjJNT_BALL) and m.jnt_limited[j]:
+            adr = int(m.jnt_qposadr[j])
+            angle, limit = max_turn(lower[adr : adr + 4], upper[adr : adr + 4]), float(max(m.jnt_range[j]))
+            if angle > limit + _LIMIT_TOLERANCE:
+                message = f"joint {m.joint(j).name!r} turns up to {angle:.3g} rad, beyond its range {limit:.3g} rad"
+                raise ConfigError(source, f"{key}.qpos_lower/qpos_upper[{adr}:{adr + 4}]", message)
+
+
+def max_turn(lower: list[float], upper: list[float]) -> float:
+    """The largest rotation angle (rad, in [0, pi]) of the normalised quaternions (w, x, y, z) of the box
+    [lower, upper]: 2 atan2(|v|, |w|) is largest at the largest |v| and the smallest |w|, which the box's
+    components reach independently (MuJoCo limits a ball joint's angle so, q and -q alike; a zero draw
+    becomes the identity, angle 0)."""
+    v = math.sqrt(sum(max(a * a, b * b) for a, b in zip(lower[1:], upper[1:], strict=True)))
+    w = 0.0 if lower[0] <= 0.0 <= upper[0] else min(abs(lower[0]), abs(upper[0]))
+    return 2.0 * math.atan2(v, w)
 
 
 def limited_joint_ranges(m: mujoco.MjModel) -> list[tuple[int, int, float, float]]:

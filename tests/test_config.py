@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
+from typing import Literal
 
 import pytest
 
@@ -29,6 +31,7 @@ class Outer(Validated):
     rate: float = bounded(0.5, gt=0, le=1)
     count: int = bounded(1, ge=1)
     limit: int | None = bounded(None, ge=0)
+    mode: Literal["ramp", "retarget"] = "ramp"
     inner: Inner = Inner()
 
 
@@ -47,6 +50,12 @@ def test_bounds_describe_and_contain() -> None:
         ({"limit": -1}, r"src: limit: must be >= 0, got -1"),
         ({"inner": {"weights": [1.0, -2.0]}}, r"src: inner\.weights\[1\]: must be >= 0, got -2.0"),
         ({"inner": {"weights": [float("inf")]}}, r"src: inner\.weights\[0\]: expected a finite number"),
+        (
+            {"rate": int("1" + "0" * 400)},
+            r"src: rate: expected a finite number, got an integer of about 1e400",
+        ),  # beyond float64
+        ({"mode": "Retarget"}, r"src: mode: expected one of \['ramp', 'retarget'\], got 'Retarget'"),
+        ({"mode": 3}, r"src: mode: expected one of \['ramp', 'retarget'\], got 3"),
     ],
 )
 def test_parse_names_source_and_key_of_an_out_of_range_value(data: dict, match: str) -> None:
@@ -58,6 +67,9 @@ def test_bounds_hold_for_a_config_built_in_python_too() -> None:
     with pytest.raises(FieldError, match=r"rate: must be in \(0, 1\], got 2"):
         Outer(rate=2)
     assert Outer(limit=None).limit is None and Outer(limit=0).limit == 0
+    with pytest.raises(FieldError, match=r"mode: expected one of \['ramp', 'retarget'\], got 'Retarget'"):
+        dataclasses.replace(Outer(), mode="Retarget")  # was accepted, and a consumer read it as 'ramp'
+    assert Bounds(low=0, high=2**63, high_inclusive=False).describe() == "in [0, 9223372036854775808)"
 
 
 def test_parse_value_accepts_only_true_or_false_for_a_flag() -> None:
@@ -72,3 +84,6 @@ def test_yaml_reads_scientific_notation_as_numbers_and_refuses_repeated_keys(tmp
     (tmp_path / "a.yaml").write_text("horizon: 75\nmodel: scene.xml\nhorizon: 80\n")
     with pytest.raises(ConfigError, match=r"a\.yaml: malformed YAML at line 3, column 1: key 'horizon' is given twice"):
         read_yaml_mapping(tmp_path / "a.yaml")
+    (tmp_path / "b.yaml").write_text("seed: 1" + "0" * 5000 + "\n")  # was a raw ValueError from inside PyYAML
+    with pytest.raises(ConfigError, match=r"b\.yaml: malformed YAML at line 1, column 7: integer of 5001 characters"):
+        read_yaml_mapping(tmp_path / "b.yaml")

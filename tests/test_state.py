@@ -6,7 +6,7 @@ import mujoco
 import numpy as np
 import torch
 
-from jacta_warp.state import JointLayout, qpos_difference, qpos_integrate
+from jacta_warp.state import JointLayout, normalize_quaternions, qpos_difference, qpos_integrate
 
 MJCF = """
 <mujoco>
@@ -50,3 +50,16 @@ def test_difference_is_batched_and_zero_for_equal_states() -> None:
     q = torch.from_numpy(np.stack([random_qpos(m, rng) for _ in range(6)])).reshape(2, 3, m.nq)
     assert qpos_difference(layout, q, q).abs().max() < 1e-7
     assert qpos_difference(layout, q, q.flip(1)).shape == (2, 3, m.nv)
+
+
+def test_normalising_scales_quaternions_and_makes_a_zero_one_the_identity_as_mujoco() -> None:
+    m = mujoco.MjModel.from_xml_string(MJCF)
+    layout = JointLayout.from_model(m)  # free joint: qpos 3:7, ball joint: qpos 7:11
+    qpos = torch.zeros(2, m.nq)
+    qpos[0, 3:7] = torch.tensor([0.0, 2.0, 0.0, 0.0])
+    out = normalize_quaternions(layout, qpos)  # row 1 and row 0's ball joint: (0, 0, 0, 0)
+    for q, ours in ((qpos[0, 3:7], out[0, 3:7]), (qpos[0, 7:11], out[0, 7:11]), (qpos[1, 3:7], out[1, 3:7])):
+        expected = q.double().numpy().copy()
+        mujoco.mju_normalize4(expected)  # (0, 0, 0, 0) -> (1, 0, 0, 0)
+        np.testing.assert_array_equal(ours.numpy(), expected.astype(np.float32))
+    assert torch.equal(out[:, :3], qpos[:, :3]) and torch.equal(out[:, 11:], qpos[:, 11:])

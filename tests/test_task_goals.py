@@ -95,7 +95,11 @@ def test_search_trees_get_their_own_goals_the_same_for_the_same_seed() -> None:
         ),
         (
             lambda s: s["goal_distribution"].update(seed=-1),
-            r"goal_distribution\.seed: must be >= 0, got -1",
+            r"goal_distribution\.seed: must be in \[0, 9223372036854775808\), got -1",
+        ),
+        (  # a seed of 2**63 drew seed 0's goals
+            lambda s: s["goal_distribution"].update(seed=2**63),
+            r"goal_distribution\.seed: must be in \[0, 9223372036854775808\), got 9223372036854775808",
         ),
         (
             lambda s: (

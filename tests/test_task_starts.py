@@ -4,8 +4,12 @@ the file and key, and a task without one unchanged."""
 
 from __future__ import annotations
 
+import math
+from pathlib import Path
+
 import pytest
 import torch
+import yaml
 
 from jacta_warp.backends import make_sim
 from jacta_warp.config import ConfigError
@@ -14,6 +18,7 @@ from jacta_warp.planner.demos import DemoTarget, extract_demos
 from jacta_warp.planner.rewards import weighted_distance
 from jacta_warp.planner.search import Search
 from jacta_warp.simulator import start_state
+from jacta_warp.state import normalize_quaternions
 from jacta_warp.task import load_task
 from tests.conftest import cached_task, edited_task_copy
 
@@ -145,7 +150,7 @@ def test_demos_start_at_their_trees_root() -> None:
         ),
         (
             lambda s: s["start_distribution"].update(seed=-1),
-            r"copy/task\.yaml: start_distribution\.seed: must be >= 0, got -1",
+            r"copy/task\.yaml: start_distribution\.seed: must be in \[0, 9223372036854775808\), got -1",
         ),
         (
             lambda s: s["start_distribution"].update(qpos_upper=[0.5, 400.0]),
@@ -167,6 +172,16 @@ def test_demos_start_at_their_trees_root() -> None:
             lambda s: s["start_distribution"].update(bound_lower=[8.5, -0.5]),
             r"copy/task\.yaml: start_distribution\.bound_lower: unknown key",
         ),
+        (  # 2**63 would repeat seed 0's draws (the generators' seeds are 63-bit)
+            lambda s: s["start_distribution"].update(seed=2**63),
+            r"copy/task\.yaml: start_distribution\.seed: must be in \[0, 9223372036854775808\), "
+            r"got 9223372036854775808",
+        ),
+        (
+            lambda s: s["start_distribution"].update(qpos_upper=[0.5, int("1" + "0" * 400)]),
+            r"copy/task\.yaml: start_distribution\.qpos_upper\[1\]: expected a finite number, "
+            r"got an integer of about 1e400",
+        ),
     ],
 )
 def test_bad_distributions_name_file_and_key(tmp_path, monkeypatch, edit, match) -> None:
@@ -174,6 +189,124 @@ def test_bad_distributions_name_file_and_key(tmp_path, monkeypatch, edit, match)
     with pytest.raises(ConfigError, match=match) as error:
         load_task("copy")
     assert "\n" not in str(error.value)
+
+
+def test_a_zero_width_box_is_a_fixed_start(tmp_path, monkeypatch) -> None:
+    fixed = [0.25, 9.25]
+    edited_task_copy("box_push", tmp_path, monkeypatch)(
+        lambda s: (s["start"].update(qpos=fixed), s["start_distribution"].update(qpos_lower=fixed, qpos_upper=fixed))
+    )
+    task = load_task("copy")
+    qpos, _ = task.sample_starts(16, task.start_generator(0))
+    assert torch.equal(qpos, torch.tensor(fixed).expand(16, -1))
+
+
+def test_a_quaternion_box_may_hold_the_zero_quaternion_whose_draw_is_the_identity(tmp_path, monkeypatch) -> None:
+    def edit(spec: dict) -> None:  # w and z in [0, 1], as allegro_hand's state_bounds: a corner at (0, 0, 0, 0)
+        start = spec["start"]["qpos"]
+        spec["start_distribution"] = {"qpos_lower": [*start[:10], 0.0, 0.0, 0.0, 0.0], "qpos_upper": [*start[:13], 1.0]}
+
+    edited_task_copy("spot_box_grasp", tmp_path, monkeypatch)(edit)
+    task = load_task("copy")
+    qpos, _ = task.sample_starts(64, task.start_generator(0))
+    torch.testing.assert_close(qpos[:, 10:14].norm(dim=-1), torch.ones(64))
+    corner = task.start_lower.expand(2, -1)  # the draw u = 0 (once in 2**48 draws here)
+    identity = torch.tensor([1.0, 0.0, 0.0, 0.0])
+    assert torch.equal(normalize_quaternions(task.layout, corner)[:, 10:14], identity.expand(2, -1))
+
+
+def test_draws_and_generators_refuse_bad_counts_and_streams() -> None:
+    task = cached_task("box_push")
+    assert task.sample_starts(0, task.start_generator(0))[0].shape == (0, task.nq)
+    with pytest.raises(ValueError, match=r"sample_starts: n must be an integer >= 0, got -1"):
+        task.sample_starts(-1, task.start_generator(0))
+    for stream in (-1, 2**63, 1.5):  # -1 used to draw stream 2**64 - 1's starts, 2**63 stream 0's goals
+        with pytest.raises(ValueError, match=r"stream must be an integer in \[0, 2\*\*63\), got"):
+            task.start_generator(stream)
+        with pytest.raises(ValueError, match=r"stream must be an integer in \[0, 2\*\*63\), got"):
+            task.goal_generator(stream)
+
+
+BALL_SCENE = """<mujoco>
+  <worldbody>
+    <body name="pusher">
+      <joint name="pusher_x" type="slide" axis="1 0 0" damping="1" range="-1 1"/>
+      <geom type="sphere" size="0.05" mass="1"/>
+      <site name="pusher_site"/>
+    </body>
+    <body name="lid" pos="0 0 1">
+      <joint name="lid" type="ball" limited="true" range="0 30" damping="1"/>
+      <geom type="box" size="0.1 0.1 0.02" mass="1"/>
+      <site name="lid_site"/>
+    </body>
+  </worldbody>
+  <actuator><position joint="pusher_x" kp="10" ctrllimited="true" ctrlrange="-1 1"/></actuator>
+</mujoco>
+"""
+"""A pusher and a lid on a ball joint limited to 30 degrees (0.524 rad) of rotation."""
+
+
+def ball_task(folder: Path, start_quat: list[float], box_quat: tuple[list[float], list[float]] | None) -> None:
+    """Write the ball-joint task to ``folder`` (start rotation ``start_quat``, optional start box of the lid)."""
+    half = math.radians(10) / 2
+    goal = [0.0, math.cos(half), math.sin(half), 0.0, 0.0]  # the lid turned 10 degrees about x
+    spec = {
+        "robot_joints": ["pusher_x"],
+        "object_joints": ["lid"],
+        "start": {"qpos": [0.0, *start_quat], "qvel": [0.0] * 4},
+        "goal": {"qpos": goal, "qvel": [0.0] * 4},
+        "state_bounds": {"qpos_lower": goal, "qpos_upper": goal, "qvel_lower": [0.0] * 4, "qvel_upper": [0.0] * 4},
+        "distance_weights": {
+            "robot_position": [0.0],
+            "robot_velocity": [0.0],
+            "object_position": [1.0] * 3,
+            "object_velocity": [0.1] * 3,
+        },
+        "proximity": {"sensors": [{"robot_site": "pusher_site", "object_site": "lid_site"}], "weight": 1.0},
+        "reachability_weight": 1.0,
+        "action": {"time_step": 0.4, "magnitude": [0.4]},
+        "horizon": 10,
+    }
+    if box_quat is not None:
+        spec["start_distribution"] = {"qpos_lower": [0.0, *box_quat[0]], "qpos_upper": [0.0, *box_quat[1]]}
+    folder.mkdir()
+    (folder / "scene.xml").write_text(BALL_SCENE)
+    (folder / "task.yaml").write_text(yaml.safe_dump(spec))
+
+
+@pytest.mark.parametrize(
+    ("start_quat", "box_quat", "match"),
+    [
+        (  # the nominal start turned 40 degrees about z
+            [math.cos(math.radians(20)), 0.0, 0.0, math.sin(math.radians(20))],
+            None,
+            r"ball/task\.yaml: start\.qpos\[1:5\]: joint 'lid' turns 0\.698 rad, beyond its range 0\.524 rad",
+        ),
+        (  # corners (1, 0.3, 0.3, 0): up to 2 atan(0.3 sqrt 2) = 0.80 rad
+            [1.0, 0.0, 0.0, 0.0],
+            ([1.0, -0.3, -0.3, 0.0], [1.0, 0.3, 0.3, 0.0]),
+            r"ball/task\.yaml: start_distribution\.qpos_lower/qpos_upper\[1:5\]: joint 'lid' turns up to 0\.802 rad, "
+            r"beyond its range 0\.524 rad",
+        ),
+    ],
+)
+def test_a_start_beyond_a_ball_joints_range_is_refused(tmp_path, monkeypatch, start_quat, box_quat, match) -> None:
+    ball_task(tmp_path / "ball", start_quat, box_quat)
+    monkeypatch.setenv("JACTA_ENVS", str(tmp_path))
+    with pytest.raises(ConfigError, match=match):
+        load_task("ball")
+
+
+def test_a_start_box_inside_a_ball_joints_range_loads_and_draws_unit_quaternions_within_it(
+    tmp_path, monkeypatch
+) -> None:
+    ball_task(tmp_path / "ball", [1.0, 0.0, 0.0, 0.0], ([1.0, -0.1, -0.1, -0.1], [1.0, 0.1, 0.1, 0.1]))
+    monkeypatch.setenv("JACTA_ENVS", str(tmp_path))
+    task = load_task("ball")
+    quat = task.sample_starts(256, task.start_generator(0))[0][:, 1:5]
+    torch.testing.assert_close(quat.norm(dim=-1), torch.ones(256))
+    angle = 2 * torch.atan2(quat[:, 1:].norm(dim=-1), quat[:, 0].abs())
+    assert float(angle.max()) <= math.radians(30)
 
 
 def test_a_start_box_beyond_a_joint_range_is_refused(tmp_path, monkeypatch) -> None:

@@ -10,6 +10,7 @@ from typing import Any, Literal
 import yaml
 
 from jacta_warp.config import ConfigError, FieldError, Validated, bounded, load_yaml, parse, read_yaml_mapping
+from jacta_warp.task import SEED_LIMIT
 
 CONFIGS_DIR = Path(__file__).resolve().parents[2] / "configs"
 
@@ -77,7 +78,7 @@ class PlannerConfig(Validated):
     """A sampled goal penetrating deeper than this (m) is rejected."""
     demo_mode: Literal["best", "per_goal"] = "best"
     """Demos: root -> best node per tree, or root -> closest node for each goal reached."""
-    seed: int = bounded(0, ge=0)
+    seed: int = bounded(0, ge=0, lt=SEED_LIMIT)
     """Seeds the search's random stream and the trees' start and goal draws (``Task.start_generator``,
     ``Task.goal_generator``), so the same seed gives the same trees again."""
     device: str = "auto"

@@ -33,7 +33,8 @@ def test_every_numeric_key_declares_its_range() -> None:
         ({"max_goal_penetration": -1.0}, r"max_goal_penetration: must be >= 0"),
         ({"beta_min": 2.0}, r"beta_min: must be <= beta_max \(1.2\)"),
         ({"k_max": 0}, r"k_max: must be >= 1"),
-        ({"seed": -1}, r"seed: must be >= 0"),
+        ({"seed": -1}, r"seed: must be in \[0, 9223372036854775808\), got -1"),
+        ({"seed": 2**63}, r"seed: must be in \[0, 9223372036854775808\)"),  # would draw seed 0's goals
     ],
 )
 def test_out_of_range_values_are_refused_at_parse_time(overrides: dict, match: str) -> None:

@@ -108,6 +108,12 @@ def test_batch_size_and_default_device_follow_torchrl() -> None:
         JactaEnv("box_push", 3, batch_size=[2])
     with pytest.raises(ValueError, match="one-dimensional"):
         JactaEnv("box_push", batch_size=[2, 2])
+    for bad in (0, True, 2.0):  # True used to fail deep inside torch.zeros
+        with pytest.raises(ValueError, match=rf"num_envs must be an integer >= 1, got {bad!r}"):
+            JactaEnv("box_push", bad)
+    for seed in (-1, 2**64, 1.5):  # -1 drew seed 2**64 - 1's episodes; the others failed inside torch
+        with pytest.raises(ValueError, match=rf"JactaEnv: seed must be an integer in \[0, 2\*\*64\), got {seed!r}"):
+            JactaEnv("box_push", 1, seed=seed)
 
 
 def test_perturbed_starts_differ_stay_small_and_repeat_after_rewind() -> None:
