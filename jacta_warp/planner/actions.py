@@ -38,6 +38,22 @@ def normalize(v: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
     return v / norm.clamp_min(1e-12), ok
 
 
+GOAL_ACTION_MIN_FRACTION = 1e-6
+"""A goal-directed action shorter than this fraction of ||α_max|| has no direction (``goal_direction``)."""
+
+
+def goal_direction(action: torch.Tensor, alpha_max: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """(action / ||action||, has a direction) over the last dimension of goal-directed actions [..., nu].
+
+    An action shorter than ``GOAL_ACTION_MIN_FRACTION`` · ||α_max|| ([nu] joint units) has none: where the
+    Jacobian has no rank towards the goal (a hand out of contact, robot weights 0), the one-step optimum
+    a_0* + Δa_0 is zero up to rounding (~1e-8 in float32), and normalising that noise would pick an
+    arbitrary direction and pass it off as goal-directed."""
+    norm = torch.linalg.vector_norm(action, dim=-1, keepdim=True)
+    ok = norm.squeeze(-1) > GOAL_ACTION_MIN_FRACTION * torch.linalg.vector_norm(alpha_max)
+    return action / norm.clamp_min(1e-12), ok
+
+
 def proximity_direction(dsensor: torch.Tensor, sensor: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
     """Descent direction of ½ dᵀd: -g/||g|| with g = (∂d/∂a)ᵀ d; dsensor [..., ns, nu], sensor [..., ns]."""
     g = (dsensor * sensor.unsqueeze(-1)).sum(-2)

@@ -135,7 +135,8 @@ class Search:
             "best_node": torch.zeros(t, dtype=i64, device=dev),
             "best_task_distance": torch.full((t,), torch.inf, device=dev),
             "best_task_node": torch.zeros(t, dtype=i64, device=dev),
-            # [T] goal-directed actions whose one-step solve failed (singular or non-finite), taken as random
+            # [T] goal-directed draws without a goal direction: the one-step solve failed (singular or non-finite;
+            # taken as random) or its optimum has no direction (taken at α_max in a random direction)
             "goal_action_fallbacks": torch.zeros(t, dtype=i64, device=dev),
             "slot_node": torch.zeros(t, s, dtype=i64, device=dev),
             "chain_left": torch.zeros(t, s, dtype=i64, device=dev),
@@ -314,7 +315,9 @@ class Search:
 
     def _actions(self, node: TensorDict) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
         """Action [T, S, nu], direction [T, S, nu], type and goal-directed fallback [T, S] for each slot's node,
-        by p_a. A goal-directed draw whose solve fails (see ``goal_directed_action``) becomes a random action."""
+        by p_a. A goal-directed draw whose solve fails (see ``goal_directed_action``) becomes a random action; one
+        whose optimum has no direction (``goal_direction``: no rank towards the goal, e.g. a pusher out of
+        contact) keeps the full magnitude α_max in a random direction. The fallback flag marks both."""
         shape = tuple(node.batch_size)
         gen, alpha = self.generator, self._alpha_max
         kind = A.sample_types(self._p_a, shape, gen)
@@ -328,7 +331,7 @@ class Search:
         goal_action, solved = A.goal_directed_action(
             node["jacobian"], offset, node["action"], self._q, self.config.goal_action_regularization
         )
-        goal_dir, goal_ok = A.normalize(goal_action)
+        goal_dir, goal_ok = A.goal_direction(goal_action, alpha)
         fallback = (kind == A.GOAL_DIRECTED) & ~solved
         kind = torch.where(fallback, A.RANDOM, kind)
         direction = random_dir
@@ -341,7 +344,7 @@ class Search:
             direction = torch.where(use[..., None], cand, direction)
         magnitude = torch.where((kind == A.GOAL_DIRECTED)[..., None], alpha.expand_as(magnitude), magnitude)
         action = torch.clamp(direction * magnitude, -alpha, alpha)
-        return action, direction, kind, fallback
+        return action, direction, kind, fallback | ((kind == A.GOAL_DIRECTED) & ~goal_ok)
 
     def _switch_goals(self) -> None:
         """After n_i chains on a goal, sample the tree's next one (the task goal after n_g goals)."""

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from jacta_warp.cli.plan import main
 from jacta_warp.planner.demos import load_demos
 
@@ -64,11 +66,13 @@ def test_plan_reports_bad_input(capsys) -> None:
     assert "n_tres: unknown key" in capsys.readouterr().err
 
 
-def test_singular_goal_directed_solves_do_not_end_a_search(tmp_path) -> None:
-    """R = 0 on box_push_friction: out of contact the box does not respond (robot weight 0), BᵀQB is singular."""
+@pytest.mark.parametrize("regularization", ["0", "1e-2"])
+def test_goal_directed_draws_without_a_direction_are_counted_and_do_not_end_a_search(tmp_path, regularization) -> None:
+    """box_push_friction out of contact: the box does not respond (robot weight 0), so BᵀQB = 0. With R = 0 the
+    solve is singular; with R > 0 the optimum a_0* - a_0* is zero up to rounding. Both count as fallbacks."""
     out = tmp_path / "run"
     args = ["task=box_push_friction", "device=cpu", "n_trees=2", "batch_per_tree=4", "max_nodes=60", "capacity=60"]
-    code = main([*args, "goal_action_regularization=0", "render=false", "quiet=true", f"out={out}"])
+    code = main([*args, f"goal_action_regularization={regularization}", "render=false", "quiet=true", f"out={out}"])
     assert code == 0
     summary = json.loads((out / "summary.json").read_text())
     assert len(summary["goal_action_fallbacks"]) == 2 and sum(summary["goal_action_fallbacks"]) > 0

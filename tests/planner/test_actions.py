@@ -10,6 +10,7 @@ import torch
 
 from jacta_warp.planner.actions import (
     goal_directed_action,
+    goal_direction,
     proximity_direction,
     random_directions,
     random_magnitudes,
@@ -115,3 +116,14 @@ def test_sample_types_never_draws_a_zero_weight() -> None:
     counts = torch.bincount(types, minlength=4)
     assert counts[1] == 0
     assert (counts[[0, 2, 3]] > 0).all()
+
+
+def test_goal_direction_has_none_for_a_rounding_noise_optimum() -> None:
+    """Out of contact with robot weight 0, a_0* + Δa_0 = a_0* - a_0* is zero up to rounding."""
+    alpha = torch.tensor([0.4, 0.3])
+    a0 = torch.tensor([[0.3, -0.1]])
+    noise = goal_directed_action(torch.zeros(1, 4, 2), torch.ones(1, 4), a0, torch.ones(4), 1e-2)[0]
+    actions = torch.cat((noise, torch.tensor([[3e-8, 0.0], [0.0, 0.0], [1e-3, -1e-3]])))
+    direction, ok = goal_direction(actions, alpha)
+    assert ok.tolist() == [False, False, False, True]
+    torch.testing.assert_close(direction[3], torch.tensor([1.0, -1.0]) / 2**0.5)
