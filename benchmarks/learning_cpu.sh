@@ -1,7 +1,9 @@
 #!/bin/bash
 # Learning comparison on the CPU: planner demos (25 %, fixed ratio) versus pure DDPG and HER,
 # several seeds, PARALLEL runs at a time. Resumable: a run folder that has summary.json is skipped.
-#   TASK=box_push SEEDS="0 1 2 3 4" CONFIGS="demos ddpg her80" EPOCHS=12 bash benchmarks/learning_cpu.sh
+#   TASK=box_push_friction SEEDS="0 1 2 3 4" CONFIGS="demos ddpg her80" EPOCHS=12 bash benchmarks/learning_cpu.sh
+# (the default task, box_push_friction, learns within minutes; the paper's box_push needs tens of epochs of
+# about 2-3 min each here: docs/learning.md)
 # (N_TREES=16 and PLAN_SECONDS=900 size the demo planning run when runs/learning/<task>/plan is missing)
 # Writes runs/learning/<task>/<config>_s<seed>/ (jacta-train run folders), then the curves with
 # tools/learning_report.py to benchmarks/results/learning/<task>.{json,png}. PYTHON picks the interpreter
@@ -9,7 +11,7 @@
 # jacta-train runs torch on one CPU thread by default (torch_threads=0, docs/learning.md).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-export TASK=${TASK:-box_push} EPOCHS=${EPOCHS:-12} PYTHON=${PYTHON:-.venv/bin/python}
+export TASK=${TASK:-box_push_friction} EPOCHS=${EPOCHS:-12} PYTHON=${PYTHON:-.venv/bin/python}
 export PYTHONPATH="$PWD${PYTHONPATH:+:$PYTHONPATH}"  # this checkout's code, also for tools/
 export ROOT=runs/learning/$TASK
 declare -A NODES=([box_push]=2000 [box_push_2d]=4000 [planar_hand]=12000 [spot_box_grasp]=4000 [allegro_hand]=4000

@@ -1,6 +1,6 @@
 """DDPG with planner demonstrations as a stock TorchRL script: Collector, DDPGLoss, SoftUpdate, replay buffer.
 
-    jacta-plan task=box_push out=runs/plan/bp
+    jacta-plan task=box_push_friction out=runs/plan/bp
     python examples/train_with_demos.py --demos runs/plan/bp/demos --iterations 1000
 
 Online episodes come from TorchRL's own ``Collector`` over ``JactaEnv``; demonstrations from
@@ -60,7 +60,7 @@ def success_rate(env: JactaEnv, policy) -> float:
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--task", default="box_push")
+    parser.add_argument("--task", default="box_push_friction")
     parser.add_argument("--demos", required=True, help="a jacta-plan run's demos/ folder")
     parser.add_argument("--iterations", type=int, default=1000, help="cycles: collect, update, one Polyak step")
     parser.add_argument("--online-episodes", type=int, default=3, help="online episodes per iteration")

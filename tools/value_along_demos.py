@@ -4,7 +4,7 @@ Shows how far back from the goal a jacta-train critic has learnt values: each ``
 folder or a checkpoint file; copies of one run's checkpoint at several epochs show the front moving) is
 evaluated on the demo transitions of ``--demos`` (default: the first run's ``demos``).
 
-    python tools/value_along_demos.py --run epoch8=/tmp/ck8.pt --run epoch11=runs/learning/box_push/demos_s0 \\
+    python tools/value_along_demos.py --run "epoch 8=/tmp/ck8.pt" --run "epoch 11=runs/learning/box_push/demos_s0" \\
         --every 5 --out benchmarks/results/learning/box_push_value_front
 writes ``<out>.json`` (per run: the table of ``value_along_demos``) and ``<out>.png`` (median Q of the demo
 action against the optimal return, over steps before the goal) and prints the table.
@@ -81,7 +81,7 @@ def main(argv: list[str] | None = None) -> None:
         write_json(args.out.with_suffix(".json"), {"task": task.name, "demos": str(demos), "runs": results})
         fig, ax = plt.subplots(figsize=(6.4, 4.0))
         for label, table in results.items():
-            ax.plot(table["steps_to_end"], table["q_demo"], label=f"{label} (epoch {table['epoch']})")
+            ax.plot(table["steps_to_end"], table["q_demo"], label=label)
         first = next(iter(results.values()))
         ax.plot(first["steps_to_end"], first["optimal"], "k--", label="optimal return")
         ax.set_xlabel("steps before the demo's end")
