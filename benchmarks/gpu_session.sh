@@ -7,8 +7,8 @@
 #   PHASE=check   pytest -m gpu (GPU against float64 MuJoCo), sim + jacobian sections, default tasks
 #   PHASE=robot   jacta-plan, 5 trees x 512 chains, on the four robot tasks and the planar-hand throw,
 #                 then the sim/jacobian/planner sections on the robot tasks
-#   PHASE=train   jacta-train to success on box_push and planar_hand (TRAIN_TASKS; demos carried along
-#                 under runs/learning/<task>/plan/demos, else planned on the GPU first), then the env
+#   PHASE=train   jacta-train for at most TRAIN_SECONDS (stops at success) on box_push and planar_hand (TRAIN_TASKS;
+#                 demos carried along under runs/learning/<task>/plan/demos, else planned on the GPU first), then the env
 #                 section (frames/s against raw steps/s)
 #   PHASE=scale   planner section (up to 32768 chains; SCALE_SECONDS, default 330), then the solution
 #                 section (SOLUTION_SECONDS, default 200) on box_push and planar_hand; each section's JSON

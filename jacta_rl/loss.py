@@ -15,7 +15,7 @@ into saturation, and the policy then pushes at full command regardless of the go
 
 Target networks: TorchRL's ``SoftUpdate(loss, tau=0.05)``, stepped ONCE PER CYCLE after the cycle's
 updates (Alg. 3; ``jacta-train``'s ``tau``), not after every update with TorchRL's usual τ = 0.005:
-stepped per update the box_push critic collapsed to the clipped floor (docs/learning.md). With
+stepped per update the box_push_friction critic collapsed to the clipped floor (docs/learning.md). With
 ``terminated_key="absorbing"`` and ``jacta_rl.transforms.AbsorbingSuccess`` in the buffer no value is
 bootstrapped past a success.
 """

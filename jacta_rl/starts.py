@@ -1,7 +1,8 @@
 """Start-state distributions: small seeded perturbations of a task's start state, for evaluation.
 
-A task has one start state, so noiseless evaluation episodes from it are identical and a success rate
-over them is 0 or 1. ``StartNoise`` draws each episode's start uniformly around the nominal one:
+A task without a ``start_distribution`` has one start state, so noiseless evaluation episodes from it are
+identical and a success rate over them is 0 or 1. ``StartNoise`` draws each episode's start uniformly around
+the nominal one:
 
 - every robot joint (slide or hinge) by ±``robot`` (m or rad); the position setpoint follows it, so
   the robot rests where it starts;

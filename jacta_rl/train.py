@@ -4,8 +4,9 @@ Training runs epochs x cycles; each cycle adds ``rollouts`` episodes to one repl
 ``DemoSchedule`` decides how many are planner demonstrations and the rest are online episodes of
 the exploring policy, then makes ``updates`` DDPG updates on minibatches drawn from the whole
 buffer (online episodes a cycle does not take wait for the next, and ``env_steps`` counts every
-simulated step). Each epoch ends with ``eval_episodes`` noiseless episodes from starts drawn around the
-task's (``eval_*_noise``) and one from the task's own start; training stops early at success rate 1.0 on
+simulated step). Each epoch ends with ``eval_episodes`` noiseless episodes from draws of the task's
+``start_distribution``, or for a task without one from starts drawn around its start (``eval_*_noise``),
+and one from the task's own start; training stops early at success rate 1.0 on
 the former. Every epoch writes ``checkpoint.pt`` first (write then rename), then ``metrics.csv``
 (rewritten whole from the checkpoint's history, also write then rename) and TensorBoard scalars
 (``tensorboard/``); ``jacta-train`` ends with ``learning_curve.png``. The checkpoint holds everything

@@ -6,7 +6,7 @@ TorchRL replay buffers call a transform's ``inv`` on ``extend`` and its ``forwar
   action or world: no real transition);
 - ``AbsorbingSuccess`` (extend and sample): writes ``("next", "absorbing")`` = terminated | success,
   the key to give the loss as ``terminated`` (``loss.set_keys(terminated="absorbing")``) so that no
-  value is bootstrapped past a success (``docs/learning.md``: what makes box_push learn);
+  value is bootstrapped past a success (``docs/learning.md``: what made box_push_friction learn);
 - ``NormalizerUpdate`` (extend): adds the written observations and goals to the running statistics of
   the normaliser the actor and critic share (``jacta_rl.networks.RunningNormalizer``), so online
   episodes and demonstrations that never passed through the env are normalised alike.
