@@ -7,7 +7,7 @@
 #   PHASE=check   pytest -m gpu (GPU against float64 MuJoCo), sim + jacobian sections, default tasks
 #   PHASE=robot   jacta-plan, 5 trees x 512 chains, on the four robot tasks and the planar-hand throw,
 #                 then the sim/jacobian/planner sections on the robot tasks
-#   PHASE=train   jacta-train for at most TRAIN_SECONDS (stops at success) on box_push and planar_hand (TRAIN_TASKS;
+#   PHASE=train   jacta-train for at most TRAIN_SECONDS (stops at success) on box_push_friction and planar_hand_flip (TRAIN_TASKS;
 #                 demos carried along under runs/learning/<task>/plan/demos, else planned on the GPU first), then the env
 #                 section (frames/s against raw steps/s)
 #   PHASE=scale   planner section (up to 32768 chains; SCALE_SECONDS, default 330), then the solution
@@ -44,7 +44,7 @@ case "$PHASE" in
       --planner-slots 2048 --planner-ticks 10 --repeats 3 --warmup 1 --tag cuda_robot 2>&1 | tail -n 25
     ;;
   train)
-    for task in ${TRAIN_TASKS:-box_push planar_hand}; do
+    for task in ${TRAIN_TASKS:-box_push_friction planar_hand_flip}; do
       demos=runs/learning/$task/plan/demos
       [ -d "$demos" ] || { demos=$out/planner_cuda/$task/demos; plan "$task" 60 n_trees=16 progress_threshold=0.99; }
       [ -d "$demos" ] && timeout "${TRAIN_SECONDS:-150}" python3 -m jacta_rl.cli task="$task" demos="$demos" \

@@ -1,5 +1,5 @@
 # jacta-train defaults (jacta_rl/train.py documents every key; paper Table 3). Override at the CLI:
-#   jacta-train task=box_push demos=runs/plan/bp/demos demo_ratio=0.25 device=cuda
+#   jacta-train task=box_push_friction demos=runs/plan/bp/demos demo_ratio=0.25 device=cuda
 cycles: 50
 rollouts: 2
 updates: 40

@@ -203,11 +203,8 @@ def run_units(tasks: list[Task], settings: list[TrainSetting], options: Options)
 
 
 def total_actions(row: dict, planner_actions: int) -> float:
-    """Actions taken up to a metrics row: online env steps plus the planner's node expansions behind the
-    run's demos. Rows that carry jacta-train's own counts (``online_env_steps``, ``planner_actions``) are
-    read as they are; rows of the older count (``env_steps``: the online steps used) get ``planner_actions``."""
-    if "online_env_steps" in row:
-        return float(row["online_env_steps"]) + float(row["planner_actions"])
+    """Actions taken up to a metrics row: the online env steps (``env_steps``: every step the training envs
+    simulated, docs/learning.md) plus the planner's node expansions behind the run's demos."""
     return float(row["env_steps"]) + planner_actions
 
 

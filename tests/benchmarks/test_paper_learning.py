@@ -38,7 +38,7 @@ def test_fig3_runs_demos_imitation_and_ddpg_over_total_actions(folders: list[str
     for name, planner in (("demos25", nodes), ("imitation", nodes), ("ddpg", 0)):
         run = runs[name]
         assert run["planner_actions"] == planner
-        steps = [row.get("online_env_steps", row.get("env_steps")) for row in run["history"]]
+        steps = [row["env_steps"] for row in run["history"]]
         assert run["actions"] == [s + planner for s in steps]
         assert len(run["history"]) == 1 and run["config"]["epochs"] == 1
     assert runs["imitation"]["config"]["imitation_steps"] == 5 and runs["ddpg"]["config"]["demos"] is None
