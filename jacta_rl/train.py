@@ -326,7 +326,8 @@ class Trainer:
         with set_exploration_type(ExplorationType.DETERMINISTIC):
             rollout = env.rollout(self.task.horizon, self.acting, break_when_any_done=False)
         ratio = env.distance_to_goal(rollout["next", "observation"][:, -1]) / env.start_distance
-        return float(rollout["next", "success"][:, -1].float().mean()), float(ratio.median())
+        successes = rollout["next", "success"][:, -1]
+        return int(successes.sum()) / successes.numel(), float(ratio.median())  # an exact fraction, 9 / 10 = 0.9
 
     # ------------------------------------------------------------------------- loop
     def train(self, progress_bar: bool = True) -> list[dict]:

@@ -41,9 +41,18 @@ def read_run(run_dir: Path) -> dict:
     return {"dir": str(run_dir), "config": state["config"], "task": state["task"]["task"], "history": history}
 
 
+RATE_TOLERANCE = 1e-6
+"""Success rates of runs before 2026-12-18 were float32 means (9 / 10 read 0.8999999761581421): a rate within
+this of the threshold reaches it."""
+
+
+def reaches(rate: float, threshold: float) -> bool:
+    return rate >= threshold - RATE_TOLERANCE
+
+
 def steps_to_success(history: list[dict], threshold: float) -> float | None:
     """Online env steps at the first epoch whose eval success rate reaches ``threshold``."""
-    return next((h["env_steps"] for h in history if h["success_rate"] >= threshold), None)
+    return next((h["env_steps"] for h in history if reaches(h["success_rate"], threshold)), None)
 
 
 def seconds_to_success(history: list[dict], threshold: float) -> float | None:
@@ -51,7 +60,7 @@ def seconds_to_success(history: list[dict], threshold: float) -> float | None:
     total = 0.0
     for h in history:
         total += h["seconds"]
-        if h["success_rate"] >= threshold:
+        if reaches(h["success_rate"], threshold):
             return total
     return None
 

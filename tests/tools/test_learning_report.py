@@ -45,3 +45,10 @@ def test_rejects_a_folder_without_metrics(tmp_path: Path) -> None:
         learning_report.main(["--run", f"x={tmp_path}", "--out", str(tmp_path / "r")])
     with pytest.raises(SystemExit, match="LABEL=DIR"):
         learning_report.main(["--run", str(tmp_path), "--out", str(tmp_path / "r")])
+
+
+def test_a_float32_rate_of_nine_in_ten_reaches_0_9(tmp_path: Path) -> None:
+    """Older runs stored 9 / 10 as a float32 mean, 0.8999999761581421: it reaches 0.9 at its epoch."""
+    run = fake_run(tmp_path / "a", [0.0, 0.8999999761581421, 1.0])
+    report = learning_report.main(["--run", f"a={run}", "--out", str(tmp_path / "r")])
+    assert report["summary"]["a"]["median_env_steps_to_success"] == 200.0
