@@ -2,7 +2,7 @@
 # Learning comparison on the CPU: planner demos (25 %, fixed ratio) versus pure DDPG and HER,
 # several seeds, PARALLEL runs at a time. Resumable: a run folder that has summary.json is skipped.
 #   TASK=box_push_friction SEEDS="0 1 2 3 4" CONFIGS="demos ddpg her80" EPOCHS=12 bash benchmarks/learning_cpu.sh
-# (the default task, box_push_friction, learns within minutes; the paper's box_push has not learnt in 30 epochs
+# (the default task, box_push_friction, learns within minutes; the paper's box_push has not learnt in 50 epochs
 # of about 2-3 min each here: docs/learning.md)
 # (N_TREES=16 and PLAN_SECONDS=900 size the demo planning run when runs/learning/<task>/plan is missing)
 # Writes runs/learning/<task>/<config>_s<seed>/ (jacta-train run folders), then the curves with
