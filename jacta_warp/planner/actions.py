@@ -31,10 +31,10 @@ def random_magnitudes(alpha_max: torch.Tensor, shape: tuple[int, ...], generator
     return u * alpha_max
 
 
-def normalize(v: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-    """(v / ||v||, ||v|| > 0) over the last dimension."""
+def normalize(v: torch.Tensor, min_norm: float | torch.Tensor = 1e-9) -> tuple[torch.Tensor, torch.Tensor]:
+    """(v / ||v||, ||v|| > min_norm) over the last dimension: a shorter v has no direction."""
     norm = torch.linalg.vector_norm(v, dim=-1, keepdim=True)
-    ok = norm.squeeze(-1) > 1e-9
+    ok = norm.squeeze(-1) > min_norm
     return v / norm.clamp_min(1e-12), ok
 
 
@@ -49,9 +49,7 @@ def goal_direction(action: torch.Tensor, alpha_max: torch.Tensor) -> tuple[torch
     Jacobian has no rank towards the goal (a hand out of contact, robot weights 0), the one-step optimum
     a_0* + Δa_0 is zero up to rounding (~1e-8 in float32), and normalising that noise would pick an
     arbitrary direction and pass it off as goal-directed."""
-    norm = torch.linalg.vector_norm(action, dim=-1, keepdim=True)
-    ok = norm.squeeze(-1) > GOAL_ACTION_MIN_FRACTION * torch.linalg.vector_norm(alpha_max)
-    return action / norm.clamp_min(1e-12), ok
+    return normalize(action, GOAL_ACTION_MIN_FRACTION * torch.linalg.vector_norm(alpha_max))
 
 
 def proximity_direction(dsensor: torch.Tensor, sensor: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
