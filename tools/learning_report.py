@@ -29,6 +29,14 @@ from benchmark_scaling import device_name, versions
 from jacta_warp.files import save_figure, write_json
 
 
+def labelled_path(item: str, what: str = "DIR") -> tuple[str, Path]:
+    """``--run LABEL=PATH`` -> (label, path); ``SystemExit`` naming the form (``LABEL=<what>``) otherwise."""
+    label, sep, path = item.partition("=")
+    if not sep or not label or not path:
+        raise SystemExit(f"--run takes LABEL={what}, got {item!r}")
+    return label, Path(path)
+
+
 def read_run(run_dir: Path) -> dict:
     """Config and per-epoch history of one run folder."""
     metrics, checkpoint = run_dir / "metrics.csv", run_dir / "checkpoint.pt"
@@ -131,12 +139,7 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--title", default="")
     parser.add_argument("--out", required=True, help="output path without suffix (.json and .png are written)")
     args = parser.parse_args(argv)
-    runs = []
-    for item in args.run:
-        label, sep, folder = item.partition("=")
-        if not sep or not label or not folder:
-            raise SystemExit(f"--run takes LABEL=DIR, got {item!r}")
-        runs.append({"label": label, **read_run(Path(folder))})
+    runs = [{"label": label, **read_run(folder)} for label, folder in map(labelled_path, args.run)]
     out = Path(args.out)
     report = {
         "date": dt.datetime.now(dt.UTC).isoformat(timespec="seconds"),

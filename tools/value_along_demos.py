@@ -20,6 +20,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import torch
+from learning_report import labelled_path
 
 from jacta_rl.buffers import load_demo_transitions
 from jacta_rl.networks import make_actor_critic
@@ -52,12 +53,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--every", type=int, default=1, help="print every N-th row of steps before the end")
     parser.add_argument("--out", type=Path, help="write <out>.json and <out>.png")
     args = parser.parse_args(argv)
-    runs = []
-    for item in args.run:
-        label, sep, path = item.partition("=")
-        if not sep or not label or not path:
-            parser.error(f"--run expects LABEL=PATH, got {item!r}")
-        runs.append((label, *load_critic(Path(path))))
+    runs = [(label, *load_critic(path)) for label, path in (labelled_path(item, "PATH") for item in args.run)]
     tasks = {info["task"] for _, _, info in runs}
     if len(tasks) != 1:
         parser.error(f"the runs are of different tasks: {sorted(tasks)}")
