@@ -16,7 +16,11 @@ import warp as wp
 import yaml
 from tensordict import TensorDict
 
+from jacta_warp.cli.plan import demo_targets
 from jacta_warp.mujoco_sim import MujocoSim
+from jacta_warp.planner.config import load_planner_config
+from jacta_warp.planner.demos import extract_demos
+from jacta_warp.planner.search import Search
 from jacta_warp.reference import foh_controls
 from jacta_warp.sim import BatchedSim
 from jacta_warp.simulator import Simulator
@@ -45,6 +49,18 @@ def cached_sim(name: str, nworld: int, device: str = "cpu", backend: str = "warp
     if backend == "mujoco":
         return MujocoSim(cached_task(name), nworld, device)
     return BatchedSim(cached_task(name), nworld, device)
+
+
+def box_push_demos() -> tuple[Task, TensorDict]:
+    """box_push_friction and the demos [2, T] of a small CPU search (2 trees x 4 chains, 300 nodes)."""
+    task = cached_task("box_push_friction")
+    search = Search(
+        task,
+        load_planner_config({"device": "cpu", "n_trees": 2, "batch_per_tree": 4, "capacity": 300, "max_nodes": 300}),
+    )
+    search.run(progress_bar=False)
+    demos, _ = extract_demos(task, search.tree, demo_targets(search), task.spec.success_threshold)
+    return task, demos
 
 
 def edited_task_copy(

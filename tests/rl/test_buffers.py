@@ -109,7 +109,7 @@ def test_her_future_relabelling_uses_a_later_achieved_state() -> None:
 
 
 def test_demo_transitions_fill_a_buffer_with_real_steps_only(tmp_path) -> None:
-    from test_collectors import box_push_demos
+    from conftest import box_push_demos
     from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
     from jacta_rl.buffers import TRANSITION_KEYS, load_demo_transitions

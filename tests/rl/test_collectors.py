@@ -4,27 +4,12 @@ from __future__ import annotations
 
 import pytest
 import torch
-from conftest import cached_task
+from conftest import box_push_demos
 from torchrl.data import LazyTensorStorage, ReplayBuffer
 
 from jacta_rl.buffers import TRANSITION_KEYS
 from jacta_rl.collectors import TRAJ_IDS, PlannerCollector
 from jacta_rl.env import JactaEnv
-from jacta_warp.cli.plan import demo_targets
-from jacta_warp.planner.config import load_planner_config
-from jacta_warp.planner.demos import extract_demos
-from jacta_warp.planner.search import Search
-
-
-def box_push_demos():
-    task = cached_task("box_push_friction")
-    search = Search(
-        task,
-        load_planner_config({"device": "cpu", "n_trees": 2, "batch_per_tree": 4, "capacity": 300, "max_nodes": 300}),
-    )
-    search.run(progress_bar=False)
-    demos, _ = extract_demos(task, search.tree, demo_targets(search), task.spec.success_threshold)
-    return task, demos
 
 
 def test_planner_collector_matches_env_rollouts_and_fills_a_buffer() -> None:

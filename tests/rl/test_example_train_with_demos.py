@@ -8,7 +8,7 @@ import math
 from pathlib import Path
 
 import torch
-from test_collectors import box_push_demos
+from conftest import box_push_demos
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
 from jacta_rl.env import JactaEnv

@@ -145,7 +145,7 @@ def test_jacta_train_cli(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
 
 
 def test_demo_episodes_enter_the_buffer_at_the_scheduled_ratio(tmp_path: Path) -> None:
-    from test_collectors import box_push_demos
+    from conftest import box_push_demos
 
     from jacta_warp.planner.demos import save_demos
 
@@ -169,7 +169,7 @@ def test_demo_episodes_enter_the_buffer_at_the_scheduled_ratio(tmp_path: Path) -
 
 
 def test_imitation_baseline_pretrains_and_acts_with_the_better_policy(tmp_path: Path) -> None:
-    from test_collectors import box_push_demos
+    from conftest import box_push_demos
 
     from jacta_rl.pretrain import BetterOfTwo
     from jacta_warp.planner.demos import save_demos

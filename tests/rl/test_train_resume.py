@@ -12,7 +12,7 @@ from pathlib import Path
 import fault_injection
 import pytest
 import torch
-from test_collectors import box_push_demos
+from conftest import box_push_demos
 
 from jacta_rl.cli import TRAIN_RUN, main
 from jacta_rl.train import TrainConfig, Trainer

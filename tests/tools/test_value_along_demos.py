@@ -27,7 +27,7 @@ def checkpoint(path: Path, task, demos: Path, seed: int) -> torch.nn.Module:
 
 
 def test_tables_and_figure_of_two_checkpoints(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
-    from test_collectors import box_push_demos
+    from conftest import box_push_demos
 
     task, demos = box_push_demos()
     save_demos(demos, tmp_path / "demos", task)
