@@ -16,6 +16,7 @@ from benchmarks.paper.options import DEFAULT_TASKS, Options
 from jacta_warp.config import ConfigError, parse
 from jacta_warp.planner.config import PlannerConfig, load_planner_config, parse_overrides
 from jacta_warp.sim import warp_quietly
+from jacta_warp.task import load_task
 
 TABLES = {"table_timing": tables.run_timing, "table_lengths": tables.run_lengths}
 NAMES = [*planning.EXPERIMENTS, *learning.EXPERIMENTS, *TABLES]
@@ -65,8 +66,7 @@ def parse_args(argv: list[str]) -> tuple[str, Options]:
     parser.add_argument("--tag", help="result file suffix (default: the device type)")
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
     args = parser.parse_args(argv)
-    if args.seeds < 1 or args.jobs < 1:
-        parser.error("--seeds and --jobs must be >= 1")
+    _check_counts(parser, args)
     planner, plan, train = _keys(args.planner, "--planner"), _keys(args.plan, "--plan"), _keys(args.train, "--train")
     _check_keys(planner, plan, train)
     options = Options(
@@ -88,7 +88,47 @@ def parse_args(argv: list[str]) -> tuple[str, Options]:
         tag=args.tag,
         quiet=args.quiet,
     )
+    _check_tasks_and_values(args.experiment, options)
     return args.experiment, options
+
+
+def _check_counts(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """Counts that cannot be negative or zero fail here, before any unit runs."""
+    for option, value, least in (
+        ("--seeds", args.seeds, 1),
+        ("--jobs", args.jobs, 1),
+        ("--batch-per-tree", args.batch_per_tree, 1),
+        ("--epochs", args.epochs, 1),
+        ("--imitation-steps", args.imitation_steps, 0),
+    ):
+        if value is not None and value < least:
+            parser.error(f"{option} must be >= {least}, got {value}")
+    budgets = args.nodes.values() if isinstance(args.nodes, dict) else [args.nodes] if args.nodes else []
+    if any(n < 2 for n in budgets):
+        parser.error(f"--nodes: a budget counts the root, so it must be >= 2, got {args.nodes}")
+
+
+def _check_tasks_and_values(experiment: str, options: Options) -> None:
+    """Unknown tasks, per-task budgets for tasks not run and values an experiment cannot read fail here."""
+    if not options.tasks:
+        raise SystemExit("--tasks: no task given")
+    for name in options.tasks:
+        try:
+            load_task(name)
+        except (ValueError, ConfigError) as err:
+            raise SystemExit(f"--tasks: {err}") from err
+    if isinstance(options.nodes, dict) and (extra := sorted(set(options.nodes) - set(options.tasks))):
+        raise SystemExit(f"--nodes: budget for {extra[0]}, which is not in --tasks ({', '.join(options.tasks)})")
+    if experiment in planning.EXPERIMENTS and options.values:
+        try:
+            settings = planning.EXPERIMENTS[experiment].settings(list(options.values), 2)
+        except ValueError as err:
+            raise SystemExit(f"--values: {experiment} cannot read {','.join(options.values)}: {err}") from err
+        for setting in settings:
+            try:
+                load_planner_config({**options.planner, **setting.overrides})
+            except ConfigError as err:
+                raise SystemExit(f"--values: setting {setting.label}: {err}") from err
 
 
 def _check_keys(planner: dict, plan: dict, train: dict) -> None:

@@ -113,3 +113,32 @@ def test_jobs_run_units_in_worker_processes_with_the_same_results(tmp_path: Path
     two = main([*argv, "--jobs", "2", "--runs", str(tmp_path / "b"), "--out", str(tmp_path / "b")])
     traces = [[u["record"]["trace"]["progress"] for u in r["units"]] for r in (one, two)]
     assert traces[0] == traces[1] and len(traces[0]) == 4  # a search is deterministic in any process
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["fig2", "--tasks", "no_such_task"], "--tasks: unknown task 'no_such_task'"),
+        (["fig2", "--tasks", ","], "--tasks: no task given"),
+        (["fig2", "--tasks", "box_push", "--nodes", "box_psuh=50"], "--nodes: budget for box_psuh"),
+        (["ablation_beta", "--tasks", "box_push", "--values", "x"], "--values: ablation_beta cannot read x"),
+        (["ablation_horizon", "--tasks", "box_push", "--values", "0"], "--values: setting n_e=0"),
+        (["ablation_beta", "--tasks", "box_push", "--values", "-1"], "--values: setting β=-1"),
+    ],
+)
+def test_bad_tasks_budgets_and_values_fail_before_any_unit(argv: list[str], message: str, tmp_path: Path) -> None:
+    with pytest.raises(SystemExit, match=message):
+        main([*argv, "--runs", str(tmp_path), "--out", str(tmp_path)])
+    assert not any(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize(
+    "option",
+    [["--epochs", "-1"], ["--epochs", "0"], ["--imitation-steps", "-5"], ["--batch-per-tree", "0"], ["--nodes", "1"]],
+)
+def test_counts_below_their_least_are_usage_errors(option: list[str], tmp_path: Path, capsys) -> None:
+    with pytest.raises(SystemExit) as exit_info:
+        main(["fig3", "--tasks", "box_push", *option, "--runs", str(tmp_path), "--out", str(tmp_path)])
+    assert exit_info.value.code == 2
+    assert option[0] in capsys.readouterr().err
+    assert not any(tmp_path.iterdir())
