@@ -119,6 +119,8 @@ def _check_tasks_and_values(experiment: str, options: Options) -> None:
             raise SystemExit(f"--tasks: {err}") from err
     if isinstance(options.nodes, dict) and (extra := sorted(set(options.nodes) - set(options.tasks))):
         raise SystemExit(f"--nodes: budget for {extra[0]}, which is not in --tasks ({', '.join(options.tasks)})")
+    if experiment in TABLES and options.values:
+        raise SystemExit(f"--values: {experiment} varies nothing (it reads the demos 25 % units)")
     if experiment in planning.EXPERIMENTS and options.values:
         try:
             settings = planning.EXPERIMENTS[experiment].settings(list(options.values), 2)

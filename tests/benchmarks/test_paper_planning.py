@@ -124,6 +124,7 @@ def test_jobs_run_units_in_worker_processes_with_the_same_results(tmp_path: Path
         (["ablation_beta", "--tasks", "box_push", "--values", "x"], "--values: ablation_beta cannot read x"),
         (["ablation_horizon", "--tasks", "box_push", "--values", "0"], "--values: setting n_e=0"),
         (["ablation_beta", "--tasks", "box_push", "--values", "-1"], "--values: setting β=-1"),
+        (["table_timing", "--tasks", "box_push", "--values", "ddpg"], "--values: table_timing varies nothing"),
     ],
 )
 def test_bad_tasks_budgets_and_values_fail_before_any_unit(argv: list[str], message: str, tmp_path: Path) -> None:
