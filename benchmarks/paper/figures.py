@@ -134,7 +134,8 @@ def reward_heatmap(result: dict, path: Path) -> None:
         ax.set_xticks(range(len(m_scales)), [f"{m:g}" for m in m_scales])
         ax.set_yticks(range(len(p_scales)), [f"{p:g}" for p in p_scales])
         ax.set_xlabel("reachability scale (× task q_m)")
-        ax.set_ylabel("proximity scale (× task Q_p)")
+        if ax is axes[0][0]:  # one label for the row: the next panel's would overlap this one's ticks
+            ax.set_ylabel("proximity scale (× task Q_p)")
         ax.set_title(task)
     fig.colorbar(image, ax=axes[0].tolist(), shrink=0.8, label="average progress over the search")
     _title(fig, result, len(tasks))
