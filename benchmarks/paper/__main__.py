@@ -103,7 +103,7 @@ def _check_counts(parser: argparse.ArgumentParser, args: argparse.Namespace) -> 
     ):
         if value is not None and value < least:
             parser.error(f"{option} must be >= {least}, got {value}")
-    budgets = args.nodes.values() if isinstance(args.nodes, dict) else [args.nodes] if args.nodes else []
+    budgets = args.nodes.values() if isinstance(args.nodes, dict) else [] if args.nodes is None else [args.nodes]
     if any(n < 2 for n in budgets):
         parser.error(f"--nodes: a budget counts the root, so it must be >= 2, got {args.nodes}")
 
@@ -122,13 +122,23 @@ def _check_tasks_and_values(experiment: str, options: Options) -> None:
     if experiment in TABLES and options.values:
         raise SystemExit(f"--values: {experiment} varies nothing (it reads the demos 25 % units)")
     if experiment in planning.EXPERIMENTS and options.values:
+        _check_planner_values(planning.EXPERIMENTS[experiment], options)
+
+
+def _check_planner_values(experiment: planning.PlannerExperiment, options: Options) -> None:
+    """Each setting ``--values`` names, as the config its units would run (``planning.unit_overrides``)."""
+    for task in options.tasks:
+        budget = planning.node_budget(task, options.nodes, experiment.nodes)
         try:
-            settings = planning.EXPERIMENTS[experiment].settings(list(options.values), 2)
+            settings = experiment.settings(list(options.values), budget - 1)
         except ValueError as err:
-            raise SystemExit(f"--values: {experiment} cannot read {','.join(options.values)}: {err}") from err
+            raise SystemExit(f"--values: {experiment.name} cannot read {','.join(options.values)}: {err}") from err
         for setting in settings:
+            keys = planning.unit_overrides(
+                experiment, setting, 0, budget, options.device, options.batch_per_tree, options.planner
+            )
             try:
-                load_planner_config({**options.planner, **setting.overrides})
+                load_planner_config(keys)
             except ConfigError as err:
                 raise SystemExit(f"--values: setting {setting.label}: {err}") from err
 

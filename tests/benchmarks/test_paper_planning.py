@@ -135,7 +135,14 @@ def test_bad_tasks_budgets_and_values_fail_before_any_unit(argv: list[str], mess
 
 @pytest.mark.parametrize(
     "option",
-    [["--epochs", "-1"], ["--epochs", "0"], ["--imitation-steps", "-5"], ["--batch-per-tree", "0"], ["--nodes", "1"]],
+    [
+        ["--epochs", "-1"],
+        ["--epochs", "0"],
+        ["--imitation-steps", "-5"],
+        ["--batch-per-tree", "0"],
+        ["--nodes", "1"],
+        ["--nodes", "0"],
+    ],
 )
 def test_counts_below_their_least_are_usage_errors(option: list[str], tmp_path: Path, capsys) -> None:
     with pytest.raises(SystemExit) as exit_info:
