@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import os
 import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import mujoco
@@ -57,20 +60,35 @@ def test_a_world_mujoco_resets_is_flagged_not_accepted(tmp_path: Path, monkeypat
     assert mujoco.get_mju_user_warning() is handler
 
 
-def test_thread_count_is_honoured() -> None:
-    def threads() -> int:
-        return len(list(Path("/proc/self/task").iterdir()))
+THREAD_COUNT_SCRIPT = """
+from pathlib import Path
+from test_sim import NWORLD, scenario
+from jacta_warp.mujoco_sim import MujocoSim
+from jacta_warp.task import load_task
 
-    task = cached_task("box_push_2d_friction")
-    before = threads()
-    pooled = MujocoSim(task, NWORLD, nthread=3)
-    assert threads() - before == 3
-    inline = MujocoSim(task, NWORLD, nthread=0)
-    assert threads() - before == 3  # nthread 0 steps on the calling thread
-    state, action, k = scenario("box_push_2d_friction", NWORLD)
-    assert (pooled.rollout(state, action, k) == inline.rollout(state, action, k)).all()
-    del pooled
-    assert threads() == before
+def threads():
+    return len(list(Path("/proc/self/task").iterdir()))
+
+task = load_task("box_push_2d_friction")
+before = threads()
+pooled = MujocoSim(task, NWORLD, nthread=3)
+assert threads() - before == 3, threads() - before
+inline = MujocoSim(task, NWORLD, nthread=0)
+assert threads() - before == 3, threads() - before  # nthread 0 steps on the calling thread
+state, action, k = scenario("box_push_2d_friction", NWORLD)
+assert (pooled.rollout(state, action, k) == inline.rollout(state, action, k)).all()
+del pooled
+assert threads() == before, threads() - before
+"""
+
+
+def test_thread_count_is_honoured() -> None:
+    """In a fresh interpreter: threads other tests leave behind (gRPC's, a deploy run's) come and go in this one."""
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(Path(__file__).parent), os.environ.get("PYTHONPATH", "")])}
+    run = subprocess.run(
+        [sys.executable, "-c", THREAD_COUNT_SCRIPT], capture_output=True, text=True, env=env, timeout=300
+    )
+    assert run.returncode == 0, run.stderr
 
 
 def test_model_is_the_tasks_plus_sensors() -> None:

@@ -15,6 +15,9 @@ from jacta_warp.task import load_task
 TASK = "spot_box_grasp"
 FAST = ["--gain-ramp-s", "0.2", "--actions", "2"]
 """Short runs: 0.2 s gain ramp, two 0.4 s actions, 0.4 s final hold."""
+UNHURRIED = ["--state-timeout-s", "1.0", "--command-horizon-s", "1.0"]
+"""For runs whose stop under test is not a stale state or a stalled loop: a scheduling hiccup of the
+2-core CI machine (joint state 106 ms old once) must not stop them first (those watchdogs have their own tests)."""
 
 
 def start_fake(cert_dir: Path, **kwargs) -> fake_spot.FakeSpot:
@@ -32,12 +35,14 @@ def robot_args(run_dir: Path, robot: fake_spot.FakeSpot, out: Path, *extra: str)
     return [*args, "--robot-cert", str(robot.ca_path), "--execute", "--out", str(out), *FAST, *extra]
 
 
-def execute_in_thread(run_dir: Path, robot: fake_spot.FakeSpot, out: Path) -> tuple[threading.Thread, dict]:
+def execute_in_thread(
+    run_dir: Path, robot: fake_spot.FakeSpot, out: Path, *extra: str
+) -> tuple[threading.Thread, dict]:
     """A 20-action run in a thread (for faults injected while it runs); the summary lands in the dict."""
     result: dict = {}
 
     def target() -> None:
-        result["summary"] = deploy(robot_args(run_dir, robot, out, "--actions", "20"))
+        result["summary"] = deploy(robot_args(run_dir, robot, out, "--actions", "20", *extra))
 
     thread = threading.Thread(target=target)
     thread.start()

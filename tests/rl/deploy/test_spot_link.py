@@ -28,7 +28,7 @@ from jacta_rl.policy import load_policy
 from jacta_rl.train import TrainConfig, Trainer
 from jacta_warp.task import load_task
 
-from .fake_robot import FAST, execute_in_thread, robot_args, start_fake, wait_for_messages
+from .fake_robot import FAST, UNHURRIED, execute_in_thread, robot_args, start_fake, wait_for_messages
 
 STOP_BOUND_S = 0.3
 """Largest time from an E-stop or a lost server to the tool's stop (E-stop poll 50 ms + one RPC + ticks)."""
@@ -95,7 +95,7 @@ def test_stream_rate_gains_limits_and_end_time(run_dir: Path, fake: fake_spot.Fa
 
 
 def test_estop_mid_run_stops_within_bound(run_dir: Path, fake: fake_spot.FakeSpot, tmp_path: Path):
-    thread, result = execute_in_thread(run_dir, fake, tmp_path / "out")
+    thread, result = execute_in_thread(run_dir, fake, tmp_path / "out", *UNHURRIED)
     wait_for_messages(fake, 60)
     fake.estop()
     thread.join(timeout=30)
@@ -133,9 +133,7 @@ def test_ctrl_c_stops_and_returns_the_lease(fake: fake_spot.FakeSpot, execute, t
         _thread.interrupt_main()
 
     threading.Thread(target=interrupt, daemon=True).start()
-    # a 1 s horizon: a scheduling hiccup of the 2-core CI machine must not stop the run before the Ctrl-C
-    # under test (the stall watchdog has its own test below)
-    summary = execute(fake, tmp_path / "out", "--actions", "20", "--command-horizon-s", "1.0")
+    summary = execute(fake, tmp_path / "out", "--actions", "20", *UNHURRIED)
     assert summary["stop_reason"] == "interrupted (Ctrl-C)"
     assert fake.events()[-2:] == ["safe power off", "lease returned"]
 
@@ -174,7 +172,17 @@ def test_two_robots_one_policy_and_an_estop_of_one_stops_both(tmp_path: Path, cr
         pose[12:19] = task.start_qpos.numpy()[7 * i : 7 * i + 7]
         robot.set_pose(pose)
     result: dict = {}
-    args = ["--checkpoint", str(out), "--execute", "--out", str(tmp_path / "deploy"), *FAST, "--actions", "20"]
+    args = [
+        "--checkpoint",
+        str(out),
+        "--execute",
+        "--out",
+        str(tmp_path / "deploy"),
+        *FAST,
+        "--actions",
+        "20",
+        *UNHURRIED,
+    ]
     args += ["--robot-cert", str(robots[0].ca_path)]
     args += ["--hostname", f"spot1=127.0.0.1:{robots[0].port}", "--hostname", f"spot2=127.0.0.1:{robots[1].port}"]
     thread = threading.Thread(target=lambda: result.update(summary=deploy(args)))
