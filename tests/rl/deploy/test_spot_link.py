@@ -218,10 +218,13 @@ def test_a_stalled_loop_lets_the_robot_stop_and_is_not_resumed(
     monkeypatch.setattr(Schedule, "start_action", stalling)
     summary = execute(fake, tmp_path / "out")
     assert summary["stop_reason"].startswith("control loop stalled")
-    before = [m for m in fake.state.messages if m.received < calls[1]]
-    assert len(before) == len(fake.state.messages)  # nothing is sent after the stall
+    messages = fake.state.messages
+    assert len(messages) == summary["ticks_sent"] and summary["actions"] == 1  # the stalled tick is not sent
+    # nothing is sent after the stall: a message queued before it may reach the fake a little after the
+    # stall began (gRPC streams it from its own thread), one sent after it would arrive >= 0.3 s later
+    assert all(m.received < calls[1] + 0.2 for m in messages)
     expired = fake.event_time("expired")
-    last = before[-1].request.joint_command.end_time.ToNanoseconds() * 1e-9 - fake.skew
+    last = messages[-1].request.joint_command.end_time.ToNanoseconds() * 1e-9 - fake.skew
     assert last < expired < last + 0.02  # the robot froze its joints at the last end_time
     assert fake.events()[-1] == "lease returned"
 
