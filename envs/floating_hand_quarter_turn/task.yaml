@@ -23,10 +23,14 @@ distance_weights:
   robot_velocity: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
   object_position: [1.0, 2.0, 1.5708]
   object_velocity: [0.1, 0.1, 0.1]
+# Both fingertips are drawn to the box centre, which does not turn with the box (as in the paper's
+# floating hand). Until 2026-12-20 they aimed at box_left / box_right, fixed in the box frame: after the
+# quarter turn those sit on the top and bottom faces, and 16 of 24 trees stalled at progress 0.929, the box
+# rolled on the floor but not lifted (benchmarks/results/planner_cpu/ACCEPTANCE_backends.md).
 proximity:
   sensors:
-    - {robot_site: left_tip, object_site: box_left}
-    - {robot_site: right_tip, object_site: box_right}
+    - {robot_site: left_tip, object_site: box_center}
+    - {robot_site: right_tip, object_site: box_center}
   weight: 0.01
 reachability_weight: 0.01
 action:
