@@ -13,6 +13,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.ticker import EngFormatter
 
 from jacta_warp.files import save_figure
 
@@ -20,7 +21,7 @@ BLUE, BLACK = "tab:blue", "black"
 
 
 def _title(fig, result: dict, panels: int) -> None:
-    text = f"{result['experiment']}: {result['title']} ({result['device_name']}, seeds {len(result['seeds'])})"
+    text = f"{result['experiment']}: {result['title']} ({result['device_name']}, {len(result['seeds'])} seeds)"
     fig.suptitle(textwrap.fill(text, width=max(40, 48 * panels)), fontsize=9)
 
 
@@ -172,6 +173,7 @@ def learning_curves(result: dict, path: Path) -> None:
         axes[1][col].set_xlabel("total actions taken (planner actions included)")
         for row in range(2):
             axes[row][col].grid(alpha=0.3)
+            axes[row][col].xaxis.set_major_formatter(EngFormatter(sep=""))  # 20k, not 20000 run into its neighbours
     axes[0][0].set_ylabel("eval success rate")
     axes[1][0].set_ylabel("eval d(s, s_g) / d(s_0, s_g)")
     axes[0][-1].legend(fontsize=8, loc="lower right")

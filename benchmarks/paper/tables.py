@@ -129,6 +129,8 @@ def run_timing(options: Options) -> dict:
         cells = [_fmt(v) + ("" if p is None else f" ({p})") for v, p in zip(ours, theirs, strict=True)]
         found = sum(v is not None for v in row["single_solution_s"])
         cells[0] += f" [{found}/{len(row['single_solution_s'])} found]"
+        solved = sum(row["policy_solved"])
+        cells[2] += f" [{solved}/{len(row['policy_solved'])} reached success 1.0]"  # the others stopped at --epochs
         dims = f"{row['observation_dim']} ({paper['obs_dim']})" if paper else str(row["observation_dim"])
         acts = f"{row['action_dim']} ({paper['action_dim']})" if paper else str(row["action_dim"])
         lines.append(f"| {row['task']} | {' | '.join(cells)} | {dims} | {acts} |")
@@ -136,7 +138,9 @@ def run_timing(options: Options) -> dict:
         f"Ours on {result['device_name']} (mean over seeds {list(options.seeds)}), the paper's in brackets. "
         f"Made by `{result['command']}` on {result['date']}, commit {result['git_commit']}; "
         f"load average {result['load_average_at_start']:.1f} at the start, "
-        f"{result['load_average_at_end']:.1f} at the end."
+        f"{result['load_average_at_end']:.1f} at the end (units made by earlier commands, e.g. `fig3`, were timed "
+        "under the load of their own run). A training run that did not reach success 1.0 stopped at its epoch "
+        "cap: its time is the cap's, not the time to a policy."
     )
     _write(options, "table_timing", result, "\n".join([*lines, "", caption, ""]))
     return result
