@@ -84,7 +84,8 @@ assert threads() == before, threads() - before
 
 def test_thread_count_is_honoured() -> None:
     """In a fresh interpreter: threads other tests leave behind (gRPC's, a deploy run's) come and go in this one."""
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(Path(__file__).parent), os.environ.get("PYTHONPATH", "")])}
+    paths = [str(Path(__file__).parent), *filter(None, [os.environ.get("PYTHONPATH")])]
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(paths), "OMP_NUM_THREADS": "1"}  # no lazily started torch pool
     run = subprocess.run(
         [sys.executable, "-c", THREAD_COUNT_SCRIPT], capture_output=True, text=True, env=env, timeout=300
     )

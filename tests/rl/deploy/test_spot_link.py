@@ -172,17 +172,8 @@ def test_two_robots_one_policy_and_an_estop_of_one_stops_both(tmp_path: Path, cr
         pose[12:19] = task.start_qpos.numpy()[7 * i : 7 * i + 7]
         robot.set_pose(pose)
     result: dict = {}
-    args = [
-        "--checkpoint",
-        str(out),
-        "--execute",
-        "--out",
-        str(tmp_path / "deploy"),
-        *FAST,
-        "--actions",
-        "20",
-        *UNHURRIED,
-    ]
+    args = ["--checkpoint", str(out), "--execute", "--out", str(tmp_path / "deploy"), *FAST, "--actions", "20"]
+    args += UNHURRIED
     args += ["--robot-cert", str(robots[0].ca_path)]
     args += ["--hostname", f"spot1=127.0.0.1:{robots[0].port}", "--hostname", f"spot2=127.0.0.1:{robots[1].port}"]
     thread = threading.Thread(target=lambda: result.update(summary=deploy(args)))
