@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import os
 import shutil
+import subprocess
+import sys
 from collections.abc import Callable
 from pathlib import Path
 
@@ -37,6 +40,17 @@ distance exactly 0 in every pose, so whether that contact is active follows roun
 float64 (or two warm starts) need not agree."""
 BACKENDS = ["warp", "mujoco"]
 """Parametrisation for tests of the simulator interface: both backends must pass them."""
+
+
+def run_python(code: str, env: dict[str, str] | None = None, timeout: float = 300) -> subprocess.CompletedProcess:
+    """Runs ``code`` in a fresh interpreter (this one's, with ``env`` over this process's environment).
+
+    For what one process cannot show: thread counts other tests' threads would blur, module imports a test
+    must block, log lines printed once per process. Returns the finished process, output captured as text.
+    """
+    return subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=timeout, env={**os.environ, **(env or {})}
+    )
 
 
 @functools.cache

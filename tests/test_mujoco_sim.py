@@ -4,15 +4,21 @@ from __future__ import annotations
 
 import os
 import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import mujoco
 import numpy as np
 import pytest
 import torch
-from conftest import PLANAR_TASKS, cached_sim, cached_task, plain_mujoco_rollout, reference_sim, task_with_multi_step
+from conftest import (
+    PLANAR_TASKS,
+    cached_sim,
+    cached_task,
+    plain_mujoco_rollout,
+    reference_sim,
+    run_python,
+    task_with_multi_step,
+)
 from test_sim import NWORLD, scenario
 
 from jacta_warp.mujoco_sim import MujocoSim, sensing_model
@@ -85,10 +91,8 @@ assert threads() == before, threads() - before
 def test_thread_count_is_honoured() -> None:
     """In a fresh interpreter: threads other tests leave behind (gRPC's, a deploy run's) come and go in this one."""
     paths = [str(Path(__file__).parent), *filter(None, [os.environ.get("PYTHONPATH")])]
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join(paths), "OMP_NUM_THREADS": "1"}  # no lazily started torch pool
-    run = subprocess.run(
-        [sys.executable, "-c", THREAD_COUNT_SCRIPT], capture_output=True, text=True, env=env, timeout=300
-    )
+    no_torch_pool = {"OMP_NUM_THREADS": "1"}  # a lazily started torch pool would count as the simulator's
+    run = run_python(THREAD_COUNT_SCRIPT, {"PYTHONPATH": os.pathsep.join(paths), **no_torch_pool})
     assert run.returncode == 0, run.stderr
 
 

@@ -13,6 +13,7 @@ from conftest import (
     cached_task,
     plain_mujoco_rollout,
     reference_sim,
+    run_python,
     task_with_multi_step,
 )
 
@@ -222,13 +223,8 @@ def test_snapshot_resumes_mid_action_exactly(backend: str, multi_step: str) -> N
 
 @pytest.mark.parametrize("verbose", ["", "1"])
 def test_warp_module_lines_are_quiet_unless_asked_for(verbose: str) -> None:
-    import os
-    import subprocess
-    import sys
-
     code = "from jacta_rl.env import JactaEnv; JactaEnv('box_push', 2, backend='warp').rollout(2)"
-    env = {**os.environ, "JACTA_WARP_VERBOSE": verbose}
-    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300)
+    done = run_python(code, {"JACTA_WARP_VERBOSE": verbose})
     assert done.returncode == 0, done.stderr
     printed = done.stdout + done.stderr
     assert ("Module " in printed) == bool(verbose), printed[-2000:]

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import io
 import json
-import subprocess
 import sys
 import tomllib
 from pathlib import Path
@@ -15,6 +14,7 @@ import fake_spot
 import numpy as np
 import pytest
 import torch
+from conftest import run_python
 
 from jacta_rl.deploy import cli
 from jacta_rl.deploy.cli import deploy, main
@@ -193,7 +193,7 @@ sys.argv = ["deploy_spot.py", "--checkpoint", {str(run_dir)!r}, "--out", {str(tm
             "--actions", "1", "--gain-ramp-s", "0.05"]
 runpy.run_path({str(REPO / "tools" / "deploy_spot.py")!r}, run_name="__main__")
 """
-    result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300)
+    result = run_python(script)
     assert result.returncode == 0, result.stderr[-2000:]
     assert "jacta-deploy-spot: --execute needs bosdyn-client: pip install 'jacta-warp[spot]'" in result.stderr
     assert json.loads((tmp_path / "dry" / "summary.json").read_text())["completed"]
