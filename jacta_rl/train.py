@@ -22,6 +22,7 @@ import io
 import math
 import pickle
 import time
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
@@ -217,7 +218,9 @@ class Trainer:
         self.actor_il = self._pretrain(planner) if config.imitation_steps > 0 else None
         self.acting = self.actor
         if self.actor_il is not None:
-            self.updater.init_()  # target networks start from the pre-trained critic
+            with warnings.catch_warnings():  # this second init_ is meant: TorchRL warns on any after the first
+                warnings.filterwarnings("ignore", "Updated already initialized", UserWarning)
+                self.updater.init_()  # target networks start from the pre-trained critic
             self.acting = TensorDictModule(
                 BetterOfTwo(self.actor.module, self.actor_il, self.critic.module),
                 in_keys=["observation", "goal"],

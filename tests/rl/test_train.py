@@ -168,6 +168,7 @@ def test_demo_episodes_enter_the_buffer_at_the_scheduled_ratio(tmp_path: Path) -
     assert (trainer.env_steps, trainer.demo_steps) == (2 * horizon, 2 * horizon)
 
 
+@pytest.mark.filterwarnings("error::UserWarning")  # no library warning about re-initialised targets
 def test_imitation_baseline_pretrains_and_acts_with_the_better_policy(tmp_path: Path) -> None:
     from conftest import box_push_demos
 
