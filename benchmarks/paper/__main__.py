@@ -24,13 +24,18 @@ PLAN_ONLY_KEYS = {"quiet", "render", "out", "resume"}
 
 
 def _nodes(text: str) -> int | dict[str, int]:
-    """``2000`` or ``box_push=2000,planar_hand=12000``."""
+    """``2000`` or ``box_push=2000,planar_hand=12000`` (each task once)."""
     try:
         if "=" not in text:
             return int(text)
-        return {k.strip(): int(v) for k, v in (item.split("=", 1) for item in text.split(","))}
+        pairs = [(k.strip(), int(v)) for k, v in (item.split("=", 1) for item in text.split(","))]
     except ValueError as err:
         raise argparse.ArgumentTypeError(f"expected N or task=N,task=N, got {text!r}") from err
+    budgets = dict(pairs)
+    if len(budgets) < len(pairs):
+        twice = next(k for i, (k, _) in enumerate(pairs) if k in dict(pairs[:i]))
+        raise argparse.ArgumentTypeError(f"{twice} is given two budgets in {text!r}")
+    return budgets
 
 
 def _keys(items: list[str], option: str) -> dict[str, Any]:
@@ -109,9 +114,19 @@ def _check_counts(parser: argparse.ArgumentParser, args: argparse.Namespace) -> 
 
 
 def _check_tasks_and_values(experiment: str, options: Options) -> None:
-    """Unknown tasks, per-task budgets for tasks not run and values an experiment cannot read fail here."""
+    """Unknown or repeated tasks, per-task budgets for tasks not run, values an experiment cannot read or does not
+    vary, and a device or result tag that could not be used fail here."""
     if not options.tasks:
         raise SystemExit("--tasks: no task given")
+    if len(set(options.tasks)) < len(options.tasks):  # its units would count twice in every mean and spread
+        twice = next(t for i, t in enumerate(options.tasks) if t in options.tasks[:i])
+        raise SystemExit(f"--tasks: {twice} is given twice")
+    try:
+        options.torch_device  # noqa: B018 (resolving it checks it)
+    except ValueError as err:
+        raise SystemExit(f"--device: {err}") from err
+    if options.tag is not None and (not options.tag or any(c in options.tag for c in "/\\\0")):
+        raise SystemExit(f"--tag {options.tag!r}: a result file suffix, without path separators")
     for name in options.tasks:
         try:
             load_task(name)
@@ -121,6 +136,8 @@ def _check_tasks_and_values(experiment: str, options: Options) -> None:
         raise SystemExit(f"--nodes: budget for {extra[0]}, which is not in --tasks ({', '.join(options.tasks)})")
     if experiment in TABLES and options.values:
         raise SystemExit(f"--values: {experiment} varies nothing (it reads the demos 25 % units)")
+    if experiment in planning.EXPERIMENTS and options.values and not planning.EXPERIMENTS[experiment].default_values:
+        raise SystemExit(f"--values: {experiment} varies nothing (it runs the planner as jacta-plan does)")
     if experiment in planning.EXPERIMENTS and options.values:
         _check_planner_values(planning.EXPERIMENTS[experiment], options)
 

@@ -125,6 +125,12 @@ def test_jobs_run_units_in_worker_processes_with_the_same_results(tmp_path: Path
         (["ablation_horizon", "--tasks", "box_push", "--values", "0"], "--values: setting n_e=0"),
         (["ablation_beta", "--tasks", "box_push", "--values", "-1"], "--values: setting β=-1"),
         (["table_timing", "--tasks", "box_push", "--values", "ddpg"], "--values: table_timing varies nothing"),
+        # these four ran every unit: fig2 ignored --values, a repeated task counted its units twice in the
+        # means, and a bad device or a tag with a slash failed with a traceback (the tag only at the end)
+        (["fig2", "--tasks", "box_push", "--values", "abc"], "--values: fig2 varies nothing"),
+        (["fig2", "--tasks", "box_push,box_push"], "--tasks: box_push is given twice"),
+        (["fig2", "--tasks", "box_push", "--device", "bogus"], "--device: device='bogus' is not a device"),
+        (["fig2", "--tasks", "box_push", "--tag", "a/b"], "--tag 'a/b': a result file suffix"),
     ],
 )
 def test_bad_tasks_budgets_and_values_fail_before_any_unit(argv: list[str], message: str, tmp_path: Path) -> None:
@@ -142,6 +148,7 @@ def test_bad_tasks_budgets_and_values_fail_before_any_unit(argv: list[str], mess
         ["--batch-per-tree", "0"],
         ["--nodes", "1"],
         ["--nodes", "0"],
+        ["--nodes", "box_push=50,box_push=60"],  # the last budget won, unsaid
     ],
 )
 def test_counts_below_their_least_are_usage_errors(option: list[str], tmp_path: Path, capsys) -> None:
