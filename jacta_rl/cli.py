@@ -74,7 +74,8 @@ def run(argv: list[str]) -> Trainer:
     warp_quietly()
     path = CONFIGS_DIR / "train.yaml"
     defaults = read_yaml_mapping(path) if path.is_file() else {}
-    config = parse(TrainConfig, {**defaults, **saved, **overrides}, f"{path} + command line")
+    source = f"{path} + {checkpoint}'s config + command line" if checkpoint else f"{path} + command line"
+    config = parse(TrainConfig, {**defaults, **saved, **overrides}, source)
     stamp = dt.datetime.now(dt.UTC).strftime("%Y%m%d_%H%M%S")
     out_dir = Path(out) if out else checkpoint.parent if checkpoint else Path(f"runs/train/{task}_{stamp}")
     in_place = checkpoint is not None and same_folder(out_dir, checkpoint.parent)

@@ -50,7 +50,7 @@ from jacta_warp.errors import RunFailed
 from jacta_warp.files import read_json, temporary, write_text
 from jacta_warp.planner.demos import load_demos
 from jacta_warp.simulator import resolve_device
-from jacta_warp.task import Task, load_task
+from jacta_warp.task import SEED_LIMIT, Task, load_task
 
 CHECKPOINT_VERSION = 2
 """2: one set of normaliser statistics for state and goal (version 1 kept them apart)."""
@@ -117,7 +117,9 @@ class TrainConfig(Validated):
     """Torch intra-op CPU threads; 0 picks them from the device: 1 on the CPU (fastest for these small networks
     next to the simulator, measured in benchmarks/results/threads_cpu_*.json), torch's default on CUDA
     (``jacta_rl.threads``). Set for the whole process; each metrics row records the count in use."""
-    seed: int = bounded(0, ge=0)
+    seed: int = bounded(0, ge=0, lt=SEED_LIMIT)
+    """As the planner's and the task's seeds: below 2**63 (the envs and ranks draw from seed + 1, seed + 2 and
+    seed + rank * ``distributed.SEED_STRIDE``, each inside a torch generator's [0, 2**64))."""
 
 
 def task_metadata(task: Task) -> dict:
@@ -152,7 +154,24 @@ def read_checkpoint(path: Path, device: torch.device | str = "cpu") -> object:
             f"({detail[-1] if detail else 'weights-only load refused'})"
         ) from err
     except Exception as err:
-        raise ValueError(f"cannot read checkpoint {path}: {str(err).splitlines()[0] if str(err) else err!r}") from err
+        raise ValueError(f"cannot read checkpoint {path}: {_unreadable(path, err)}") from err
+
+
+def _unreadable(path: Path, err: Exception) -> str:
+    """Why ``torch.load`` could not read ``path``, in words: torch names an empty file ``EOFError()`` and a file of
+    neither of its formats (zip archive, legacy pickle) by a bare byte value (``KeyError: '101'``)."""
+    try:
+        with open(path, "rb") as file:
+            head = file.read(4)
+    except OSError as os_err:
+        return os_err.strerror or str(os_err)
+    if not head:
+        return "the file is empty"
+    if not head.startswith((b"PK\x03\x04", b"\x80")):
+        return "not a file torch.save wrote (neither a zip archive nor a pickle)"
+    text = str(err).strip().strip("'")
+    first = text.splitlines()[0].split(". ")[0] if text else repr(err)
+    return f"truncated or corrupt ({first})" if head.startswith(b"PK") else first
 
 
 class Trainer:

@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 
 import pytest
+import torch
 
 from jacta_rl.cli import TRAIN_RUN, main
 from jacta_warp.run_folder import RunFolder
@@ -47,6 +48,22 @@ def bad_input(tmp_path: Path, case: str) -> tuple[list[str], str]:
     if case == "resume a corrupt checkpoint":
         (tmp_path / "bad.pt").write_bytes(b"not a checkpoint")
         return [f"resume={tmp_path / 'bad.pt'}", f"out={tmp_path / 'new'}"], f"cannot read checkpoint {tmp_path}"
+    if case in ("resume an empty file", "resume a text file", "resume a truncated checkpoint"):
+        checkpoint = tmp_path / "bad.pt"
+        if case == "resume an empty file":  # torch said EOFError(), and of text only a byte value ('101')
+            checkpoint.write_bytes(b"")
+            said = "the file is empty"
+        elif case == "resume a text file":
+            checkpoint.write_text("hello\n")
+            said = "not a file torch.save wrote"
+        else:
+            torch.save({"version": 2}, checkpoint)
+            checkpoint.write_bytes(checkpoint.read_bytes()[:200])
+            said = "truncated or corrupt (PytorchStreamReader failed"
+        return [f"resume={checkpoint}", f"out={tmp_path / 'new'}"], f"cannot read checkpoint {checkpoint}: {said}"
+    if case == "resume a checkpoint with a foreign config":  # the error named only train.yaml and the command line
+        torch.save({"config": {"zzz": 1}}, tmp_path / "other.pt")
+        return [f"resume={tmp_path / 'other.pt'}", f"out={tmp_path / 'new'}"], f"{tmp_path / 'other.pt'}'s config"
     if case == "demos missing":
         return [f"demos={tmp_path / 'nope'}", f"out={tmp_path / 'new'}"], f"{tmp_path / 'nope'}: missing"
     assert case == "demos a run folder"
@@ -66,6 +83,10 @@ def bad_input(tmp_path: Path, case: str) -> tuple[list[str], str]:
         "resume missing",
         "resume a folder without checkpoint",
         "resume a corrupt checkpoint",
+        "resume an empty file",
+        "resume a text file",
+        "resume a truncated checkpoint",
+        "resume a checkpoint with a foreign config",
         "demos missing",
         "demos a run folder",
     ],

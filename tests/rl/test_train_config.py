@@ -37,6 +37,9 @@ def test_every_numeric_key_declares_its_range() -> None:
         ("buffer_size", 0, r"buffer_size: must be >= 1"),
         ("imitation_steps", -1, r"imitation_steps: must be >= 0"),
         ("absorbing_success", 1, r"absorbing_success: expected true or false"),
+        # 2**64 - 1 failed in the evaluation env (seed + 1) and 2**64 inside torch ("Overflow when unpacking long long")
+        ("seed", 2**63, r"seed: must be in \[0, 9223372036854775808\), got 9223372036854775808"),
+        ("seed", 2**64, r"seed: must be in \[0, 9223372036854775808\)"),
     ],
 )
 def test_out_of_range_values_are_refused_at_parse_time(key: str, value: object, match: str) -> None:
