@@ -15,7 +15,9 @@ means. Keys, batch [num_envs]:
     done/terminated/truncated [N, 1]: truncated at the task horizon n_steps; terminated when invalid
 
 An action outside [-1, 1] is clamped and the clamped action is written back into the step's input (so
-the rollout stores what was executed); ``out_of_range="raise"`` refuses it instead. Resets honour
+the rollout stores what was executed); ``out_of_range="raise"`` refuses it instead. An action of another real
+dtype (float64, an integer) is executed and stored as float32, the action spec's; a bool or complex one is a
+``TypeError``. Resets honour
 TorchRL's ``"_reset"`` mask: only the masked worlds get a new start and goal. Starts are the task's
 (``Task.sample_starts``: its start distribution, or the nominal start; ``nominal_start`` keeps the nominal
 one), perturbed by ``start_noise`` if given (``jacta_rl.starts``); goals are the task's
@@ -25,9 +27,11 @@ one), perturbed by ``start_noise`` if given (``jacta_rl.starts``); goals are the
 
 from __future__ import annotations
 
+import numbers
 from collections.abc import Callable
 from typing import Literal
 
+import numpy as np
 import torch
 from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
@@ -38,7 +42,7 @@ from jacta_warp.backends import make_sim
 from jacta_warp.planner.goals import GoalSampler
 from jacta_warp.planner.rewards import weighted_distance
 from jacta_warp.simulator import resolve_device, start_state, state_at
-from jacta_warp.task import Task, load_task
+from jacta_warp.task import Task, as_task
 
 
 class JactaEnv(EnvBase):
@@ -79,19 +83,23 @@ class JactaEnv(EnvBase):
         backend: str = "auto",
     ):
         num_envs = _num_envs(num_envs, batch_size)
-        _check_seed(seed)
+        seed = _check_seed(seed)
         if out_of_range not in ("clamp", "raise"):
             raise ValueError(f"out_of_range must be 'clamp' or 'raise', got {out_of_range!r}")
+        if isinstance(goal_bias, bool) or not isinstance(goal_bias, numbers.Real) or not 0.0 <= goal_bias <= 1.0:
+            raise ValueError(f"JactaEnv: goal_bias is a probability in [0, 1], got {goal_bias!r}")
+        if start_noise is not None and not isinstance(start_noise, StartNoise):
+            raise TypeError(f"JactaEnv: start_noise must be a StartNoise (jacta_rl.starts), got {start_noise!r}")
         device = torch.device("cpu") if device is None else resolve_device(device)
         super().__init__(device=device, batch_size=torch.Size([num_envs]))
-        task = load_task(task) if isinstance(task, str) else task
+        task = as_task(task)
         self.start_noise = start_noise if start_noise is not None else StartNoise()
         self.nominal_start = nominal_start
         self.goal_fn = goal_fn
         self.out_of_range = out_of_range
         self.task = task.to(device)
         self.num_envs = num_envs
-        self.goal_bias = goal_bias
+        self.goal_bias = float(goal_bias)
         self.sim = make_sim(self.task, num_envs, device, backend, max_action_steps=1)
         self._goals = (
             GoalSampler(self.task, num_envs, 16, 1e-3, device, backend) if goal_bias < 1.0 and goal_fn is None else None
@@ -149,11 +157,14 @@ class JactaEnv(EnvBase):
         draws of its goal distribution, as the planner's trees get, or the nominal goal), replaced by a sampled
         goal with probability 1 - goal_bias."""
         if self.goal_fn is not None:
-            goals = self.goal_fn(self.num_envs, self._generator)
+            goals = torch.as_tensor(self.goal_fn(self.num_envs, self._generator))
             expected = (self.num_envs, self.task.nq + self.task.nv)
             if tuple(goals.shape) != expected:
                 raise ValueError(f"goal_fn returned goals of shape {tuple(goals.shape)}, expected {expected}")
-            return goals.to(self.device, torch.float32)
+            goals = goals.to(self.device, torch.float32)
+            if not goals.isfinite().all():  # every reward would be -1, unsaid
+                raise ValueError("goal_fn returned a non-finite goal")
+            return goals
         task_goal = self.task.sample_goals(self.num_envs, self._generator)
         if self._goals is None:
             return torch.cat(task_goal, dim=-1)
@@ -201,6 +212,10 @@ class JactaEnv(EnvBase):
             raise KeyError(
                 f"JactaEnv.step: the input has no 'action' entry ([{self.num_envs}, {self.task.nu}] in [-1, 1])"
             )
+        if not isinstance(requested, torch.Tensor) or requested.dtype == torch.bool or requested.is_complex():
+            what = requested.dtype if isinstance(requested, torch.Tensor) else type(requested).__name__
+            raise TypeError(f"JactaEnv.step: the action must be a real-valued tensor in [-1, 1], got {what}")
+        requested = requested.to(self.action_spec.dtype)  # a float64 or integer action is stored as the spec's
         finite = requested.isfinite().all(-1)
         if self.out_of_range == "raise" and (requested[finite].abs() > 1.0).any():
             worst = float(requested[finite].abs().max())
@@ -233,7 +248,7 @@ class JactaEnv(EnvBase):
 
     def _set_seed(self, seed: int | None) -> None:
         if seed is not None:
-            _check_seed(seed)
+            seed = _check_seed(seed)
             self._generator.manual_seed(seed)
             self._seed = seed
 
@@ -254,8 +269,9 @@ def _num_envs(num_envs: int | None, batch_size) -> int:
     return n
 
 
-def _check_seed(seed: int) -> None:
-    """The env's seed is one torch's generator takes as itself: an integer in [0, 2**64) (torch reads -1 as
-    2**64 - 1 and fails deep inside on a float or a larger number)."""
-    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**64:
+def _check_seed(seed: int) -> int:
+    """The env's seed as an int, one torch's generator takes as itself: an integer (Python's or NumPy's) in
+    [0, 2**64) (torch reads -1 as 2**64 - 1 and fails deep inside on a float or a larger number)."""
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or not 0 <= seed < 2**64:
         raise ValueError(f"JactaEnv: seed must be an integer in [0, 2**64), got {seed!r}")
+    return int(seed)

@@ -50,7 +50,7 @@ from jacta_warp.errors import RunFailed
 from jacta_warp.files import read_json, temporary, write_text
 from jacta_warp.planner.demos import load_demos
 from jacta_warp.simulator import resolve_device
-from jacta_warp.task import SEED_LIMIT, Task, load_task
+from jacta_warp.task import SEED_LIMIT, Task, as_task
 
 CHECKPOINT_VERSION = 2
 """2: one set of normaliser statistics for state and goal (version 1 kept them apart)."""
@@ -178,7 +178,7 @@ class Trainer:
     """Builds env, networks, loss, buffer and optimisers; ``train()`` runs the epochs."""
 
     def __init__(self, task: Task | str, config: TrainConfig, out: Path):
-        self.task = load_task(task) if isinstance(task, str) else task
+        self.task = as_task(task)
         self.config = config
         self.out = Path(out)
         if distributed.is_main():  # under torchrun only rank 0 writes

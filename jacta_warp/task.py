@@ -344,8 +344,19 @@ def available_tasks() -> list[str]:
     return sorted(p.name for p in root.iterdir() if (p / "task.yaml").is_file())
 
 
+def as_task(task: Task | str) -> Task:
+    """``task`` itself, or the task of that name (``load_task``); anything else is a ``TypeError`` naming it."""
+    if isinstance(task, Task):
+        return task
+    if isinstance(task, str):
+        return load_task(task)
+    raise TypeError(f"expected a Task or a task name, got {type(task).__name__} {task!r}")
+
+
 def load_task(name: str) -> Task:
     """Load and validate ``envs/<name>/task.yaml`` and its MJCF model."""
+    if not isinstance(name, str):
+        raise TypeError(f"a task name is a string, got {type(name).__name__} {name!r}")
     folder = envs_dir() / name
     yaml_path = folder / "task.yaml"
     if not yaml_path.is_file():

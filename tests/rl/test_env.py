@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 import torch
 from torchrl.envs.utils import check_env_specs
@@ -194,3 +195,32 @@ def test_goal_fn_is_the_hook_for_a_task_goal_distribution() -> None:
     env = JactaEnv("box_push", num_envs=4, device="cpu", goal_fn=goals)
     goal = env.reset()["goal"]
     assert goal[:, 1].min() >= 1.5 and goal[:, 1].unique().numel() == 4
+
+
+def test_an_action_is_stored_in_the_spec_dtype_and_a_bool_one_is_refused(env: JactaEnv) -> None:
+    for dtype in (torch.float64, torch.int64):  # float64 was stored as float64 beside the float32 spec
+        out = env.step(env.reset().set("action", torch.tensor([[1], [0], [-1]], dtype=dtype)))
+        assert out["action"].dtype == torch.float32 and env.action_spec.is_in(out["action"])
+    with pytest.raises(TypeError, match=r"JactaEnv.step: the action must be a real-valued tensor .* got torch.bool"):
+        env.step(env.reset().set("action", torch.ones(3, 1, dtype=torch.bool)))  # read as 1.0, unsaid
+
+
+def test_bad_constructor_arguments_name_themselves() -> None:
+    for bias in (-1.0, 2.0, float("nan"), True):  # -1 and nan sampled every goal, 2 none, unsaid
+        with pytest.raises(ValueError, match=rf"JactaEnv: goal_bias is a probability in \[0, 1\], got {bias!r}"):
+            JactaEnv("box_push", 1, goal_bias=bias)
+    with pytest.raises(TypeError, match="expected a Task or a task name, got int 3"):  # was an AttributeError
+        JactaEnv(3, 1)
+    with pytest.raises(TypeError, match="start_noise must be a StartNoise"):  # failed at the first reset
+        JactaEnv("box_push", 1, start_noise=0.1)
+    env = JactaEnv("box_push", 1, seed=np.int64(3))  # a NumPy integer was refused as "not an integer"
+    env.set_seed(np.uint32(4))
+    assert env._seed == 4 and type(env._seed) is int
+
+
+def test_goal_fn_returning_non_finite_goals_is_refused() -> None:
+    env = JactaEnv("box_push", 2, goal_fn=lambda n, g: torch.full((n, 4), float("nan")))
+    with pytest.raises(ValueError, match="goal_fn returned a non-finite goal"):  # every reward was -1, unsaid
+        env.reset()
+    env = JactaEnv("box_push", 2, goal_fn=lambda n, g: np.zeros((n, 4)))  # an array failed on .to
+    assert env.reset()["goal"].dtype == torch.float32
