@@ -7,6 +7,7 @@ task metadata that maps it onto a robot (``jacta_rl.train.task_metadata``).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -50,11 +51,37 @@ class Policy:
         return self.actor(observation.to(torch.float32), goal.to(torch.float32))
 
 
+def _metadata_problem(metadata: dict) -> str | None:
+    """What is of the wrong type or size in ``task_metadata`` (a crafted or foreign checkpoint), else None."""
+
+    def real(v) -> bool:
+        return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+
+    if not isinstance(metadata["task"], str) or not metadata["task"]:
+        return f"task {metadata['task']!r} is not a task name"
+    for key in ("robot_joints", "object_joints", "actuators"):
+        if not isinstance(metadata[key], list) or not all(isinstance(n, str) for n in metadata[key]):
+            return f"{key} {metadata[key]!r} is not a list of names"
+    for key in ("nq", "nv"):
+        if isinstance(metadata[key], bool) or not isinstance(metadata[key], int) or metadata[key] < 0:
+            return f"{key} {metadata[key]!r} is not a whole number >= 0"
+    nu = len(metadata["robot_joints"])
+    for key in ("action_magnitude", "ctrl_lower", "ctrl_upper"):
+        value = metadata[key]
+        if not isinstance(value, list) or len(value) != nu or not all(real(v) for v in value):
+            return f"{key} {value!r} is not {nu} finite numbers (one per robot joint)"
+    for key in ("action_time_step", "physics_timestep"):
+        if not real(metadata[key]) or metadata[key] <= 0:
+            return f"{key} {metadata[key]!r} is not a positive number of seconds"
+    return None
+
+
 def load_policy(run_dir: str | Path) -> Policy:
     """The actor of ``run_dir/checkpoint.pt`` (or of the checkpoint file itself), on the CPU, eval mode.
 
     Raises ``ValueError`` naming the file and what is wrong when it is missing, unreadable, of
-    another format or version, lacks task metadata, or its weights do not fit the task's sizes.
+    another format or version, lacks task metadata or has metadata of the wrong type or size, or its weights
+    are not finite or do not fit the task's sizes.
     """
     path = Path(run_dir)
     if path.is_dir():
@@ -69,11 +96,20 @@ def load_policy(run_dir: str | Path) -> Policy:
     missing = [k for k in _METADATA_KEYS if not isinstance(metadata, dict) or k not in metadata]
     if missing:
         raise ValueError(f"{path} lacks task metadata {missing}")
+    wrong = _metadata_problem(metadata)
+    if wrong:
+        raise ValueError(f"{path}: task metadata {wrong}")
     if "actor" not in state:
         raise ValueError(f"{path} has no actor weights")
-    nu, state_dim = len(metadata["robot_joints"]), int(metadata["nq"]) + int(metadata["nv"])
+    weights = state["actor"]
+    if not isinstance(weights, dict) or not all(isinstance(v, torch.Tensor) for v in weights.values()):
+        raise ValueError(f"{path}: the actor weights are not a state dict of tensors")
+    bad = [k for k, v in weights.items() if v.is_floating_point() and not bool(v.isfinite().all())]
+    if bad:  # training never saves these; deployed, the watchdog would stop at the first action
+        raise ValueError(f"{path}: non-finite actor weights ({bad[0]})")
+    nu, state_dim = len(metadata["robot_joints"]), metadata["nq"] + metadata["nv"]
     actor = Actor(state_dim, nu)
-    weights = {k.removeprefix("module."): v for k, v in state["actor"].items()}
+    weights = {str(k).removeprefix("module."): v for k, v in weights.items()}
     try:
         actor.load_state_dict(weights)
     except RuntimeError as err:

@@ -79,6 +79,13 @@ def broken(run_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     save("sizes", {**state, "actor": {**state["actor"], first: state["actor"][first][:, :-1]}})
     save("joints", {**state, "task": {**state["task"], "robot_joints": state["task"]["robot_joints"][::-1]}})
     save("task", {**state, "task": {**state["task"], "task": "no_such_task"}})
+    # metadata and weights of the wrong type were tracebacks (TypeError, AttributeError, numpy's UFuncNoLoopError)
+    save("joints_type", {**state, "task": {**state["task"], "robot_joints": 5}})
+    save("task_type", {**state, "task": {**state["task"], "task": None}})
+    save("magnitude_type", {**state, "task": {**state["task"], "action_magnitude": "big"}})
+    save("actor_type", {**state, "actor": [1, 2]})
+    # ran: took the robot to its start pose before the watchdog stopped the first action
+    save("actor_nan", {**state, "actor": {k: v.clone().fill_(float("nan")) for k, v in state["actor"].items()}})
     return root
 
 
@@ -92,6 +99,11 @@ def broken(run_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
         ("sizes", "actor weights do not fit nq + nv"),
         ("joints", "robot_joints"),
         ("task", "was trained on task 'no_such_task'"),
+        ("joints_type", "task metadata robot_joints 5 is not a list of names"),
+        ("task_type", "task metadata task None is not a task name"),
+        ("magnitude_type", "task metadata action_magnitude 'big' is not 7 finite numbers"),
+        ("actor_type", "the actor weights are not a state dict of tensors"),
+        ("actor_nan", "non-finite actor weights"),
     ],
 )
 def test_a_bad_checkpoint_is_one_line(name: str, message: str, broken: Path, tmp_path: Path, capsys):
