@@ -30,7 +30,7 @@ from jacta_warp import distributed
 from jacta_warp.cli import pop_flag, run_cli
 from jacta_warp.config import ConfigError, parse, read_yaml_mapping
 from jacta_warp.interrupt import Interrupted
-from jacta_warp.planner.config import CONFIGS_DIR, parse_overrides
+from jacta_warp.planner.config import CONFIGS_DIR, PATH_KEYS, parse_overrides
 from jacta_warp.run_folder import RunFolder, RunFolderError, RunKind, open_on_main, same_folder
 from jacta_warp.sim import warp_quietly
 
@@ -61,7 +61,7 @@ def interrupted_message(task: str, trainer: Trainer | None, out: Path) -> str:
 
 
 def run(argv: list[str]) -> Trainer:
-    overrides = parse_overrides(argv)
+    overrides = parse_overrides(argv, PATH_KEYS)
     task = overrides.pop("task", None)
     if not task:
         raise ConfigError("command line", "task", "missing: use jacta-train task=<name> [key=value ...]")

@@ -42,7 +42,7 @@ from jacta_warp.config import ConfigError
 from jacta_warp.errors import RunFailed
 from jacta_warp.files import DataFileError, current_folder, read_json, replace_folder
 from jacta_warp.interrupt import Interrupted, StopRequest
-from jacta_warp.planner.config import PlannerConfig, config_dict, load_planner_config, parse_overrides
+from jacta_warp.planner.config import PATH_KEYS, PlannerConfig, config_dict, load_planner_config, parse_overrides
 from jacta_warp.planner.demos import DemoTarget, concat_demos, extract_demos, save_demos
 from jacta_warp.planner.plots import plot_progress
 from jacta_warp.planner.search import Search, SearchStatus
@@ -222,7 +222,7 @@ def interrupted_message(task: Task, run_dir: Path, ticks: int | None) -> str:
 
 def run(argv: list[str]) -> dict | None:
     """One planning run; returns the summary on rank 0 (None on other ranks, which write nothing)."""
-    overrides = parse_overrides(argv)
+    overrides = parse_overrides(argv, PATH_KEYS)
     task_name = overrides.pop("task", None)
     if not task_name:
         raise ConfigError("command line", "task", "missing: use jacta-plan task=<name> [key=value ...]")

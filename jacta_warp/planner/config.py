@@ -103,15 +103,24 @@ class PlannerConfig(Validated):
             )
 
 
-def parse_overrides(items: list[str]) -> dict[str, Any]:
-    """``key=value`` strings -> dict; values are YAML scalars (``3``, ``0.5``, ``1e-4``, ``true``, ``cuda``). A key
-    given twice takes its last value, so a script can override a base list of keys."""
+PATH_KEYS = ("out", "resume")
+"""The command-line keys that name a file or folder: their values are taken as typed, never read as YAML."""
+
+
+def parse_overrides(items: list[str], text_keys: tuple[str, ...] = ()) -> dict[str, Any]:
+    """``key=value`` strings -> dict; values are YAML scalars (``3``, ``0.5``, ``1e-4``, ``true``, ``cuda``), except
+    those of ``text_keys`` (e.g. ``PATH_KEYS``): their text as typed (empty: None), so ``out=2024`` or ``out=007``
+    names that folder, not the integer 2024 or 7. A key given twice takes its last value, so a script can override
+    a base list of keys."""
     out: dict[str, Any] = {}
     for item in items:
         if "=" not in item:
             raise ConfigError("command line", item, "expected key=value")
         key, value = item.split("=", 1)
         key = key.strip()
+        if key in text_keys:
+            out[key] = value or None
+            continue
         try:
             out[key] = load_yaml(value)
         except yaml.YAMLError as err:

@@ -8,7 +8,7 @@ import typing
 import pytest
 
 from jacta_warp.config import ConfigError, field_bounds
-from jacta_warp.planner.config import PlannerConfig, load_planner_config, parse_overrides
+from jacta_warp.planner.config import PATH_KEYS, PlannerConfig, load_planner_config, parse_overrides
 
 
 def test_every_numeric_key_declares_its_range() -> None:
@@ -48,6 +48,13 @@ def test_zero_regularisation_of_the_goal_action_is_honoured() -> None:
 
 def test_1e_notation_on_the_command_line_is_a_number() -> None:
     assert load_planner_config(parse_overrides(["jacobian_eps=1e-4"])).jacobian_eps == 1e-4
+
+
+def test_path_keys_are_taken_as_typed() -> None:
+    # YAML read out=007 as the integer 7 and out=2024 as an int that Path() refused with a traceback
+    keys = parse_overrides(["out=007", "resume=2024-06-01", "seed=007"], PATH_KEYS)
+    assert keys == {"out": "007", "resume": "2024-06-01", "seed": 7}
+    assert parse_overrides(["out="], PATH_KEYS) == {"out": None}  # empty: the default folder, as before
 
 
 def test_ablation_keys_default_to_the_papers_search() -> None:

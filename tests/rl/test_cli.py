@@ -98,3 +98,11 @@ def test_bad_folders_are_one_line_errors_and_leave_nothing(tmp_path: Path, capsy
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and message in err and "Traceback" not in err, err
     assert sorted(str(p) for p in tmp_path.rglob("*")) == before, "nothing was created or changed"
+
+
+def test_a_folder_named_by_digits_is_a_folder(tmp_path: Path, monkeypatch) -> None:
+    monkeypatch.chdir(tmp_path)  # out=007 was the integer 7 to Path(): a traceback
+    assert main([*ARGS, "out=007"]) == 0
+    assert (tmp_path / "007" / "summary.json").is_file()
+    assert main([*ARGS, "epochs=2", "resume=007"]) == 0
+    assert json.loads((tmp_path / "007" / "summary.json").read_text())["history"][-1]["epoch"] == 2
