@@ -139,7 +139,7 @@ def test_ctrl_c_stops_and_returns_the_lease(fake: fake_spot.FakeSpot, execute, t
 
 
 def test_arm_trajectory_mode_without_joint_control(fake: fake_spot.FakeSpot, execute, tmp_path: Path):
-    summary = execute(fake, tmp_path / "out", "--mode", "arm-trajectory")
+    summary = execute(fake, tmp_path / "out", "--mode", "arm-trajectory", *UNHURRIED)
     assert summary["completed"], summary["stop_reason"]
     assert not fake.state.messages and "joint control" not in fake.events()
     moves = [c for _, c in fake.state.commands if c.synchronized_command.arm_command.HasField("arm_joint_move_command")]
@@ -233,7 +233,7 @@ def test_an_unsafe_command_never_reaches_the_robot(
         return Setpoint(good.positions * np.nan, good.gain_scale, good.load, good.phase) if tick == 30 else good
 
     monkeypatch.setattr(Schedule, "setpoint", corrupted)
-    summary = execute(fake, tmp_path / "out")
+    summary = execute(fake, tmp_path / "out", *UNHURRIED)
     assert summary["stop_reason"] == "unsafe command withheld at tick 30: arm0.sh0 position not finite: nan"
     messages = [m.request.joint_command for m in fake.state.messages]
     assert len(messages) == summary["ticks_sent"] == 30
@@ -251,7 +251,7 @@ def test_an_unsafe_arm_command_is_withheld(fake: fake_spot.FakeSpot, execute, tm
         return points + 0.5 if tick > 0 else points  # the ramp goes out, the move does not
 
     monkeypatch.setattr(Schedule, "preview", jumping)
-    summary = execute(fake, tmp_path / "out", "--mode", "arm-trajectory")
+    summary = execute(fake, tmp_path / "out", "--mode", "arm-trajectory", *UNHURRIED)
     assert "beyond the rate limit" in summary["stop_reason"] or "outside its limits" in summary["stop_reason"]
     moves = [c for _, c in fake.state.commands if c.synchronized_command.arm_command.HasField("arm_joint_move_command")]
     assert len(moves) == summary["safe_stop"]["spot"]["commands_sent"] == 1
@@ -262,7 +262,7 @@ def test_a_failed_lease_return_is_reported_not_claimed(run_dir: Path, tmp_path: 
     """On main the summary said "lease returned" while ReturnLease failed, and the exit code was 0."""
     robot = start_fake(tmp_path / "certs", fail_lease_return=True)
     try:
-        rc = main(robot_args(run_dir, robot, tmp_path / "out"))
+        rc = main(robot_args(run_dir, robot, tmp_path / "out", *UNHURRIED))
     finally:
         robot.shutdown()
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
