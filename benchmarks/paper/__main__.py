@@ -23,6 +23,16 @@ NAMES = [*planning.EXPERIMENTS, *learning.EXPERIMENTS, *TABLES]
 PLAN_ONLY_KEYS = {"quiet", "render", "out", "resume"}
 
 
+def _first_repeat(items: list[str]) -> str | None:
+    """The first item of ``items`` that an earlier one equals, else None."""
+    seen: set[str] = set()
+    for item in items:
+        if item in seen:
+            return item
+        seen.add(item)
+    return None
+
+
 def _nodes(text: str) -> int | dict[str, int]:
     """``2000`` or ``box_push=2000,planar_hand=12000`` (each task once)."""
     try:
@@ -31,11 +41,10 @@ def _nodes(text: str) -> int | dict[str, int]:
         pairs = [(k.strip(), int(v)) for k, v in (item.split("=", 1) for item in text.split(","))]
     except ValueError as err:
         raise argparse.ArgumentTypeError(f"expected N or task=N,task=N, got {text!r}") from err
-    budgets = dict(pairs)
-    if len(budgets) < len(pairs):
-        twice = next(k for i, (k, _) in enumerate(pairs) if k in dict(pairs[:i]))
+    twice = _first_repeat([task for task, _ in pairs])
+    if twice is not None:
         raise argparse.ArgumentTypeError(f"{twice} is given two budgets in {text!r}")
-    return budgets
+    return dict(pairs)
 
 
 def _keys(items: list[str], option: str) -> dict[str, Any]:
@@ -118,8 +127,8 @@ def _check_tasks_and_values(experiment: str, options: Options) -> None:
     vary, and a device or result tag that could not be used fail here."""
     if not options.tasks:
         raise SystemExit("--tasks: no task given")
-    if len(set(options.tasks)) < len(options.tasks):  # its units would count twice in every mean and spread
-        twice = next(t for i, t in enumerate(options.tasks) if t in options.tasks[:i])
+    twice = _first_repeat(list(options.tasks))
+    if twice is not None:  # its units would count twice in every mean and spread
         raise SystemExit(f"--tasks: {twice} is given twice")
     try:
         options.torch_device  # noqa: B018 (resolving it checks it)
@@ -136,9 +145,9 @@ def _check_tasks_and_values(experiment: str, options: Options) -> None:
         raise SystemExit(f"--nodes: budget for {extra[0]}, which is not in --tasks ({', '.join(options.tasks)})")
     if experiment in TABLES and options.values:
         raise SystemExit(f"--values: {experiment} varies nothing (it reads the demos 25 % units)")
-    if experiment in planning.EXPERIMENTS and options.values and not planning.EXPERIMENTS[experiment].default_values:
-        raise SystemExit(f"--values: {experiment} varies nothing (it runs the planner as jacta-plan does)")
     if experiment in planning.EXPERIMENTS and options.values:
+        if not planning.EXPERIMENTS[experiment].default_values:
+            raise SystemExit(f"--values: {experiment} varies nothing (it runs the planner as jacta-plan does)")
         _check_planner_values(planning.EXPERIMENTS[experiment], options)
 
 
