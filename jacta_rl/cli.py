@@ -100,8 +100,10 @@ def run(argv: list[str]) -> Trainer:
             if folder is not None:
                 folder.close()
     last = trainer.history[-1] if trainer.history else {}
+    alone = trainer.imitation_only
+    il = f" (pre-trained π_IL alone: success {alone['success_rate']:.2f})" if alone else ""
     print(
-        f"jacta-train: {task}: epoch {trainer.epoch}, success {last.get('success_rate', 0.0):.2f}, "
+        f"jacta-train: {task}: epoch {trainer.epoch}, success {last.get('success_rate', 0.0):.2f}{il}, "
         f"{trainer.env_steps} env steps. Run folder: {trainer.out}"
     )
     return trainer

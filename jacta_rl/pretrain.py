@@ -24,7 +24,7 @@ def discounted_returns(reward: torch.Tensor, gamma: float) -> torch.Tensor:
 
 def pretrain(
     actor_il: nn.Module,
-    critic: nn.Module,
+    critic: nn.Module | None,
     episodes: TensorDict,
     gamma: float,
     steps: int,
@@ -35,17 +35,23 @@ def pretrain(
     """Fit π_IL(s, g) to the demo actions and Q(s, a, g) to the demo returns; final mean losses.
 
     ``actor_il`` maps (observation, goal) -> action and ``critic`` (observation, goal, action) -> value
-    (the plain modules, e.g. ``Actor`` and ``Critic`` of jacta_rl.networks); episodes [n, T].
+    (the plain modules, e.g. ``Actor`` and ``Critic`` of jacta_rl.networks); episodes [n, T]. A ``critic``
+    of None fits π_IL alone (the paper's pre-training setting (1)); its loss is then reported as 0.
     """
     returns = discounted_returns(episodes["next", "reward"], gamma).reshape(-1, 1)
     flat = episodes.reshape(-1)
     obs, goal, action = flat["observation"], flat["goal"], flat["action"]
-    optim = torch.optim.Adam([*actor_il.parameters(), *critic.parameters()], lr=lr)
+    fitted = [*actor_il.parameters(), *(critic.parameters() if critic is not None else ())]
+    optim = torch.optim.Adam(fitted, lr=lr)
     losses = {"loss_imitation": 0.0, "loss_value": 0.0}
     for _ in range(steps):
         pick = torch.randint(0, obs.shape[0], (batch_size,), generator=generator, device=obs.device)
         loss_pi = (actor_il(obs[pick], goal[pick]) - action[pick].clamp(-1, 1)).square().sum(-1).mean()
-        loss_q = (critic(obs[pick], goal[pick], action[pick]) - returns[pick]).square().mean()
+        loss_q = (
+            (critic(obs[pick], goal[pick], action[pick]) - returns[pick]).square().mean()
+            if critic is not None
+            else torch.zeros((), device=obs.device)
+        )
         optim.zero_grad()
         (loss_pi + loss_q).backward()
         optim.step()

@@ -108,7 +108,11 @@ class TrainConfig(Validated):
     """Probability that an episode uses the task goal (else a sampled goal)."""
     imitation_steps: int = bounded(0, ge=0)
     """> 0: the imitation baseline, pre-training π_IL and the critic on successful demos for this many
-    updates, then acting with the better of π and π_IL under the critic (needs ``demos``)."""
+    updates, then acting with the better of π and π_IL under the critic (needs ``demos``). π_IL alone is
+    evaluated once before the first epoch (``summary.json``: ``imitation_only``)."""
+    pretrain_critic: bool = True
+    """With ``imitation_steps``: fit the critic to the demos' returns too (the paper's pre-training setting (2));
+    false fits π_IL alone and the critic starts untrained (setting (1))."""
     device: str = "auto"
     backend: Literal["warp", "mujoco", "auto"] = "auto"
     """Simulator of the envs: MuJoCo Warp, MuJoCo's threaded C rollout (CPU only), or auto (warp on CUDA,
@@ -234,7 +238,8 @@ class Trainer:
             if demos is not None
             else None
         )
-        self.actor_il = self._pretrain(planner) if config.imitation_steps > 0 else None
+        self.actor_il, self.pretrain_losses = self._pretrain(planner) if config.imitation_steps > 0 else (None, {})
+        """π_IL and the final losses of its pre-training (``loss_imitation``, ``loss_value``)."""
         self.acting = self.actor
         if self.actor_il is not None:
             with warnings.catch_warnings():  # this second init_ is meant: TorchRL warns on any after the first
@@ -266,14 +271,18 @@ class Trainer:
         self.eval_env_steps = 0
         """Steps of the evaluation episodes (both evaluation sets)."""
         self.history: list[dict] = []
+        self.imitation_only: dict | None = None
+        """π_IL acting alone, evaluated once before the first epoch (``imitation_only_evaluation``); None without
+        pre-training."""
         self.saved_epoch: int | None = None
         """Epoch of ``<out>/checkpoint.pt`` as this trainer last wrote or loaded it (None: not yet)."""
         self._writer = None
         distributed.broadcast_modules(self.loss, self.actor_il)  # every rank starts from rank 0's networks
 
     # ------------------------------------------------------------------------- pieces
-    def _pretrain(self, planner: PlannerCollector | None) -> Actor:
-        """π_IL and the critic fitted to the demonstrations that reach their goal (Appendix B)."""
+    def _pretrain(self, planner: PlannerCollector | None) -> tuple[Actor, dict[str, float]]:
+        """π_IL and the critic fitted to the demonstrations that reach their goal (Appendix B); π_IL and the
+        final losses."""
         if planner is None:
             raise ValueError("imitation_steps > 0 needs demos=<folder of planner demonstrations>")
         episodes = planner.episodes
@@ -284,9 +293,9 @@ class Trainer:
         self.normalizer.update(torch.cat((flat["observation"], flat["goal"]), -1))
         actor_il = Actor(self.task.nq + self.task.nv, self.task.nu).to(self.device)
         actor_il.normalizer = self.normalizer  # one set of input statistics for all networks
-        pretrain(
+        losses = pretrain(
             actor_il,
-            self.critic.module,
+            self.critic.module if self.config.pretrain_critic else None,
             episodes,
             self.config.gamma,
             self.config.imitation_steps,
@@ -294,7 +303,7 @@ class Trainer:
             self.config.actor_lr,
             self.generator,
         )
-        return actor_il
+        return actor_il, losses
 
     def _online_episodes(self):
         """Endless exploring-policy episodes [rollouts, horizon] of the env."""
@@ -339,22 +348,37 @@ class Trainer:
         return {k: v / self.config.updates for k, v in totals.items()}
 
     @torch.no_grad()
-    def evaluate(self, env: JactaEnv | None = None) -> tuple[float, float]:
-        """Noiseless episodes of ``env`` (default ``eval_env``) from its first random draws: success rate at the last
-        step, and the median final d(s, s_g) / d(s_0, s_g)."""
+    def evaluate(self, env: JactaEnv | None = None, policy: TensorDictModule | None = None) -> tuple[float, float]:
+        """Noiseless episodes of ``policy`` (default: the acting policy) in ``env`` (default ``eval_env``) from its
+        first random draws: success rate at the last step, and the median final d(s, s_g) / d(s_0, s_g)."""
         env = self.eval_env if env is None else env
         env.rewind()
         self.eval_env_steps += env.num_envs * self.task.horizon
         with set_exploration_type(ExplorationType.DETERMINISTIC):
-            rollout = env.rollout(self.task.horizon, self.acting, break_when_any_done=False)
+            rollout = env.rollout(self.task.horizon, policy or self.acting, break_when_any_done=False)
         ratio = env.distance_to_goal(rollout["next", "observation"][:, -1]) / env.start_distance
         successes = rollout["next", "success"][:, -1]
         return int(successes.sum()) / successes.numel(), float(ratio.median())  # an exact fraction, 9 / 10 = 0.9
+
+    def imitation_only_evaluation(self) -> dict:
+        """π_IL acting alone (no RL, no critic) on both evaluation sets, with the pre-training's final losses."""
+        actor_il = TensorDictModule(self.actor_il, in_keys=["observation", "goal"], out_keys=["action"])
+        success, distance = self.evaluate(policy=actor_il)
+        nominal, nominal_distance = self.evaluate(self.eval_env_nominal, actor_il)
+        return {
+            "success_rate": success,
+            "eval_distance_ratio": distance,
+            "success_rate_nominal": nominal,
+            "eval_distance_ratio_nominal": nominal_distance,
+            **self.pretrain_losses,
+        }
 
     # ------------------------------------------------------------------------- loop
     def train(self, progress_bar: bool = True) -> list[dict]:
         from tqdm import tqdm
 
+        if self.actor_il is not None and self.imitation_only is None and distributed.is_main():
+            self.imitation_only = self.imitation_only_evaluation()  # a resumed run keeps its checkpoint's
         epochs = self.task.spec.learning.epochs if self.config.epochs is None else self.config.epochs
         success = self.history[-1]["success_rate"] if self.history else 0.0
         if self.history and distributed.is_main():
@@ -493,6 +517,7 @@ class Trainer:
             "demo_steps": self.demo_steps,
             "eval_env_steps": self.eval_env_steps,
             "history": self.history,
+            "imitation_only": self.imitation_only,
             "random": self._random_state(),
             "collector": dict(self.mixer.state_dict()),
             "replay_buffer": self._buffer_state(),
@@ -532,6 +557,7 @@ class Trainer:
         self.critic_optim.load_state_dict(state["critic_optim"])
         self.epoch, self.env_steps, self.history = state["epoch"], state["env_steps"], state["history"]
         self.demo_steps, self.eval_env_steps = state.get("demo_steps", 0), state.get("eval_env_steps", 0)
+        self.imitation_only = state.get("imitation_only")
         # checkpoints written before these were saved continue with fresh generators and an empty buffer
         if "random" in state:
             self._set_random_state(state["random"])
@@ -558,11 +584,13 @@ def planner_cost(demos: str | None) -> dict | None:
 
 def run_summary(trainer: Trainer) -> dict:
     """What jacta-train's ``summary.json`` holds: the configuration, the torch threads in use, the planner's
-    cost of the demonstrations (``planner_cost``) and the history of every epoch."""
+    cost of the demonstrations (``planner_cost``), π_IL's evaluation alone (``imitation_only``, None without
+    pre-training) and the history of every epoch."""
     return {
         "config": dataclasses.asdict(trainer.config),
         "torch_threads": trainer.torch_threads,
         "planner_cost": planner_cost(trainer.config.demos),
+        "imitation_only": trainer.imitation_only,
         "history": trainer.history,
     }
 

@@ -18,7 +18,11 @@ from jacta_warp.planner.config import PlannerConfig, load_planner_config, parse_
 from jacta_warp.sim import warp_quietly
 from jacta_warp.task import load_task
 
-TABLES = {"table_timing": tables.run_timing, "table_lengths": tables.run_lengths}
+TABLES = {
+    "table_timing": tables.run_timing,
+    "table_lengths": tables.run_lengths,
+    "table_imitation": tables.run_imitation_only,
+}
 NAMES = [*planning.EXPERIMENTS, *learning.EXPERIMENTS, *TABLES]
 PLAN_ONLY_KEYS = {"quiet", "render", "out", "resume"}
 
@@ -144,7 +148,7 @@ def _check_tasks_and_values(experiment: str, options: Options) -> None:
     if isinstance(options.nodes, dict) and (extra := sorted(set(options.nodes) - set(options.tasks))):
         raise SystemExit(f"--nodes: budget for {extra[0]}, which is not in --tasks ({', '.join(options.tasks)})")
     if experiment in TABLES and options.values:
-        raise SystemExit(f"--values: {experiment} varies nothing (it reads the demos 25 % units)")
+        raise SystemExit(f"--values: {experiment} varies nothing (it reads the units of its own settings)")
     if experiment in planning.EXPERIMENTS and options.values:
         if not planning.EXPERIMENTS[experiment].default_values:
             raise SystemExit(f"--values: {experiment} varies nothing (it runs the planner as jacta-plan does)")

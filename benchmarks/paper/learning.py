@@ -40,14 +40,35 @@ class TrainSetting:
     demos: bool
     """Learns from the planner's demonstrations."""
     colour: str
+    imitation: bool = False
+    """Pre-trains π_IL (``imitation_steps`` from ``--imitation-steps``) and acts with the better of π and π_IL."""
 
 
 TRAIN_SETTINGS: dict[str, TrainSetting] = {
     s.name: s
     for s in (
         TrainSetting("demos25", "demos 25 %", {"demo_strategy": "fixed", "demo_ratio": 0.25}, True, "tab:blue"),
-        # imitation_steps comes from --imitation-steps: π_IL and the critic pre-trained, better of π and π_IL acts
-        TrainSetting("imitation", "imitation pre-training", {"demo_strategy": "none"}, True, "tab:red"),
+        # the paper's pre-training settings (Sec. 4.2): (1) π_IL alone pre-trained, (2) π_IL and the critic,
+        # (3) both and demos 25 % in the buffer; in each the better of π and π_IL under the critic acts
+        TrainSetting(
+            "il_policy",
+            "π_IL pre-trained (1)",
+            {"demo_strategy": "none", "pretrain_critic": False},
+            True,
+            "orange",
+            imitation=True,
+        ),
+        TrainSetting("imitation", "imitation pre-training", {"demo_strategy": "none"}, True, "tab:red", imitation=True),
+        TrainSetting(
+            "il_demos25",
+            "π_IL and critic pre-trained, demos 25 % (3)",
+            {"demo_strategy": "fixed", "demo_ratio": 0.25},
+            True,
+            "magenta",
+            imitation=True,
+        ),
+        # no epoch: π_IL and the critic pre-trained, then π_IL evaluated alone (summary.json: imitation_only)
+        TrainSetting("il_only", "π_IL alone", {"demo_strategy": "none", "epochs": 0}, True, "grey", imitation=True),
         TrainSetting("ddpg", "pure DDPG", {"demo_strategy": "none"}, False, "black"),
         TrainSetting("her50", "HER 50 %", {"demo_strategy": "none", "her_fraction": 0.5}, False, "yellowgreen"),
         TrainSetting("her80", "HER 80 %", {"demo_strategy": "none", "her_fraction": 0.8}, False, "darkgreen"),
@@ -81,6 +102,12 @@ EXPERIMENTS: dict[str, LearningExperiment] = {
             "Hindsight experience replay (50 %, 80 %) against demos 25 % and pure DDPG",
             "Appendix C.3.4 HER comparison (fig:her_comp)",
             ("demos25", "her50", "her80", "ddpg"),
+        ),
+        LearningExperiment(
+            "pretraining",
+            "Pre-training settings: (1) π_IL, (2) π_IL and critic, (3) both and demos 25 %, against demos 25 %",
+            "Appendix C.3.4 Pre-training comparison (fig:il_comp)",
+            ("il_policy", "imitation", "il_demos25", "demos25", "ddpg"),
         ),
         LearningExperiment(
             "demo_schedule",
@@ -119,11 +146,14 @@ def plan_folder(task: Task, seed: int, options: Options) -> Path:
 
 
 def train_keys(task: Task, setting: TrainSetting, seed: int, options: Options) -> dict[str, Any]:
-    keys: dict[str, Any] = {"device": options.device, "seed": seed, **setting.keys}
-    if setting.name == "imitation":
-        keys["imitation_steps"] = options.imitation_steps
+    """jacta-train keys of a unit: device and seed, ``--epochs``, the setting's own keys (il_only's
+    epochs=0 wins over ``--epochs``), ``--imitation-steps`` for settings that pre-train, then ``--train``."""
+    keys: dict[str, Any] = {"device": options.device, "seed": seed}
     if options.epochs is not None:
         keys["epochs"] = options.epochs
+    keys.update(setting.keys)
+    if setting.imitation:
+        keys["imitation_steps"] = options.imitation_steps
     return {**keys, **options.train}
 
 
@@ -227,6 +257,7 @@ def run_record(task: Task, setting: TrainSetting, seed: int, options: Options) -
         "config": summary["config"],
         "planner_actions": planner_actions,
         "history": history,
+        "imitation_only": summary.get("imitation_only"),
         "actions": [total_actions(row, planner_actions) for row in history],
         "success_rate": [row["success_rate"] for row in history],
         "eval_distance_ratio": [row.get("eval_distance_ratio") for row in history],

@@ -14,6 +14,10 @@ Both are read from units the figures run too, so after ``fig2`` and ``fig3`` wit
 - policy solution length: steps of a noiseless episode of the trained demos-25 % policy (the
   checkpoint at the end of training) until it first meets Eq. 1, over the episodes that do.
 Each figure is the mean over seeds of the per-seed means, beside the paper's value.
+
+A third table, not numbered in the paper, is its App. C.3.4 statement on the pre-trained policy alone
+(``table_imitation``, its own ``il_only`` units: demo planning as for ``fig3``, then π_IL pre-trained and
+evaluated with no RL epoch).
 """
 
 from __future__ import annotations
@@ -229,6 +233,78 @@ def run_lengths(options: Options, episodes: int = 10) -> dict:
         f"on {result['date']}, commit {result['git_commit']}."
     )
     _write(options, "table_lengths", result, "\n".join([*lines, "", caption, ""]))
+    return result
+
+
+PAPER_IMITATION_ONLY = {"box_push": (0.10, 0.13)}
+"""App. C.3.4: the pre-trained policy alone, success rate mean ± std over ten runs; "for all other tasks, the
+success rate was zero"."""
+
+
+def mean_std(values: list[float]) -> tuple[float, float]:
+    """Mean and population standard deviation."""
+    m = sum(values) / len(values)
+    return m, (sum((v - m) ** 2 for v in values) / len(values)) ** 0.5
+
+
+def run_imitation_only(options: Options) -> dict:
+    """B13: π_IL pre-trained on a seed's demos (those that reach their goal) and evaluated alone, no RL epoch."""
+    started = provenance(options.argv, options.torch_device)
+    tasks = [load_task(name) for name in options.tasks]
+    il_only = TRAIN_SETTINGS["il_only"]
+    run_units(tasks, [il_only], options)
+    rows = []
+    for task in tasks:
+        per_seed = []
+        for seed in options.seeds:
+            record = run_record(task, il_only, seed, options)
+            demos = load_demos(plan_folder(task, seed, options) / "demos")
+            reached = int((demos["next", "success"][..., 0] & demos["mask"]).any(dim=1).sum())
+            per_seed.append(
+                {"seed": seed, "demos": int(demos.batch_size[0]), "demos_reached": reached, **record["imitation_only"]}
+            )
+        success = [r["success_rate"] for r in per_seed]
+        rows.append(
+            {
+                "task": task.name,
+                "seeds": per_seed,
+                "success_mean_std": mean_std(success),
+                "nominal_success_mean": mean([r["success_rate_nominal"] for r in per_seed]),
+                "d_d0_mean": mean([r["eval_distance_ratio"] for r in per_seed]),
+                "paper": PAPER_IMITATION_ONLY.get(task.name, (0.0, 0.0)) if task.name in PAPER_TIMING else None,
+            }
+        )
+    result = {
+        "experiment": "table_imitation",
+        "title": "The pre-trained imitation policy π_IL alone (no RL)",
+        "paper": "Appendix C.3.4 Pre-training comparison (first paragraph)",
+        "notes": run_imitation_only.__doc__,
+        **started,
+        **finished(),
+        "tasks": list(options.tasks),
+        "seeds": list(options.seeds),
+        "imitation_steps": options.imitation_steps,
+        "rows": rows,
+    }
+    lines = [
+        "| Task | π_IL alone: eval success (paper) | nominal start success | eval d/d0 | demos that reach the goal |",
+        "|---|---|---|---|---|",
+    ]
+    for row in rows:
+        m, sd = row["success_mean_std"]
+        paper = f" ({row['paper'][0]:.2f} ± {row['paper'][1]:.2f})" if row["paper"] else ""
+        demos = sum(r["demos_reached"] for r in row["seeds"]), sum(r["demos"] for r in row["seeds"])
+        lines.append(
+            f"| {row['task']} | {m:.2f} ± {sd:.2f}{paper} | {_fmt(row['nominal_success_mean'], 2)} | "
+            f"{_fmt(row['d_d0_mean'], 2)} | {demos[0]}/{demos[1]} |"
+        )
+    caption = (
+        f"Ours on {result['device_name']}: mean ± std over seeds {list(options.seeds)} of the success rate of "
+        f"noiseless evaluation episodes (the training's evaluation set), π_IL after {options.imitation_steps} "
+        f"pre-training updates on its seed's demos; the paper's over ten runs in brackets. Made by "
+        f"`{result['command']}` on {result['date']}, commit {result['git_commit']}."
+    )
+    _write(options, "table_imitation", result, "\n".join([*lines, "", caption, ""]))
     return result
 
 

@@ -76,6 +76,37 @@ def test_tables_read_the_figure_units(folders: list[str]) -> None:
     assert out_file(folders, "table_lengths_cpu.md").is_file()
 
 
+def test_pretraining_settings_reuse_fig3_units_and_record_pi_il_alone(folders: list[str], capsys) -> None:
+    main(["pretraining", *TINY, *folders])
+    output = capsys.readouterr().out
+    assert all(f"{name} seed 0: done before" in output for name in ("demos25", "imitation", "ddpg"))
+    written = json.loads(out_file(folders, "pretraining_cpu.json").read_text())
+    runs = {r["setting"]: r for r in written["runs"]}
+    assert runs["il_policy"]["config"]["pretrain_critic"] is False and runs["imitation"]["config"]["pretrain_critic"]
+    assert runs["il_demos25"]["config"]["demo_strategy"] == "fixed"
+    for name in ("il_policy", "imitation", "il_demos25"):
+        assert runs[name]["config"]["imitation_steps"] == 5
+        assert 0.0 <= runs[name]["imitation_only"]["success_rate"] <= 1.0
+    assert runs["il_policy"]["imitation_only"]["loss_value"] == 0.0  # setting (1) leaves the critic untrained
+    assert runs["ddpg"]["imitation_only"] is None and runs["demos25"]["imitation_only"] is None
+    assert out_file(folders, "pretraining_cpu.png").stat().st_size > 0
+
+
+def test_imitation_only_table_evaluates_pi_il_without_an_epoch(folders: list[str]) -> None:
+    result = main(["table_imitation", *TINY, *folders])  # --epochs 1 does not give il_only an epoch
+    (row,) = result["rows"]
+    (seed,) = row["seeds"]
+    (folder,) = (Path(folders[1]) / "train" / "box_push_friction").glob("il_only-s0-*[!g]")  # not the .log
+    run = json.loads((folder / "summary.json").read_text())
+    assert run["config"]["epochs"] == 0 and run["history"] == [] and run["config"]["imitation_steps"] == 5
+    assert seed["success_rate"] == run["imitation_only"]["success_rate"]
+    assert row["success_mean_std"] == (seed["success_rate"], 0.0)
+    assert 0 < seed["demos_reached"] <= seed["demos"] == 2
+    assert row["paper"] is None  # box_push_friction is not a task of the paper
+    assert tables.PAPER_IMITATION_ONLY["box_push"] == (0.10, 0.13)
+    assert "| box_push_friction |" in out_file(folders, "table_imitation_cpu.md").read_text()
+
+
 def test_summary_counts_runs_that_reach_success_and_their_median() -> None:
     def record(setting: str, success: list[float], planner: int = 0) -> dict:
         return {

@@ -7,9 +7,10 @@ from pathlib import Path
 
 import pytest
 import torch
+from tensordict.nn import TensorDictModule
 
 from jacta_rl.cli import main
-from jacta_rl.train import TrainConfig, Trainer
+from jacta_rl.train import TrainConfig, Trainer, run_summary
 
 TINY = dict(epochs=1, cycles=3, rollouts=2, updates=10, batch_size=64, eval_episodes=2, device="cpu")
 
@@ -180,11 +181,39 @@ def test_imitation_baseline_pretrains_and_acts_with_the_better_policy(tmp_path: 
     config = TrainConfig(**{**TINY, "demos": str(tmp_path / "demos"), "imitation_steps": 50})
     trainer = Trainer("box_push_friction", config, tmp_path / "run")
     assert isinstance(trainer.acting.module, BetterOfTwo)
+    # π_IL alone, as it stands before the first epoch (RL leaves π_IL's weights alone, but the shared input
+    # normaliser moves with the online data): what train() records as imitation_only
+    actor_il = TensorDictModule(trainer.actor_il, in_keys=["observation", "goal"], out_keys=["action"])
+    before = trainer.evaluate(policy=actor_il)
     trainer.train(progress_bar=False)
     state = torch.load(tmp_path / "run" / "checkpoint.pt", weights_only=True)
     assert state["actor_il"] is not None
+    alone = trainer.imitation_only
+    assert alone is not None and (alone["success_rate"], alone["eval_distance_ratio"]) == before
+    assert state["imitation_only"] == alone and run_summary(trainer)["imitation_only"] == alone
+    assert alone["loss_imitation"] > 0 and alone["loss_value"] > 0
+    resumed = Trainer("box_push_friction", config, tmp_path / "run")
+    resumed.load(tmp_path / "run" / "checkpoint.pt")
+    assert resumed.imitation_only == alone
     with pytest.raises(ValueError, match="needs demos"):
         Trainer("box_push_friction", TrainConfig(**{**TINY, "imitation_steps": 5}), tmp_path / "other")
+
+
+@pytest.mark.parametrize("pretrain_critic", [True, False])
+def test_pretrain_critic_false_fits_pi_il_alone(pretrain_critic: bool, tmp_path: Path) -> None:
+    from conftest import box_push_demos
+
+    from jacta_warp.planner.demos import save_demos
+
+    task, demos = box_push_demos()
+    save_demos(demos, tmp_path / "demos", task)
+    plain = Trainer("box_push_friction", TrainConfig(**TINY), tmp_path / "plain")
+    keys = {**TINY, "demos": str(tmp_path / "demos"), "imitation_steps": 20, "pretrain_critic": pretrain_critic}
+    trainer = Trainer("box_push_friction", TrainConfig(**keys), tmp_path / "run")
+    critic, untrained = trainer.critic.state_dict(), plain.critic.state_dict()
+    same = all(torch.equal(critic[k], untrained[k]) for k in untrained if "normalizer" not in k)
+    assert same is not pretrain_critic  # the same initial weights (one seed); only setting (2) fits them
+    assert (trainer.pretrain_losses["loss_value"] == 0.0) is not pretrain_critic
 
 
 def test_a_task_goal_distribution_gives_every_nominal_episode_its_own_goal(tmp_path: Path) -> None:
