@@ -21,7 +21,8 @@ BLUE, BLACK = "tab:blue", "black"
 
 
 def _title(fig, result: dict, panels: int) -> None:
-    text = f"{result['experiment']}: {result['title']} ({result['device_name']}, {len(result['seeds'])} seeds)"
+    n = len(result["seeds"])
+    text = f"{result['experiment']}: {result['title']} ({result['device_name']}, {n} seed{'' if n == 1 else 's'})"
     fig.suptitle(textwrap.fill(text, width=max(40, 48 * panels)), fontsize=9)
 
 
@@ -53,7 +54,11 @@ def progress_curves(result: dict, path: Path) -> None:
             colour = BLUE if len(result["settings"]) == 1 else colours[i % len(colours)]
             for curve in curves:
                 ax.plot(grid, curve, color=colour, alpha=0.3, linewidth=0.8)
-            label = f"median of {len(units)} seeds" if len(result["settings"]) == 1 else setting["label"]
+            label = (
+                (f"median of {len(units)} seeds" if len(units) > 1 else "1 seed")
+                if len(result["settings"]) == 1
+                else setting["label"]
+            )
             ax.plot(grid, np.median(curves, axis=0), color=colour, linewidth=2.2, label=label)
         solution = units[0]["record"]["solution_progress"] if units else None
         if solution is not None:
