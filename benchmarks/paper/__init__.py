@@ -9,6 +9,7 @@
     python -m benchmarks.paper fig3               # Fig. 3 + twin: demos 25 %, imitation, pure DDPG
     python -m benchmarks.paper her                # HER 50 % / 80 % against demos and pure DDPG
     python -m benchmarks.paper demo_schedule      # fixed, decreasing, first-epoch-only demos
+    python -m benchmarks.paper demo_ratio         # demos 0, 10, 25, 50, 75, 100 % in the replay buffer
     python -m benchmarks.paper pretraining        # pre-training settings (1), (2), (3) against demos 25 %
     python -m benchmarks.paper table_timing       # Table 6: planning and training wall times
     python -m benchmarks.paper table_lengths      # Table 5: planner and policy solution lengths

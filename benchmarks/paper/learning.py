@@ -48,6 +48,11 @@ TRAIN_SETTINGS: dict[str, TrainSetting] = {
     s.name: s
     for s in (
         TrainSetting("demos25", "demos 25 %", {"demo_strategy": "fixed", "demo_ratio": 0.25}, True, "tab:blue"),
+        # the demonstration-ratio ablation (App. C.3.4): pure DDPG is ratio 0, demos100 pure offline RL
+        *(
+            TrainSetting(f"demos{p}", f"demos {p} %", {"demo_strategy": "fixed", "demo_ratio": p / 100}, True, colour)
+            for p, colour in ((10, "lightskyblue"), (50, "steelblue"), (75, "midnightblue"), (100, "darkcyan"))
+        ),
         # the paper's pre-training settings (Sec. 4.2): (1) π_IL alone pre-trained, (2) π_IL and the critic,
         # (3) both and demos 25 % in the buffer; in each the better of π and π_IL under the critic acts
         TrainSetting(
@@ -102,6 +107,12 @@ EXPERIMENTS: dict[str, LearningExperiment] = {
             "Hindsight experience replay (50 %, 80 %) against demos 25 % and pure DDPG",
             "Appendix C.3.4 HER comparison (fig:her_comp)",
             ("demos25", "her50", "her80", "ddpg"),
+        ),
+        LearningExperiment(
+            "demo_ratio",
+            "Demonstration ratio in the replay buffer: 0 (pure DDPG), 10, 25, 50, 75 and 100 % (pure offline)",
+            "Appendix C.3.4 Demonstration ratio (fig:demo_ratio_comp)",
+            ("ddpg", "demos10", "demos25", "demos50", "demos75", "demos100"),
         ),
         LearningExperiment(
             "pretraining",
@@ -277,12 +288,30 @@ def median_or_none(values: list[float | None]) -> float | None:
 
 def summarise(records: list[dict]) -> dict:
     """Per task and setting: runs, how many reached eval success 1.0 (training stops there), the median
-    total actions to it, and every run's final success rate and d/d0."""
+    total actions to it, every run's final success rate and d/d0, and every run's mean eval success over its
+    epochs (the demonstration-ratio ablation's measure; a run that stopped early, at success 1.0, holds its last
+    value up to the longest run of the setting, as in the figures)."""
     out: dict[str, dict] = {}
+    longest: dict[tuple[str, str], int] = {}
+    for r in records:
+        key = (r["task"], r["setting"])
+        longest[key] = max(longest.get(key, 0), len(r["success_rate"]))
     for r in records:
         entry = out.setdefault(r["task"], {}).setdefault(
-            r["setting"], {"runs": 0, "solved": 0, "actions_to_success": [], "final_success": [], "final_d_d0": []}
+            r["setting"],
+            {
+                "runs": 0,
+                "solved": 0,
+                "actions_to_success": [],
+                "final_success": [],
+                "final_d_d0": [],
+                "mean_success_over_training": [],
+            },
         )
+        epochs = longest[(r["task"], r["setting"])]
+        success = r["success_rate"]
+        held = success + success[-1:] * (epochs - len(success))
+        entry["mean_success_over_training"].append(sum(held) / epochs if held else None)
         first = next((a for a, s in zip(r["actions"], r["success_rate"], strict=True) if s >= 1.0), None)
         entry["runs"] += 1
         entry["solved"] += first is not None

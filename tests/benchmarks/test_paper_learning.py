@@ -92,6 +92,16 @@ def test_pretraining_settings_reuse_fig3_units_and_record_pi_il_alone(folders: l
     assert out_file(folders, "pretraining_cpu.png").stat().st_size > 0
 
 
+def test_demo_ratio_runs_the_ratios_and_reuses_fig3_units(folders: list[str], capsys) -> None:
+    main(["demo_ratio", *TINY, *folders])
+    output = capsys.readouterr().out
+    assert "demos25 seed 0: done before" in output and "ddpg seed 0: done before" in output
+    written = json.loads(out_file(folders, "demo_ratio_cpu.json").read_text())
+    ratios = {r["setting"]: r["config"]["demo_ratio"] for r in written["runs"] if r["config"]["demos"]}
+    assert ratios == {"demos10": 0.1, "demos25": 0.25, "demos50": 0.5, "demos75": 0.75, "demos100": 1.0}
+    assert all(len(e["mean_success_over_training"]) == 1 for e in written["summary"]["box_push_friction"].values())
+
+
 def test_imitation_only_table_evaluates_pi_il_without_an_epoch(folders: list[str]) -> None:
     result = main(["table_imitation", *TINY, *folders])  # --epochs 1 does not give il_only an epoch
     (row,) = result["rows"]
@@ -124,8 +134,10 @@ def test_summary_counts_runs_that_reach_success_and_their_median() -> None:
     assert summary["a"]["median_actions_to_success"] == 300.0  # the unsolved run counts as infinite
     assert summary["b"]["median_actions_to_success"] is None and summary["b"]["final_success"] == [0.0]
     assert learning.median_or_none([1.0, None]) is None and learning.median_or_none([1.0, 3.0]) == 2.0
+    # mean success over training: a run that stopped at 1.0 holds it for the epochs the longest run had
+    assert summary["a"]["mean_success_over_training"] == pytest.approx([2 / 3, 0.5, 0.2])
 
 
 def test_unknown_learning_settings_are_errors(folders: list[str]) -> None:
     with pytest.raises(SystemExit, match="unknown learning settings"):
-        main(["fig3", "--values", "demos50", *TINY, *folders])
+        main(["fig3", "--values", "demos40", *TINY, *folders])
