@@ -355,7 +355,9 @@ class Trainer:
         env.rewind()
         self.eval_env_steps += env.num_envs * self.task.horizon
         with set_exploration_type(ExplorationType.DETERMINISTIC):
-            rollout = env.rollout(self.task.horizon, policy or self.acting, break_when_any_done=False)
+            rollout = env.rollout(
+                self.task.horizon, self.acting if policy is None else policy, break_when_any_done=False
+            )
         ratio = env.distance_to_goal(rollout["next", "observation"][:, -1]) / env.start_distance
         successes = rollout["next", "success"][:, -1]
         return int(successes.sum()) / successes.numel(), float(ratio.median())  # an exact fraction, 9 / 10 = 0.9

@@ -350,8 +350,11 @@ def summarise(units: list[dict], budgets: dict[str, int]) -> dict:
         entry.setdefault("seconds_to_solution", []).append(solved["seconds"] if solved else None)
     for per_task in out.values():
         for entry in per_task.values():
-            values = entry["mean_progress"]
-            mu = sum(values) / len(values)
-            entry["mean"] = mu
-            entry["std"] = math.sqrt(sum((v - mu) ** 2 for v in values) / len(values))
+            entry["mean"], entry["std"] = mean_std(entry["mean_progress"])
     return out
+
+
+def mean_std(values: list[float]) -> tuple[float, float]:
+    """Mean and population standard deviation (over seeds)."""
+    mu = sum(values) / len(values)
+    return mu, math.sqrt(sum((v - mu) ** 2 for v in values) / len(values))

@@ -26,9 +26,16 @@ from pathlib import Path
 
 import torch
 
-from benchmarks.paper.learning import TRAIN_SETTINGS, plan_folder, run_record, run_units, train_folder
+from benchmarks.paper.learning import (
+    TRAIN_SETTINGS,
+    TrainSetting,
+    plan_folder,
+    run_record,
+    run_units,
+    train_folder,
+)
 from benchmarks.paper.options import Options
-from benchmarks.paper.planning import EXPERIMENTS, Setting, node_budget, search_unit, unit_overrides
+from benchmarks.paper.planning import EXPERIMENTS, Setting, mean_std, node_budget, search_unit, unit_overrides
 from benchmarks.paper.store import finished, provenance, say
 from jacta_warp.files import read_json, write_json, write_text
 from jacta_warp.planner.demos import load_demos
@@ -68,6 +75,16 @@ def _fmt(value: float | None, digits: int = 1) -> str:
     return "–" if value is None else f"{value:.{digits}f}"
 
 
+def _run_setting_units(options: Options, name: str) -> tuple[dict, list[Task], TrainSetting]:
+    """What a table starts with: the provenance (taken first), the tasks, and every unit of the training
+    setting ``name`` (with its demo plans) run or reused."""
+    started = provenance(options.argv, options.torch_device)
+    tasks = [load_task(task) for task in options.tasks]
+    setting = TRAIN_SETTINGS[name]
+    run_units(tasks, [setting], options)
+    return started, tasks, setting
+
+
 def single_solution_seconds(task: Task, options: Options, position: str) -> list[float | None]:
     """Per seed: search seconds of the Fig. 2 unit until progress first reached 1 - ε (None: never)."""
     fig2 = EXPERIMENTS["fig2"]
@@ -83,10 +100,7 @@ def single_solution_seconds(task: Task, options: Options, position: str) -> list
 
 
 def run_timing(options: Options) -> dict:
-    started = provenance(options.argv, options.torch_device)
-    tasks = [load_task(name) for name in options.tasks]
-    demos25 = TRAIN_SETTINGS["demos25"]
-    run_units(tasks, [demos25], options)
+    started, tasks, demos25 = _run_setting_units(options, "demos25")
     rows = []
     for i, task in enumerate(tasks):
         single = single_solution_seconds(task, options, f"[fig2 units, task {i + 1}/{len(tasks)}]")
@@ -180,10 +194,7 @@ def policy_solution_steps(run: Path, task: Task, episodes: int, seed: int) -> li
 
 
 def run_lengths(options: Options, episodes: int = 10) -> dict:
-    started = provenance(options.argv, options.torch_device)
-    tasks = [load_task(name) for name in options.tasks]
-    demos25 = TRAIN_SETTINGS["demos25"]
-    run_units(tasks, [demos25], options)
+    started, tasks, demos25 = _run_setting_units(options, "demos25")
     rows = []
     for task in tasks:
         planner, policy = [], []
@@ -241,28 +252,16 @@ PAPER_IMITATION_ONLY = {"box_push": (0.10, 0.13)}
 success rate was zero"."""
 
 
-def mean_std(values: list[float]) -> tuple[float, float]:
-    """Mean and population standard deviation."""
-    m = sum(values) / len(values)
-    return m, (sum((v - m) ** 2 for v in values) / len(values)) ** 0.5
-
-
 def run_imitation_only(options: Options) -> dict:
     """B13: π_IL pre-trained on a seed's demos (those that reach their goal) and evaluated alone, no RL epoch."""
-    started = provenance(options.argv, options.torch_device)
-    tasks = [load_task(name) for name in options.tasks]
-    il_only = TRAIN_SETTINGS["il_only"]
-    run_units(tasks, [il_only], options)
+    started, tasks, il_only = _run_setting_units(options, "il_only")
     rows = []
     for task in tasks:
         per_seed = []
         for seed in options.seeds:
             record = run_record(task, il_only, seed, options)
-            demos = load_demos(plan_folder(task, seed, options) / "demos")
-            reached = int((demos["next", "success"][..., 0] & demos["mask"]).any(dim=1).sum())
-            per_seed.append(
-                {"seed": seed, "demos": int(demos.batch_size[0]), "demos_reached": reached, **record["imitation_only"]}
-            )
+            steps, count = planner_solution_steps(plan_folder(task, seed, options))  # one per demo that reaches
+            per_seed.append({"seed": seed, "demos": count, "demos_reached": len(steps), **record["imitation_only"]})
         success = [r["success_rate"] for r in per_seed]
         rows.append(
             {
