@@ -67,6 +67,7 @@ def test_a_world_mujoco_resets_is_flagged_not_accepted(tmp_path: Path, monkeypat
 
 
 THREAD_COUNT_SCRIPT = """
+import time
 from pathlib import Path
 from test_sim import NWORLD, scenario
 from jacta_warp.mujoco_sim import MujocoSim
@@ -83,7 +84,10 @@ inline = MujocoSim(task, NWORLD, nthread=0)
 assert threads() - before == 3, threads() - before  # nthread 0 steps on the calling thread
 state, action, k = scenario("box_push_2d_friction", NWORLD)
 assert (pooled.rollout(state, action, k) == inline.rollout(state, action, k)).all()
-del pooled
+del pooled  # the pool joins its threads; the kernel drops their /proc entries a moment later
+deadline = time.monotonic() + 5.0
+while threads() != before and time.monotonic() < deadline:
+    time.sleep(0.01)
 assert threads() == before, threads() - before
 """
 
