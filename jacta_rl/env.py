@@ -31,7 +31,6 @@ import numbers
 from collections.abc import Callable
 from typing import Literal
 
-import numpy as np
 import torch
 from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
@@ -42,7 +41,10 @@ from jacta_warp.backends import make_sim
 from jacta_warp.planner.goals import GoalSampler
 from jacta_warp.planner.rewards import weighted_distance
 from jacta_warp.simulator import resolve_device, start_state, state_at
-from jacta_warp.task import Task, as_task
+from jacta_warp.task import Task, as_seed, as_task
+
+TORCH_SEED_LIMIT = 2**64
+"""The env's own seeds: any that torch's generator takes as itself (train derives seed + 1, + 2, rank strides)."""
 
 
 class JactaEnv(EnvBase):
@@ -83,7 +85,7 @@ class JactaEnv(EnvBase):
         backend: str = "auto",
     ):
         num_envs = _num_envs(num_envs, batch_size)
-        seed = _check_seed(seed)
+        seed = as_seed(seed, "JactaEnv: seed", TORCH_SEED_LIMIT)
         if out_of_range not in ("clamp", "raise"):
             raise ValueError(f"out_of_range must be 'clamp' or 'raise', got {out_of_range!r}")
         if isinstance(goal_bias, bool) or not isinstance(goal_bias, numbers.Real) or not 0.0 <= goal_bias <= 1.0:
@@ -248,7 +250,7 @@ class JactaEnv(EnvBase):
 
     def _set_seed(self, seed: int | None) -> None:
         if seed is not None:
-            seed = _check_seed(seed)
+            seed = as_seed(seed, "JactaEnv: seed", TORCH_SEED_LIMIT)
             self._generator.manual_seed(seed)
             self._seed = seed
 
@@ -267,11 +269,3 @@ def _num_envs(num_envs: int | None, batch_size) -> int:
     if isinstance(n, bool) or not isinstance(n, int) or n < 1:
         raise ValueError(f"JactaEnv: num_envs must be an integer >= 1, got {n!r}")
     return n
-
-
-def _check_seed(seed: int) -> int:
-    """The env's seed as an int, one torch's generator takes as itself: an integer (Python's or NumPy's) in
-    [0, 2**64) (torch reads -1 as 2**64 - 1 and fails deep inside on a float or a larger number)."""
-    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or not 0 <= seed < 2**64:
-        raise ValueError(f"JactaEnv: seed must be an integer in [0, 2**64), got {seed!r}")
-    return int(seed)

@@ -266,7 +266,7 @@ class Task:
         """The random generator of one consumer's goals (a search's seed, an env's seed): seeded by the
         distribution's seed and ``stream``, so the same search or env draws the same goals again."""
         base = self.spec.goal_distribution.seed if self.spec.goal_distribution else 0
-        stream = _check_stream(stream)
+        stream = as_seed(stream, "stream")
         return torch.Generator(device).manual_seed((base * 1_000_003 + stream) % SEED_LIMIT)
 
     def sample_goals(self, n: int, generator: torch.Generator) -> tuple[torch.Tensor, torch.Tensor]:
@@ -288,7 +288,7 @@ class Task:
         and ``stream`` through a hash, so the same search draws the same starts again and they are independent
         of its goals (``goal_generator``'s seed for the same stream would repeat the goals' uniform numbers)."""
         base = self.spec.start_distribution.seed if self.spec.start_distribution else 0
-        stream = _check_stream(stream)
+        stream = as_seed(stream, "stream")
         seed = int(np.random.SeedSequence((base, stream, _START_STREAM)).generate_state(1, np.uint64)[0])
         return torch.Generator(device).manual_seed(seed % SEED_LIMIT)
 
@@ -324,12 +324,13 @@ class Task:
         return normalize_quaternions(self.layout, lower + u * (upper - lower)), qvel
 
 
-def _check_stream(stream: int) -> int:
-    """``stream`` (a search's or env's seed) as an int, refused outside [0, 2**63): there one stream would
-    silently draw another's goals or starts (2**63 those of 0, -1 those of 2**64 - 1)."""
-    if isinstance(stream, bool) or not isinstance(stream, int | np.integer) or not 0 <= stream < SEED_LIMIT:
-        raise ValueError(f"stream must be an integer in [0, 2**63), got {stream!r}")
-    return int(stream)
+def as_seed(value: int, what: str, limit: int = SEED_LIMIT) -> int:
+    """``value`` (a seed or random stream) as an int, refused unless an integer (Python's or NumPy's) in
+    [0, limit), ``limit`` a power of two: outside it a stream would silently draw another's goals or starts
+    (2**63 those of 0, -1 those of 2**64 - 1), or torch's generator would fail deep inside."""
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or not 0 <= value < limit:
+        raise ValueError(f"{what} must be an integer in [0, 2**{limit.bit_length() - 1}), got {value!r}")
+    return int(value)
 
 
 def envs_dir() -> Path:
