@@ -10,7 +10,7 @@ cd "$(dirname "$0")/.."
 declare -A NODES=([box_push]=2000 [box_push_2d]=4000 [planar_hand]=6000 [floating_hand]=6000
   [box_push_friction]=2000 [box_push_2d_friction]=4000 [planar_hand_flip]=12000 [floating_hand_quarter_turn]=6000
   [planar_hand_rotate_90]=3000 [planar_hand_rotate_180]=6000 [planar_hand_throw]=8000
-  [spot_box_grasp]=4000 [spot_ball_turn]=4000)
+  [spot_box_grasp]=4000 [spot_ball_turn]=4000 [spot_stool_lift]=4000 [allegro_hand]=4000)
 # the throw: half the goal switches pick a sampled goal (goal_bias) and node selection is less greedy
 # (beta_max 0.4, configs/planner.yaml), which keeps trees trying launches from the palm instead of
 # re-expanding a box tipped onto the right finger (goal_bias 0.5 alone, 16000 nodes: 0 and 1 of 5 trees)
