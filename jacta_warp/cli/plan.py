@@ -37,6 +37,7 @@ from pathlib import Path
 import torch
 
 from jacta_warp import distributed
+from jacta_warp.backends import resolve_backend
 from jacta_warp.cli import pop_flag, run_cli
 from jacta_warp.config import ConfigError
 from jacta_warp.errors import RunFailed
@@ -267,10 +268,9 @@ def plan(
     try:
         if main:
             on = f" on {world} processes" if world > 1 else ""
-            print(
-                f"jacta-plan: {task.name}: building {config.n_trees} trees{on} "
-                "(a model's first run compiles kernels, ~1 min)"
-            )
+            backend = resolve_backend(config.backend, device)
+            compiles = " (a model's first run compiles warp's kernels, ~1 min)" if backend == "warp" else ""
+            print(f"jacta-plan: {task.name}: building {config.n_trees} trees{on}, {backend} backend{compiles}")
         setup_start = time.perf_counter()
         if resume:
             source = None if in_place else open_on_main(lambda: RunFolder.open_source(Path(resume), PLAN_RUN))

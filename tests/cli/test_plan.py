@@ -10,7 +10,7 @@ from jacta_warp.cli.plan import main
 from jacta_warp.planner.demos import load_demos
 
 
-def test_plan_writes_a_complete_run_folder(tmp_path) -> None:
+def test_plan_writes_a_complete_run_folder(tmp_path, capsys) -> None:
     out = tmp_path / "run"
     code = main(
         [
@@ -26,6 +26,8 @@ def test_plan_writes_a_complete_run_folder(tmp_path) -> None:
         ]
     )
     assert code == 0
+    # auto is MuJoCo's rollout on the CPU, which compiles nothing (the warp note would promise a minute's wait)
+    assert "jacta-plan: box_push_friction: building 2 trees, mujoco backend\n" in capsys.readouterr().out
     summary = json.loads((out / "summary.json").read_text())
     assert summary["task"] == "box_push_friction" and len(summary["progress"]) == 2
     assert summary["demos"]["count"] >= 1 and summary["demos"]["max_replay_error"] < 1e-5
