@@ -217,13 +217,13 @@ class JactaEnv(EnvBase):
         if not isinstance(requested, torch.Tensor) or requested.dtype == torch.bool or requested.is_complex():
             what = requested.dtype if isinstance(requested, torch.Tensor) else type(requested).__name__
             raise TypeError(f"JactaEnv.step: the action must be a real-valued tensor in [-1, 1], got {what}")
-        requested = requested.to(self.action_spec.dtype)  # a float64 or integer action is stored as the spec's
+        entry, requested = requested, requested.to(self.action_spec.dtype)  # float64, integer: stored as the spec's
         finite = requested.isfinite().all(-1)
         if self.out_of_range == "raise" and (requested[finite].abs() > 1.0).any():
             worst = float(requested[finite].abs().max())
             raise ValueError(f"JactaEnv.step: an action lies outside [-1, 1] (|a| = {worst:g}; out_of_range='raise')")
         executed = requested.clamp(-1.0, 1.0)
-        tensordict.set("action", executed)  # the rollout keeps what was executed
+        _store_executed(tensordict, entry, executed)  # the rollout keeps what was executed
         out = self.sim.rollout(self.sim.get_state(), executed * self._alpha, 1, k_max=1)
         self.sim.set_state(out.select("qpos", "qvel", "act", "setpoint"))
         self._step_count = self._step_count + 1
@@ -253,6 +253,25 @@ class JactaEnv(EnvBase):
             seed = as_seed(seed, "JactaEnv: seed", TORCH_SEED_LIMIT)
             self._generator.manual_seed(seed)
             self._seed = seed
+
+
+def _store_executed(tensordict: TensorDictBase, entry: torch.Tensor, executed: torch.Tensor) -> None:
+    """Writes the executed (clamped, spec-dtype) action over the step input's ``action`` ``entry``: in place where it
+    differs, as TorchRL envs leave their input's entries alone. ``ParallelEnv``'s workers step on a tensordict whose
+    ``action`` is the shared-memory buffer the main process writes each step's action into: an entry replaced by a
+    new tensor left the worker reading that tensor ever after, so every later step executed the first clamped action
+    again. Written in place it also reaches the rollout through ``SerialEnv`` (its workers step on views of the
+    caller's input); an entry of another dtype, or one that cannot be written (an expanded tensor), is replaced."""
+    if entry.dtype == executed.dtype:
+        if bool((entry == executed).all()):  # nothing clamped (NaN != NaN: a NaN action is rewritten, harmlessly)
+            return
+        try:
+            with torch.no_grad():  # the simulator is no differentiable function of the action
+                entry.copy_(executed)
+            return
+        except RuntimeError:  # e.g. an expanded action, whose elements share memory
+            pass
+    tensordict.set("action", executed)
 
 
 def _num_envs(num_envs: int | None, batch_size) -> int:

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pytest
 import torch
+from torchrl.envs import ParallelEnv, SerialEnv
 from torchrl.envs.utils import check_env_specs
 
 from jacta_rl.env import JactaEnv
@@ -85,6 +88,37 @@ def test_out_of_range_actions_are_stored_as_executed(env: JactaEnv) -> None:
         strict.step(strict.reset().set("action", torch.tensor([[3.0], [0.0], [0.0]])))
     with pytest.raises(ValueError, match="out_of_range must be 'clamp' or 'raise'"):
         JactaEnv(env.task, num_envs=1, device="cpu", out_of_range="wrap")
+
+
+class _RisingAction:
+    """A policy whose action changes every step (-0.6, -0.2, 0.2, 0.6, 1.0, 1.4, ...: clamped from the sixth on)."""
+
+    def __init__(self):
+        self.step = 0
+
+    def __call__(self, td):
+        self.step += 1
+        return td.set("action", torch.full((*td.shape, 1), 0.4 * self.step - 1.0))
+
+
+def test_batched_envs_execute_every_steps_action_and_serial_env_stores_it_clamped() -> None:
+    # JactaEnv replaced the input's action entry: a ParallelEnv worker, which steps on the shared-memory buffer the
+    # main process writes each action into, then executed its first action at every later step, silently
+    make = functools.partial(JactaEnv, "box_push_friction", 1, "cpu")
+    reference = make().rollout(8, _RisingAction(), break_when_any_done=False)
+    clamped = reference["action"].clamp(-1.0, 1.0)
+    assert reference["action"].max() == 1.0
+    serial = SerialEnv(2, make)
+    parallel = ParallelEnv(2, make, mp_start_method="fork")  # fork: a spawned worker imports the stack for ~40 s
+    try:
+        for batched in (serial, parallel):
+            rollout = batched.rollout(8, _RisingAction(), break_when_any_done=False)
+            for worker in range(2):
+                torch.testing.assert_close(rollout["next", "observation"][worker], reference["next", "observation"])
+        torch.testing.assert_close(serial.rollout(8, _RisingAction(), break_when_any_done=False)["action"][0], clamped)
+    finally:
+        serial.close()
+        parallel.close()
 
 
 def test_a_missing_action_is_a_clear_error(env: JactaEnv) -> None:
