@@ -27,6 +27,7 @@ import torch
 from tensordict import TensorDict
 
 from jacta_warp.planner.demos import load_demos
+from jacta_warp.task import Task
 
 TRANSITION_KEYS = ("observation", "goal", "action", ("next", "observation"), ("next", "goal"), ("next", "reward"))
 TRANSITION_KEYS += (("next", "success"), ("next", "done"), ("next", "terminated"), ("next", "truncated"))
@@ -92,8 +93,9 @@ def demo_transitions(demos: TensorDict) -> TensorDict:
     return out
 
 
-def load_demo_transitions(path: str | Path, task=None) -> TensorDict:
-    """``demo_transitions`` of a saved demo folder, checked by ``load_demos`` (against ``task`` if given)."""
+def load_demo_transitions(path: str | Path, task: Task | str | None = None) -> TensorDict:
+    """``demo_transitions`` of a saved demo folder, checked by ``load_demos`` (against ``task``, a Task or a task
+    name, if given)."""
     return demo_transitions(load_demos(Path(path), task))
 
 

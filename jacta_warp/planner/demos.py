@@ -39,7 +39,7 @@ from jacta_warp.backends import make_sim
 from jacta_warp.files import DataFileError, load_tensordict, read_json, save_tensordict
 from jacta_warp.planner.rewards import weighted_distance
 from jacta_warp.planner.tree import Tree
-from jacta_warp.task import Task
+from jacta_warp.task import Task, as_task
 
 
 @dataclass(frozen=True)
@@ -163,11 +163,13 @@ def save_demos(demos: TensorDict, path: Path, task: Task) -> None:
     save_tensordict(demos, path, {DEMO_TASK_FILE: {"task": task.name, "task_digest": task.digest}})
 
 
-def load_demos(path: Path, task: Task | None = None) -> TensorDict:
-    """Demos saved by ``save_demos``, checked by ``check_demos``; with ``task``, they must have been planned for
-    it (same name and content digest). Anything else is a ``DataFileError`` naming the folder. The planner's
-    padded layout (module docstring): for a replay buffer, ``jacta_rl.buffers.load_demo_transitions``."""
+def load_demos(path: Path, task: Task | str | None = None) -> TensorDict:
+    """Demos saved by ``save_demos``, checked by ``check_demos``; with ``task`` (a Task or a task name, as
+    ``JactaEnv`` takes it), they must have been planned for it (same name and content digest). Anything else is a
+    ``DataFileError`` naming the folder. The planner's padded layout (module docstring): for a replay buffer,
+    ``jacta_rl.buffers.load_demo_transitions``."""
     path = Path(path)
+    task = None if task is None else as_task(task)  # a name failed on task.name, an AttributeError
     if (path / "demos" / DEMO_TASK_FILE).is_file():
         raise DataFileError(path, f"is a jacta-plan run folder: give its demonstrations, {path / 'demos'}")
     demos = load_tensordict(path)

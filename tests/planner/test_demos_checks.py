@@ -58,6 +58,9 @@ def test_demos_record_their_task_and_load_for_it(tmp_path: Path) -> None:
     task = cached_task("box_push")
     assert json.loads((path / "task.json").read_text()) == {"task": "box_push", "task_digest": task.digest}
     assert torch.equal(load_demos(path, task)["mask"], valid_demos()["mask"])
+    assert torch.equal(load_demos(path, "box_push")["mask"], valid_demos()["mask"])  # a name, as JactaEnv takes
+    with pytest.raises(DataFileError, match=r"holds demonstrations of task 'box_push', not 'box_push_2d'"):
+        load_demos(path, "box_push_2d")  # was an AttributeError: 'str' object has no attribute 'name'
 
 
 def test_demos_of_another_task_or_other_task_files_are_refused(tmp_path: Path) -> None:
