@@ -23,10 +23,12 @@ bootstrapped past a success.
 from __future__ import annotations
 
 import torch
-from tensordict import TensorDictBase
+from tensordict import TensorDictBase, unravel_key
 from tensordict.nn import TensorDictModule
 from torchrl.objectives import DDPGLoss
 from torchrl.objectives.value import TD0Estimator
+
+from jacta_rl.transforms import ABSORBING_KEY
 
 
 def value_bounds(gamma: float, horizon: int) -> tuple[float, float]:
@@ -35,13 +37,27 @@ def value_bounds(gamma: float, horizon: int) -> tuple[float, float]:
 
 
 class ClippedTD0Estimator(TD0Estimator):
-    """TD(0) target r + γ Q'(s', π'(s')) clamped to [low, high]."""
+    """TD(0) target r + γ Q'(s', π'(s')) clamped to [low, high]. A batch without the terminated key is refused:
+    TorchRL's TD(0) then reads ``("next", "done")`` in its place, which stops bootstrapping at the horizon's
+    truncation too and, for ``"absorbing"``, never at a success, silently."""
 
     def __init__(self, *, low: float, high: float, **kwargs):
         super().__init__(**kwargs)
         self.low, self.high = low, high
 
     def value_estimate(self, tensordict, *args, **kwargs):
+        key = unravel_key(("next", self.tensor_keys.terminated))
+        if key not in tensordict.keys(include_nested=True):
+            hint = (
+                ": it is written on extend by the replay buffer's transform jacta_rl.transforms.replay_transform "
+                "(or AbsorbingSuccess)"
+                if key == ("next", ABSORBING_KEY)
+                else ""
+            )
+            raise KeyError(
+                f"the DDPG batch has no {key}, the key that stops bootstrapping (make_ddpg_loss's terminated_key; "
+                f"without it TorchRL's TD(0) would stop at every ('next', 'done'), truncation included){hint}"
+            )
         return super().value_estimate(tensordict, *args, **kwargs).clamp(self.low, self.high)
 
 

@@ -97,3 +97,18 @@ def test_target_networks_read_the_live_normalizer() -> None:
     for params in (loss.target_actor_network_params, loss.target_value_network_params):
         for name in ("count", "mean", "m2"):
             torch.testing.assert_close(params["module", "normalizer", name], getattr(actor.module.normalizer, name))
+
+
+def test_a_batch_without_the_terminated_key_is_refused() -> None:
+    # TorchRL's TD(0) reads ("next", "done") for a missing terminated key: a buffer without replay_transform then
+    # trained with truncation as termination and success bootstrapped through, without a word
+    actor, critic = make_actor_critic(4, 1)
+    loss = make_ddpg_loss(actor, critic, gamma=0.98, horizon=75, terminated_key="absorbing")
+    td = random_transitions(8, action_dim=1)
+    with pytest.raises(KeyError, match=r"no \('next', 'absorbing'\), the key that stops bootstrapping .*transform"):
+        loss(td)
+    td.set(("next", "absorbing"), torch.zeros(8, 1, dtype=torch.bool))
+    assert torch.isfinite(loss(td)["loss_value"])
+    plain = make_ddpg_loss(actor, critic, gamma=0.98, horizon=75)
+    with pytest.raises(KeyError, match=r"no \('next', 'terminated'\)"):
+        plain(td.exclude(("next", "terminated")))
