@@ -1,4 +1,9 @@
-"""Actor and critic of Appendix B: 4 x 256 ReLU MLPs behind a running input normaliser.
+"""Actor and critic of Appendix B: 4 x 256 MLPs behind a running input normaliser.
+
+The hidden layers are tanh (``HIDDEN_ACTIVATION``), TorchRL's ``MLP`` default, which every run and result in
+docs/learning.md used; the paper's Appendix B and the public reference learner use ReLU. It is stated here, not
+left to TorchRL's default, so that a checkpoint's weights always mean the same network; changing it changes what
+the recorded results describe and what a saved checkpoint computes.
 
 The normaliser lives inside the networks (not as an env transform) because the replay buffer mixes
 online transitions with planner demonstrations that never pass through the env: both must be
@@ -63,13 +68,22 @@ class RunningNormalizer(nn.Module):
         return ((self._blocks(x) - self.mean) / self.std).clamp(-self.clip, self.clip).flatten(-2)
 
 
+HIDDEN_ACTIVATION = nn.Tanh
+"""Activation of every hidden layer of actor and critic (see the module docstring)."""
+
+
 class Actor(nn.Module):
     """π(s, s_g) -> a in [-1, 1]^nu."""
 
     def __init__(self, state_dim: int, action_dim: int, hidden: int = 256, depth: int = 4):
         super().__init__()
         self.normalizer = RunningNormalizer(state_dim, groups=2)  # state and goal share statistics
-        self.mlp = MLP(in_features=2 * state_dim, out_features=action_dim, num_cells=[hidden] * depth)
+        self.mlp = MLP(
+            in_features=2 * state_dim,
+            out_features=action_dim,
+            num_cells=[hidden] * depth,
+            activation_class=HIDDEN_ACTIVATION,
+        )
 
     def forward(self, observation: torch.Tensor, goal: torch.Tensor) -> torch.Tensor:
         return torch.tanh(self.mlp(self.normalizer(torch.cat((observation, goal), -1))))
@@ -83,7 +97,12 @@ class Critic(nn.Module):
     ):
         super().__init__()
         self.normalizer = normalizer
-        self.mlp = MLP(in_features=2 * state_dim + action_dim, out_features=1, num_cells=[hidden] * depth)
+        self.mlp = MLP(
+            in_features=2 * state_dim + action_dim,
+            out_features=1,
+            num_cells=[hidden] * depth,
+            activation_class=HIDDEN_ACTIVATION,
+        )
 
     def forward(self, observation: torch.Tensor, goal: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         return self.mlp(torch.cat((self.normalizer(torch.cat((observation, goal), -1)), action), -1))
