@@ -121,10 +121,11 @@ class MixingCollector(_EpisodeCollector):
 
     Each batch holds ``episodes`` episodes [episodes, horizon]: first the demonstrations the schedule
     asks for (given the epoch and success rate last passed to ``set_progress``), then online episodes.
-    The online source is any iterable of [k, horizon] batches (k >= 1) with ``TRANSITION_KEYS``: TorchRL's
-    ``Collector`` over a ``JactaEnv``, or a generator of env rollouts. No simulated episode is dropped:
-    online episodes a batch does not take wait for the next one (at most k - 1 wait), and the source is
-    advanced only when they do not suffice, so every batch is full. ``online_frames`` counts every env
+    The online source is any iterable of [..., horizon] batches with ``TRANSITION_KEYS``, whose leading dims
+    (k >= 1 episodes in all) are flattened: TorchRL's ``Collector`` over a ``JactaEnv`` ([N, horizon]) or over a
+    ``SerialEnv`` / ``ParallelEnv`` of them ([workers, N, horizon]), or a generator of env rollouts. No simulated
+    episode is dropped: online episodes a batch does not take wait for the next one (at most k - 1 wait), and the
+    source is advanced only when they do not suffice, so every batch is full. ``online_frames`` counts every env
     step the source yielded (also those still waiting), ``demo_frames`` the demonstration transitions
     served. The iterator ends when the online source does, or after ``total_batches`` batches.
     """
@@ -175,13 +176,14 @@ class MixingCollector(_EpisodeCollector):
             batch = next(online, None)
             if batch is None:
                 return None
-            if batch.batch_dims != 2 or batch.batch_size[1] != self.horizon or batch.batch_size[0] < 1:
+            if batch.batch_dims < 2 or batch.batch_size[-1] != self.horizon or batch.numel() == 0:
                 raise ValueError(
-                    f"MixingCollector: online batches must be whole episodes [k, horizon={self.horizon}], "
+                    f"MixingCollector: online batches must be whole episodes [..., horizon={self.horizon}], "
                     f"got batch size {tuple(batch.batch_size)}"
                 )
             self.online_frames += batch.numel()
-            batch = batch.select(*TRANSITION_KEYS)
+            # env batch dims flattened: a Collector over SerialEnv / ParallelEnv of JactaEnvs yields [workers, N, T]
+            batch = batch.select(*TRANSITION_KEYS).reshape(-1, self.horizon)
             self._waiting = batch if self._waiting is None else torch.cat((self._waiting.to(batch.device), batch))
         taken, rest = self._waiting[:need], self._waiting[need:]
         self._waiting = rest if rest.batch_size[0] else None

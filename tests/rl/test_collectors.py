@@ -122,8 +122,26 @@ def test_mixing_collector_fills_every_batch_from_short_online_batches() -> None:
         while True:
             yield RecordingSource(task, 2).env.rollout(5, break_when_any_done=False)
 
-    with pytest.raises(ValueError, match=r"whole episodes \[k, horizon=75\], got batch size \(2, 5\)"):
+    with pytest.raises(ValueError, match=r"whole episodes \[\.\.\., horizon=75\], got batch size \(2, 5\)"):
         next(iter(mixer_of(task, demos, cut_episodes(), 0.25, 4)))
+
+
+def test_mixing_collector_takes_a_collector_over_batched_envs() -> None:
+    # TorchRL's Collector over a SerialEnv / ParallelEnv of JactaEnvs yields [workers, N, horizon]: was refused as
+    # not "[k, horizon]"
+    from torchrl.collectors import Collector
+    from torchrl.envs import SerialEnv
+
+    task, demos = box_push_demos()
+    env = SerialEnv(2, lambda: JactaEnv(task, 1, "cpu"))
+    online = Collector(env, None, frames_per_batch=2 * task.horizon, total_frames=-1)
+    try:
+        assert next(iter(online)).batch_size == torch.Size([2, 1, task.horizon])
+        batches = list(mixer_of(task, demos, online, 0.5, 4, total_batches=2))
+    finally:
+        online.shutdown()
+    assert [batch.batch_size for batch in batches] == [torch.Size([4, task.horizon])] * 2
+    assert (batches[1]["next", "observation"][2:] != batches[0]["next", "observation"][2:]).any()
 
 
 def test_mixing_collector_state_dict_keeps_the_waiting_episodes() -> None:
