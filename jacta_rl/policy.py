@@ -2,7 +2,13 @@
 
 ``load_policy(run_dir)`` reads ``checkpoint.pt`` (written by ``Trainer.save``) and returns the
 actor π(s, s_g) -> a in [-1, 1]^nu with its input normaliser, in eval mode on the CPU, plus the
-task metadata that maps it onto a robot (``jacta_rl.train.task_metadata``).
+task metadata that maps it onto a robot (``jacta_rl.train.task_metadata``). ``Policy`` is a plain
+``(observation, goal)`` callable; for TorchRL (``env.rollout``, collectors) take ``Policy.module``:
+
+    policy = load_policy("runs/train/box_push_friction_...")
+    env = JactaEnv(policy.metadata["task"], num_envs=10)
+    with torch.no_grad():
+        rollout = env.rollout(env.task.horizon, policy.module)
 """
 
 from __future__ import annotations
@@ -12,6 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import torch
+from tensordict.nn import TensorDictModule
 
 from jacta_rl.networks import Actor
 from jacta_rl.train import CHECKPOINT_VERSION, read_checkpoint
@@ -40,6 +47,13 @@ class Policy:
     """``task_metadata`` of the training task: task, robot_joints, actuators, action_magnitude, ..."""
     path: Path
     """The checkpoint file it came from."""
+
+    @property
+    def module(self) -> TensorDictModule:
+        """The actor as a TorchRL policy, ``observation``, ``goal`` -> ``action``. The ``Policy`` itself cannot be one:
+        ``env.rollout`` wraps a plain callable with every observation key as an argument, and a collector refuses
+        it."""
+        return TensorDictModule(self.actor, in_keys=["observation", "goal"], out_keys=["action"])
 
     @property
     def nu(self) -> int:
