@@ -14,14 +14,14 @@ means. Keys, batch [num_envs]:
                                is then not where the action led, so such a row must never train a policy
     done/terminated/truncated [N, 1]: truncated at the task horizon n_steps; terminated when invalid
 
-An action outside [-1, 1] is clamped and the clamped action is written back into the step's input (so
-the rollout stores what was executed); ``out_of_range="raise"`` refuses it instead. An action of another real
-dtype (float64, an integer) is executed and stored as float32, the action spec's; a bool or complex one is a
-``TypeError``. Resets honour
-TorchRL's ``"_reset"`` mask: only the masked worlds get a new start and goal. Starts are the task's
-(``Task.sample_starts``: its start distribution, or the nominal start; ``nominal_start`` keeps the nominal
-one), perturbed by ``start_noise`` if given (``jacta_rl.starts``); goals are the task's
-(``Task.sample_goals``: its goal distribution, or the nominal goal), goals sampled from the state bounds
+An action outside [-1, 1] is clamped and the clamped action is written back into the step's input, in place (so a
+rollout of this env or of a ``SerialEnv`` of it stores what was executed; a ``ParallelEnv``'s rollout keeps the
+policy's action, as TorchRL copies inputs to its workers one way); ``out_of_range="raise"`` refuses it instead. An
+action of another real dtype (float64, an integer) is executed and stored as float32, the action spec's; a bool or
+complex one is a ``TypeError``. Resets honour TorchRL's ``"_reset"`` mask: only the masked worlds get a new start
+and goal. Starts are the task's (``Task.sample_starts``: its start distribution, or the nominal start;
+``nominal_start`` keeps the nominal one), perturbed by ``start_noise`` if given (``jacta_rl.starts``); goals are the
+task's (``Task.sample_goals``: its goal distribution, or the nominal goal), goals sampled from the state bounds
 (``goal_bias`` < 1), or those of ``goal_fn``.
 """
 
