@@ -1,9 +1,8 @@
 """Actor and critic of Appendix B: 4 x 256 MLPs behind a running input normaliser.
 
-The hidden layers are tanh (``HIDDEN_ACTIVATION``), TorchRL's ``MLP`` default, which every run and result in
-docs/learning.md used; the paper's Appendix B and the public reference learner use ReLU. It is stated here, not
-left to TorchRL's default, so that a checkpoint's weights always mean the same network; changing it changes what
-the recorded results describe and what a saved checkpoint computes.
+The hidden layers are ReLU, as in the paper's Appendix B and the public reference learner (``activation``,
+``HIDDEN_ACTIVATIONS``). Runs before 2026-12-21 used tanh, TorchRL's ``MLP`` default, which these modules
+inherited unstated; ``activation="tanh"`` rebuilds those networks (their checkpoints, version 2, load as tanh).
 
 The normaliser lives inside the networks (not as an env transform) because the replay buffer mixes
 online transitions with planner demonstrations that never pass through the env: both must be
@@ -68,21 +67,28 @@ class RunningNormalizer(nn.Module):
         return ((self._blocks(x) - self.mean) / self.std).clamp(-self.clip, self.clip).flatten(-2)
 
 
-HIDDEN_ACTIVATION = nn.Tanh
-"""Activation of every hidden layer of actor and critic (see the module docstring)."""
+HIDDEN_ACTIVATIONS: dict[str, type[nn.Module]] = {"relu": nn.ReLU, "tanh": nn.Tanh}
+"""Activation of every hidden layer of actor and critic, by name (see the module docstring)."""
+
+
+def hidden_activation(name: str) -> type[nn.Module]:
+    """The module class of a hidden activation name (``HIDDEN_ACTIVATIONS``); another name is a ValueError."""
+    if name not in HIDDEN_ACTIVATIONS:
+        raise ValueError(f"activation must be one of {', '.join(HIDDEN_ACTIVATIONS)}, got {name!r}")
+    return HIDDEN_ACTIVATIONS[name]
 
 
 class Actor(nn.Module):
     """π(s, s_g) -> a in [-1, 1]^nu."""
 
-    def __init__(self, state_dim: int, action_dim: int, hidden: int = 256, depth: int = 4):
+    def __init__(self, state_dim: int, action_dim: int, hidden: int = 256, depth: int = 4, activation: str = "relu"):
         super().__init__()
         self.normalizer = RunningNormalizer(state_dim, groups=2)  # state and goal share statistics
         self.mlp = MLP(
             in_features=2 * state_dim,
             out_features=action_dim,
             num_cells=[hidden] * depth,
-            activation_class=HIDDEN_ACTIVATION,
+            activation_class=hidden_activation(activation),
         )
 
     def forward(self, observation: torch.Tensor, goal: torch.Tensor) -> torch.Tensor:
@@ -93,7 +99,13 @@ class Critic(nn.Module):
     """Q(s, a, s_g); shares the actor's normaliser for (s, s_g)."""
 
     def __init__(
-        self, normalizer: RunningNormalizer, state_dim: int, action_dim: int, hidden: int = 256, depth: int = 4
+        self,
+        normalizer: RunningNormalizer,
+        state_dim: int,
+        action_dim: int,
+        hidden: int = 256,
+        depth: int = 4,
+        activation: str = "relu",
     ):
         super().__init__()
         self.normalizer = normalizer
@@ -101,7 +113,7 @@ class Critic(nn.Module):
             in_features=2 * state_dim + action_dim,
             out_features=1,
             num_cells=[hidden] * depth,
-            activation_class=HIDDEN_ACTIVATION,
+            activation_class=hidden_activation(activation),
         )
 
     def forward(self, observation: torch.Tensor, goal: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
@@ -109,11 +121,11 @@ class Critic(nn.Module):
 
 
 def make_actor_critic(
-    state_dim: int, action_dim: int, hidden: int = 256, depth: int = 4
+    state_dim: int, action_dim: int, hidden: int = 256, depth: int = 4, activation: str = "relu"
 ) -> tuple[TensorDictModule, TensorDictModule]:
     """TensorDict modules: actor (observation, goal) -> action; critic (+ action) -> state_action_value."""
-    actor = Actor(state_dim, action_dim, hidden, depth)
-    critic = Critic(actor.normalizer, state_dim, action_dim, hidden, depth)
+    actor = Actor(state_dim, action_dim, hidden, depth, activation)
+    critic = Critic(actor.normalizer, state_dim, action_dim, hidden, depth, activation)
     return (
         TensorDictModule(actor, in_keys=["observation", "goal"], out_keys=["action"]),
         TensorDictModule(critic, in_keys=["observation", "goal", "action"], out_keys=["state_action_value"]),

@@ -20,8 +20,8 @@ from pathlib import Path
 import torch
 from tensordict.nn import TensorDictModule
 
-from jacta_rl.networks import Actor
-from jacta_rl.train import CHECKPOINT_VERSION, read_checkpoint
+from jacta_rl.networks import HIDDEN_ACTIVATIONS, Actor
+from jacta_rl.train import CHECKPOINT_VERSION, READABLE_VERSIONS, checkpoint_activation, read_checkpoint
 
 _METADATA_KEYS = (
     "task",
@@ -103,9 +103,14 @@ def load_policy(run_dir: str | Path) -> Policy:
     if not path.is_file():
         raise ValueError(f"no checkpoint at {path} (expected a jacta-train run folder or its checkpoint.pt)")
     state = read_checkpoint(path)  # tensors and plain data only: a crafted pickle runs no code
-    if not isinstance(state, dict) or state.get("version") != CHECKPOINT_VERSION:
+    if not isinstance(state, dict) or state.get("version") not in READABLE_VERSIONS:
         found = state.get("version") if isinstance(state, dict) else type(state).__name__
         raise ValueError(f"{path} is not a jacta-train checkpoint of version {CHECKPOINT_VERSION} (found {found!r})")
+    activation = checkpoint_activation(state)
+    if activation not in HIDDEN_ACTIVATIONS:
+        raise ValueError(
+            f"{path}: its config's activation {activation!r} is not one of {', '.join(HIDDEN_ACTIVATIONS)}"
+        )
     metadata = state.get("task")
     missing = [k for k in _METADATA_KEYS if not isinstance(metadata, dict) or k not in metadata]
     if missing:
@@ -122,7 +127,7 @@ def load_policy(run_dir: str | Path) -> Policy:
     if bad:  # training never saves these; deployed, the watchdog would stop at the first action
         raise ValueError(f"{path}: non-finite actor weights ({bad[0]})")
     nu, state_dim = len(metadata["robot_joints"]), metadata["nq"] + metadata["nv"]
-    actor = Actor(state_dim, nu)
+    actor = Actor(state_dim, nu, activation=activation)
     weights = {str(k).removeprefix("module."): v for k, v in weights.items()}
     try:
         actor.load_state_dict(weights)

@@ -52,8 +52,12 @@ from jacta_warp.planner.demos import load_demos
 from jacta_warp.simulator import resolve_device
 from jacta_warp.task import SEED_LIMIT, Task, as_task
 
-CHECKPOINT_VERSION = 2
-"""2: one set of normaliser statistics for state and goal (version 1 kept them apart)."""
+CHECKPOINT_VERSION = 3
+"""3: the networks' hidden activation is the config's ``activation``; 2: one set of normaliser statistics
+for state and goal (version 1 kept them apart). Version 2 checkpoints still load: their networks were tanh."""
+READABLE_VERSIONS = (2, 3)
+VERSION_2_ACTIVATION = "tanh"
+"""The hidden activation of every version 2 checkpoint (TorchRL MLP's default, before ``activation``)."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -113,6 +117,9 @@ class TrainConfig(Validated):
     pretrain_critic: bool = True
     """With ``imitation_steps``: fit the critic to the demos' returns too (the paper's pre-training setting (2));
     false fits π_IL alone and the critic starts untrained (setting (1))."""
+    activation: Literal["relu", "tanh"] = "relu"
+    """Hidden-layer activation of actor, critic and π_IL: ReLU as in the paper's Appendix B; tanh as every run
+    before 2026-12-21 (TorchRL MLP's default; docs/learning.md)."""
     device: str = "auto"
     backend: Literal["warp", "mujoco", "auto"] = "auto"
     """Simulator of the envs: MuJoCo Warp, MuJoCo's threaded C rollout (CPU only), or auto (warp on CUDA,
@@ -221,7 +228,7 @@ class Trainer:
         )
         """Evaluation from the task's own start state."""
         state_dim = task.nq + task.nv
-        self.actor, self.critic = make_actor_critic(state_dim, task.nu)
+        self.actor, self.critic = make_actor_critic(state_dim, task.nu, activation=config.activation)
         self.actor.to(self.device)
         self.critic.to(self.device)
         self.normalizer = self.actor.module.normalizer
@@ -291,7 +298,7 @@ class Trainer:
             raise ValueError(f"no demonstration in {self.config.demos} reaches its goal")
         flat = episodes.reshape(-1)
         self.normalizer.update(torch.cat((flat["observation"], flat["goal"]), -1))
-        actor_il = Actor(self.task.nq + self.task.nv, self.task.nu).to(self.device)
+        actor_il = Actor(self.task.nq + self.task.nv, self.task.nu, activation=self.config.activation).to(self.device)
         actor_il.normalizer = self.normalizer  # one set of input statistics for all networks
         losses = pretrain(
             actor_il,
@@ -539,8 +546,11 @@ class Trainer:
         """Resume from ``save`` where it stopped (exactly, for checkpoints with replay buffer, collector and
         random states); refuses a checkpoint of another task or format."""
         state = read_checkpoint(Path(path), self.device)
-        if not isinstance(state, dict) or state.get("version") != CHECKPOINT_VERSION:
+        if not isinstance(state, dict) or state.get("version") not in READABLE_VERSIONS:
             raise ValueError(f"{path} is not a jacta-train checkpoint (version {CHECKPOINT_VERSION})")
+        trained = checkpoint_activation(state)
+        if trained != self.config.activation:  # the weights fit either network: loading would change the policy
+            raise ValueError(f"{path} was trained with activation={trained}, not {self.config.activation}")
         saved = state.get("task") if isinstance(state.get("task"), dict) else {}
         if saved.get("task") != self.task.name:
             raise ValueError(f"{path} was trained on task {saved.get('task')!r}, not {self.task.name!r}")
@@ -606,4 +616,14 @@ def checkpoint_config(path: Path) -> dict:
     config = state.get("config") if isinstance(state, dict) else None
     if not isinstance(config, dict):
         raise ValueError(f"{path} is not a jacta-train checkpoint (no config)")
-    return config
+    return {**config, "activation": checkpoint_activation(state)}
+
+
+def checkpoint_activation(state: dict) -> str:
+    """The hidden activation a checkpoint's networks were trained with: its config's (version 3), tanh for
+    version 2 (``VERSION_2_ACTIVATION``). A value that is not a name is returned as it is, for the caller's
+    check to refuse."""
+    if state.get("version") == 2:
+        return VERSION_2_ACTIVATION
+    config = state.get("config")
+    return config.get("activation") if isinstance(config, dict) else None

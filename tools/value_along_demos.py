@@ -23,8 +23,8 @@ import torch
 from learning_report import labelled_path
 
 from jacta_rl.buffers import load_demo_transitions
-from jacta_rl.networks import make_actor_critic
-from jacta_rl.train import CHECKPOINT_VERSION, read_checkpoint
+from jacta_rl.networks import HIDDEN_ACTIVATIONS, make_actor_critic
+from jacta_rl.train import CHECKPOINT_VERSION, READABLE_VERSIONS, checkpoint_activation, read_checkpoint
 from jacta_rl.value_front import value_along_demos
 from jacta_warp.files import save_figure, write_json
 from jacta_warp.task import load_task
@@ -35,10 +35,15 @@ def load_critic(path: Path) -> tuple[torch.nn.Module, dict]:
     ``task`` metadata and ``config``."""
     checkpoint = path / "checkpoint.pt" if path.is_dir() else path
     state = read_checkpoint(checkpoint)
-    if not isinstance(state, dict) or state.get("version") != CHECKPOINT_VERSION or "critic" not in state:
+    if not isinstance(state, dict) or state.get("version") not in READABLE_VERSIONS or "critic" not in state:
         raise SystemExit(f"{checkpoint}: not a jacta-train checkpoint of version {CHECKPOINT_VERSION}")
     meta = state["task"]
-    _, critic = make_actor_critic(int(meta["nq"]) + int(meta["nv"]), len(meta["robot_joints"]))
+    activation = checkpoint_activation(state)
+    if activation not in HIDDEN_ACTIVATIONS:
+        raise SystemExit(
+            f"{checkpoint}: its config's activation {activation!r} is not one of {list(HIDDEN_ACTIVATIONS)}"
+        )
+    _, critic = make_actor_critic(int(meta["nq"]) + int(meta["nv"]), len(meta["robot_joints"]), activation=activation)
     try:
         critic.load_state_dict(state["critic"])
     except RuntimeError as err:

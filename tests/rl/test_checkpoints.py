@@ -12,8 +12,9 @@ import torch
 from conftest import cached_task
 
 from jacta_rl.cli import main as train_main
+from jacta_rl.networks import Actor
 from jacta_rl.policy import load_policy
-from jacta_rl.train import TrainConfig, Trainer
+from jacta_rl.train import TrainConfig, Trainer, checkpoint_config
 from jacta_warp.errors import RunFailed
 
 TINY = dict(epochs=1, cycles=2, rollouts=2, updates=4, batch_size=16, eval_episodes=1, device="cpu")
@@ -74,3 +75,23 @@ def test_jacta_train_exits_1_when_training_diverges(tmp_path: Path, capsys: pyte
     assert code == 1
     assert "jacta-train: failed: training diverged in epoch 1" in capsys.readouterr().err
     assert not (tmp_path / "checkpoint.pt").exists()
+
+
+def test_a_version_2_checkpoint_loads_as_the_tanh_networks_it_trained(trainer: Trainer, tmp_path: Path) -> None:
+    """Version 2 predates ``activation``: its networks were tanh. The weights fit a ReLU network as well, so
+    reading them as the default would change the policy without a word."""
+    state = torch.load(trainer.out / "checkpoint.pt", weights_only=True)
+    assert state["version"] == 3 and state["config"]["activation"] == "relu"
+    old = tmp_path / "checkpoint.pt"
+    torch.save({**state, "version": 2, "config": {k: v for k, v in state["config"].items() if k != "activation"}}, old)
+    assert checkpoint_config(old)["activation"] == "tanh"  # what a resume through jacta-train builds
+    observation = torch.randn(5, trainer.task.nq + trainer.task.nv)
+    goal = torch.randn_like(observation)
+    tanh_actor = Actor(observation.shape[-1], trainer.task.nu, activation="tanh")
+    tanh_actor.load_state_dict({k.removeprefix("module."): v for k, v in state["actor"].items()})
+    torch.testing.assert_close(load_policy(old).actor(observation, goal), tanh_actor(observation, goal))
+    relu = load_policy(trainer.out).actor(observation, goal)
+    assert not torch.allclose(relu, tanh_actor(observation, goal)), "the two readings differ"
+    with pytest.raises(ValueError, match=r"was trained with activation=tanh, not relu"):
+        trainer.load(old)
+    Trainer("box_push", TrainConfig(**TINY, activation="tanh"), tmp_path / "resumed").load(old)

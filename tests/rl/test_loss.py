@@ -7,7 +7,7 @@ import torch
 from tensordict import TensorDict
 
 from jacta_rl.loss import make_ddpg_loss, sync_target_normalizer, value_bounds
-from jacta_rl.networks import HIDDEN_ACTIVATION, RunningNormalizer, make_actor_critic
+from jacta_rl.networks import RunningNormalizer, make_actor_critic
 
 
 def random_transitions(n: int, action_dim: int) -> TensorDict:
@@ -62,13 +62,16 @@ def test_actor_is_bounded_and_critic_scalar() -> None:
     assert sum(p.numel() for p in actor.parameters()) > 3 * 256 * 256, "four hidden layers of 256"
 
 
-def test_hidden_layers_are_the_documented_tanh() -> None:
-    # TorchRL's MLP default (tanh), which docs/learning.md called ReLU; stated so a default cannot change it
-    actor, critic = make_actor_critic(state_dim=4, action_dim=2)
+@pytest.mark.parametrize(("name", "module"), [("relu", torch.nn.ReLU), ("tanh", torch.nn.Tanh)])
+def test_hidden_layers_use_the_named_activation(name: str, module: type) -> None:
+    """ReLU by default (the paper's Appendix B); tanh as TorchRL MLP's default, which every earlier run used."""
+    actor, critic = make_actor_critic(state_dim=4, action_dim=2, **({} if name == "relu" else {"activation": name}))
     for net in (actor.module.mlp, critic.module.mlp):
         layers = list(net)
-        assert [type(m) for m in layers if not isinstance(m, torch.nn.Linear)] == [HIDDEN_ACTIVATION] * 4
-        assert HIDDEN_ACTIVATION is torch.nn.Tanh and isinstance(layers[-1], torch.nn.Linear)
+        assert [type(m) for m in layers if not isinstance(m, torch.nn.Linear)] == [module] * 4
+        assert isinstance(layers[-1], torch.nn.Linear)
+    with pytest.raises(ValueError, match="activation must be one of relu, tanh, got 'gelu'"):
+        make_actor_critic(state_dim=4, action_dim=2, activation="gelu")
 
 
 def test_value_bounds_and_clipped_target() -> None:

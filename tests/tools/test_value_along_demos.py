@@ -20,7 +20,7 @@ def checkpoint(path: Path, task, demos: Path, seed: int) -> torch.nn.Module:
     torch.manual_seed(seed)
     _, critic = make_actor_critic(task.nq + task.nv, task.nu)
     meta = {"task": task.name, "nq": task.nq, "nv": task.nv, "robot_joints": list(task.spec.robot_joints)}
-    config = {"gamma": 0.98, "demos": str(demos)}
+    config = {"gamma": 0.98, "demos": str(demos), "activation": "relu"}
     torch.save({"version": CHECKPOINT_VERSION, "task": meta, "config": config, "critic": critic.state_dict(),
                 "epoch": seed}, path)  # fmt: skip
     return critic.module.eval()
@@ -54,6 +54,6 @@ def test_refuses_bad_run_arguments(tmp_path: Path) -> None:
     (tmp_path / "x.pt").write_bytes(b"not a checkpoint")
     with pytest.raises(ValueError, match="cannot read checkpoint"):
         value_along_demos.main(["--run", f"x={tmp_path / 'x.pt'}"])
-    torch.save({"version": CHECKPOINT_VERSION - 1}, tmp_path / "old.pt")
+    torch.save({"version": 1}, tmp_path / "old.pt")
     with pytest.raises(SystemExit, match="not a jacta-train checkpoint"):
         value_along_demos.main(["--run", f"old={tmp_path / 'old.pt'}"])
