@@ -3,7 +3,8 @@
     python tools/benchmark_report.py --gpu benchmarks/results/scaling_cuda_20261214.json \\
         --gpu-jacobian benchmarks/results/scaling_cuda_jacobian_20261214.json \\
         --cpu benchmarks/results/scaling_cpu_20261214.json --planner benchmarks/results/planner_cpu \\
-        --cpu-backends benchmarks/results/scaling_cpu_backends_20261215.json --out benchmarks/results/REPORT.md
+        --cpu-backends benchmarks/results/scaling_cpu_backends_20261215.json \
+        benchmarks/results/scaling_cpu_robot_backends_20261221.json --out benchmarks/results/REPORT.md
 
 GPU figures and the CPU baseline come from different machines (the GPU host and the 2-core
 development machine); each JSON names its device, date and command, and the report repeats them.
@@ -120,7 +121,8 @@ def backend_table(data: dict, lines: list[str]) -> None:
     """The two CPU backends side by side (one run): the largest batch of the sim and jacobian sections,
     every planner configuration."""
     lines += [
-        "## CPU simulator backends: mujoco (`mujoco.rollout`, float64) over warp (MuJoCo Warp on the CPU), one run",
+        "## CPU simulator backends: mujoco (`mujoco.rollout`, float64) over warp (MuJoCo Warp on the CPU), "
+        f"one run ({data['date'][:10]})",
         "",
     ]
     if "load_average_at_start" in data:
@@ -187,7 +189,9 @@ def main() -> None:
     parser.add_argument("--gpu-jacobian", help="JSON with the jacobian section, from the GPU (default: --gpu)")
     parser.add_argument("--cpu", help="JSON from the development CPU (plain-MuJoCo baseline)")
     parser.add_argument("--planner", help="folder of jacta-plan run summaries (<task>/summary.json)")
-    parser.add_argument("--cpu-backends", help="JSON of the CPU run with both backends (--backends warp,mujoco)")
+    parser.add_argument(
+        "--cpu-backends", nargs="+", default=[], help="JSONs of CPU runs with both backends (--backends warp,mujoco)"
+    )
     parser.add_argument("--out", required=True)
     args = parser.parse_args()
     gpu, cpu = load(args.gpu), load(args.cpu)
@@ -198,9 +202,9 @@ def main() -> None:
         lines.append(source_line("GPU jacobian", gpu_jac))
     if cpu:
         lines.append(source_line("CPU", cpu))
-    backends = load(args.cpu_backends)
-    if backends:
-        lines.append(source_line("CPU backends", backends))
+    backends = [load(path) for path in args.cpu_backends]
+    for run in backends:
+        lines.append(source_line("CPU backends", run))
     lines += [
         "",
         f"Task names are today's: measurements dated before {RENAME_DATE} UTC ran the tasks then called "
@@ -212,8 +216,8 @@ def main() -> None:
         sim_table(gpu, cpu, lines)
     if "jacobian" in gpu_jac["sections"]:
         jacobian_table(gpu_jac, cpu, lines)
-    if backends:
-        backend_table(backends, lines)
+    for run in backends:
+        backend_table(run, lines)
     if args.planner:
         planner_table(Path(args.planner), lines)
     write_text(Path(args.out), "\n".join(lines) + "\n")
