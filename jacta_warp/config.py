@@ -185,11 +185,15 @@ def load_yaml(text: str) -> Any:
 
 
 def read_yaml_mapping(path: Path) -> dict[str, Any]:
-    """Read a YAML file whose top level is a mapping; malformed YAML is a ConfigError."""
+    """Read a YAML file whose top level is a mapping; malformed YAML, or a file that is not UTF-8 text, is a
+    ConfigError naming the file."""
     try:
-        text = path.read_text()
+        text = path.read_bytes().decode("utf-8")
     except OSError as err:
         raise ConfigError(str(path), "", f"cannot read file ({err.strerror})") from err
+    except UnicodeDecodeError as err:  # a ValueError that named neither the file nor where
+        line = err.object[: err.start].count(b"\n") + 1
+        raise ConfigError(str(path), "", f"not UTF-8 text: byte 0x{err.object[err.start]:02x} on line {line}") from err
     try:
         data = load_yaml(text)
     except yaml.YAMLError as err:

@@ -87,3 +87,10 @@ def test_yaml_reads_scientific_notation_as_numbers_and_refuses_repeated_keys(tmp
     (tmp_path / "b.yaml").write_text("seed: 1" + "0" * 5000 + "\n")  # was a raw ValueError from inside PyYAML
     with pytest.raises(ConfigError, match=r"b\.yaml: malformed YAML at line 1, column 7: integer of 5001 characters"):
         read_yaml_mapping(tmp_path / "b.yaml")
+
+
+def test_a_yaml_file_that_is_not_utf8_is_named(tmp_path) -> None:
+    """Was a bare UnicodeDecodeError ("'utf-8' codec can't decode byte 0xff in position 9") naming no file."""
+    (tmp_path / "task.yaml").write_bytes(b"horizon: 5\n# caf\xe9\n")  # Latin-1, as an editor may save it
+    with pytest.raises(ConfigError, match=r"task\.yaml: not UTF-8 text: byte 0xe9 on line 2"):
+        read_yaml_mapping(tmp_path / "task.yaml")
