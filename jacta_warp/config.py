@@ -229,7 +229,9 @@ def _parse_dataclass(cls: type, data: Any, source: str, key: str) -> Any:
         raise ConfigError(source, key or "<root>", f"expected a mapping, got {type(data).__name__}")
     hints = typing.get_type_hints(cls)
     fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
-    unknown = sorted(set(data) - set(fields))
+    # YAML keys need not be strings (``1: x``, ``null: x``): name them as written, sorted as text (sorting an int
+    # among strings was a TypeError, and an int key was shown as a list index)
+    unknown = sorted((k if isinstance(k, str) else repr(k) for k in data if k not in fields), key=str)
     if unknown:
         raise ConfigError(source, _join(key, unknown[0]), f"unknown key (allowed: {', '.join(sorted(fields))})")
     kwargs = {}

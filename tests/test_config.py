@@ -94,3 +94,11 @@ def test_a_yaml_file_that_is_not_utf8_is_named(tmp_path) -> None:
     (tmp_path / "task.yaml").write_bytes(b"horizon: 5\n# caf\xe9\n")  # Latin-1, as an editor may save it
     with pytest.raises(ConfigError, match=r"task\.yaml: not UTF-8 text: byte 0xe9 on line 2"):
         read_yaml_mapping(tmp_path / "task.yaml")
+
+
+def test_unknown_keys_that_are_not_strings_are_named() -> None:
+    """``1: x`` beside ``foo: y`` was a TypeError from sorting an int among strings; ``1`` alone read as "[1]"."""
+    with pytest.raises(ConfigError, match=r"src: 1: unknown key \(allowed: count, inner, limit, mode, rate\)"):
+        parse(Outer, {1: "x", "foo": "y"}, "src")
+    with pytest.raises(ConfigError, match=r"src: inner\.None: unknown key"):
+        parse(Outer, {"inner": {None: 1}}, "src")
