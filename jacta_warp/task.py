@@ -379,6 +379,9 @@ def load_task(name: str) -> Task:
 
 def _build_task(name: str, folder: Path, spec: TaskSpec, m: mujoco.MjModel, source: str, digest: str) -> Task:
     layout = JointLayout.from_model(m)
+    for group, what in (("robot_joints", "an actuated robot joint to plan with"), ("object_joints", "an object joint")):
+        if not getattr(spec, group):  # was numpy's "need at least one array to concatenate"
+            raise ConfigError(source, group, f"is empty: a task needs at least one, {what}")
     joint_ids = {}
     for group in ("robot_joints", "object_joints"):
         for i, jname in enumerate(getattr(spec, group)):

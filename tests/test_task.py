@@ -75,12 +75,15 @@ def test_unknown_key_and_wrong_type(task_copy) -> None:
 
 
 def test_unknown_joint_and_unlisted_joint(task_copy) -> None:
-    _, spec, write = task_copy
+    folder, spec, write = task_copy
     write({**spec, "robot_joints": ["elbow"]})
     with pytest.raises(ConfigError, match=r"robot_joints\[0\]: no joint named 'elbow'"):
         load_task("copy")
-    write({**spec, "object_joints": []})
-    with pytest.raises(ConfigError, match="neither robot nor object joints"):
+    write(spec)
+    scene = (folder / "scene.xml").read_text()
+    box = '<joint name="box_x" type="slide" axis="1 0 0" damping="1"/>'
+    (folder / "scene.xml").write_text(scene.replace(box, box + '<joint name="box_z" type="slide" axis="0 0 1"/>'))
+    with pytest.raises(ConfigError, match=r"joints \['box_z'\] are neither robot nor object joints"):
         load_task("copy")
 
 

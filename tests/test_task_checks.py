@@ -3,6 +3,7 @@ every shipped task still loads."""
 
 from __future__ import annotations
 
+import re
 import shutil
 from collections.abc import Callable
 from contextlib import AbstractContextManager
@@ -136,3 +137,20 @@ def test_a_start_quaternion_must_have_unit_norm(tmp_path: Path, monkeypatch: pyt
     monkeypatch.setenv("JACTA_ENVS", str(tmp_path))
     with refused(r"start\.qpos\[10:14\]: quaternion of joint 'box' has norm 0"):
         load_task("grasp")
+
+
+def test_a_task_without_robot_or_object_joints_says_so(box_push) -> None:
+    """A model with nu = 0 (no actuator, every joint an object joint) was numpy's "need at least one array to
+    concatenate"; so was a task without object joints."""
+    no_actuator = r"\s*<actuator>.*?</actuator>"
+
+    def everything_an_object(spec: dict) -> None:
+        spec["robot_joints"], spec["object_joints"] = [], ["pusher_x", "box_x"]
+        spec["action"]["magnitude"] = []
+
+    box_push(everything_an_object, scene=lambda xml: re.sub(no_actuator, "", xml, flags=re.S))
+    with refused(r"copy/task\.yaml: robot_joints: is empty: a task needs at least one, an actuated robot joint"):
+        load_task("copy")
+    box_push(lambda s: s.update(robot_joints=["pusher_x", "box_x"], object_joints=[]))
+    with refused(r"copy/task\.yaml: object_joints: is empty: a task needs at least one, an object joint"):
+        load_task("copy")
