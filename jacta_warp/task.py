@@ -20,7 +20,7 @@ import torch
 
 from jacta_warp.config import ConfigError, Validated, bounded, parse, read_yaml_mapping
 from jacta_warp.state import JointLayout, normalize_quaternions, state_difference
-from jacta_warp.task_checks import check_inside, check_model_finite, check_qpos_box, check_state
+from jacta_warp.task_checks import check_inside, check_model_finite, check_qpos_box, check_state, check_timestep
 from jacta_warp.task_digest import task_digest
 
 ENVS_DIR_VARIABLE = "JACTA_ENVS"
@@ -374,6 +374,7 @@ def load_task(name: str) -> Task:
     except ValueError as err:
         raise ConfigError(str(model_path), "", f"malformed MJCF: {err}") from err
     check_model_finite(mj_model, f"{model_path} (with its includes)")
+    check_timestep(mj_model, f"{model_path} (with its includes)")
     return _build_task(name, folder, spec, mj_model, source, task_digest(mapping, model_path))
 
 

@@ -59,6 +59,13 @@ def check_model_finite(m: mujoco.MjModel, source: str) -> None:
         raise ConfigError(source, _element(m, name, row), f"{name} is not finite ({value[row]}): fix the MJCF")
 
 
+def check_timestep(m: mujoco.MjModel, source: str) -> None:
+    """The physics step is positive: MuJoCo compiles ``timestep="0"`` (and a negative one), which divided by
+    zero in the action-step check or was reported as "not a whole multiple of timestep -0.01"."""
+    if not m.opt.timestep > 0:
+        raise ConfigError(source, "<option timestep>", f"must be > 0 s, got {m.opt.timestep:g}: fix the MJCF")
+
+
 def _element(m: mujoco.MjModel, field: str, row: int) -> str:
     """'joint 'x'' for row ``row`` of model array ``field`` (the dof's joint for ``dof_*``), else the row."""
     prefix = field.split("_", 1)[0]

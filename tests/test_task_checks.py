@@ -154,3 +154,11 @@ def test_a_task_without_robot_or_object_joints_says_so(box_push) -> None:
     box_push(lambda s: s.update(robot_joints=["pusher_x", "box_x"], object_joints=[]))
     with refused(r"copy/task\.yaml: object_joints: is empty: a task needs at least one, an object joint"):
         load_task("copy")
+
+
+@pytest.mark.parametrize("timestep", ["0", "-0.002"])
+def test_a_physics_step_that_is_not_positive_is_refused(box_push, timestep: str) -> None:
+    """MuJoCo compiles both; 0 was a ZeroDivisionError, -0.002 "not a whole multiple of timestep -0.002"."""
+    box_push(scene=lambda xml: re.sub(r'timestep="[^"]*"', f'timestep="{timestep}"', xml, count=1))
+    with refused(rf"copy/scene\.xml \(with its includes\): <option timestep>: must be > 0 s, got {timestep}"):
+        load_task("copy")
