@@ -20,7 +20,14 @@ import torch
 
 from jacta_warp.config import ConfigError, Validated, bounded, parse, read_yaml_mapping
 from jacta_warp.state import JointLayout, normalize_quaternions, state_difference
-from jacta_warp.task_checks import check_inside, check_model_finite, check_qpos_box, check_state, check_timestep
+from jacta_warp.task_checks import (
+    check_inside,
+    check_model_finite,
+    check_position_servo,
+    check_qpos_box,
+    check_state,
+    check_timestep,
+)
 from jacta_warp.task_digest import task_digest
 
 ENVS_DIR_VARIABLE = "JACTA_ENVS"
@@ -413,6 +420,7 @@ def _build_task(name: str, folder: Path, spec: TaskSpec, m: mujoco.MjModel, sour
         a = found[0]
         if not m.actuator_ctrllimited[a]:
             raise ConfigError(source, key, f"actuator {m.actuator(a).name!r} must set ctrlrange")
+        check_position_servo(m, a, source, key)
         actuators.append(a)
     if m.nu != len(actuators):
         raise ConfigError(source, "robot_joints", f"model has {m.nu} actuators, task lists {len(actuators)}")

@@ -66,6 +66,37 @@ def check_timestep(m: mujoco.MjModel, source: str) -> None:
         raise ConfigError(source, "<option timestep>", f"must be > 0 s, got {m.opt.timestep:g}: fix the MJCF")
 
 
+_SERVO_DYNAMICS = (int(mujoco.mjtDyn.mjDYN_NONE), int(mujoco.mjtDyn.mjDYN_FILTER), int(mujoco.mjtDyn.mjDYN_FILTEREXACT))
+"""Dynamics under which the control stays a position reference (``<position>``, with ``timeconst`` a filter)."""
+
+
+def check_position_servo(m: mujoco.MjModel, actuator: int, source: str, key: str) -> None:
+    """Actuator ``actuator`` is a position servo of its joint, force = kp (ctrl - q) - kv q̇ with kp > 0, kv >= 0 and
+    gear 1, as ``<position kp=.. kv=..>`` compiles: the simulators send it the position reference in joint units.
+    A ``<motor>`` (ctrl a torque), a ``<velocity>`` (a speed), ``kp="0"`` or a gear (tracking q = ctrl / gear)
+    loaded and silently planned with the reference as whatever its control means."""
+    name = m.actuator(actuator).name or f"#{actuator}"
+    kp, bias = float(m.actuator_gainprm[actuator, 0]), m.actuator_biasprm[actuator, :3]
+    problems = []
+    if int(m.actuator_gaintype[actuator]) != int(mujoco.mjtGain.mjGAIN_FIXED) or not kp > 0:
+        problems.append(f"its gain is not a fixed kp > 0 (kp {kp:g})")
+    if int(m.actuator_biastype[actuator]) != int(mujoco.mjtBias.mjBIAS_AFFINE) or bias[0] != 0 or bias[1] != -kp:
+        problems.append(f"its bias is not -kp q (biasprm {bias[0]:g} {bias[1]:g} {bias[2]:g})")
+    elif bias[2] > 0:
+        problems.append(f"its velocity gain kv = {-bias[2]:g} is negative")
+    if int(m.actuator_dyntype[actuator]) not in _SERVO_DYNAMICS:
+        problems.append(f"its dynamics {mujoco.mjtDyn(int(m.actuator_dyntype[actuator])).name} are not a filter")
+    if float(m.actuator_gear[actuator, 0]) != 1.0:
+        problems.append(f"its gear is {float(m.actuator_gear[actuator, 0]):g}, not 1")
+    if problems:
+        raise ConfigError(
+            source,
+            key,
+            f"actuator {name!r} is not a position servo of its joint ({'; '.join(problems)}): use "
+            '<position joint=".." kp=".." kv=".."> (the action is a joint position reference)',
+        )
+
+
 def _element(m: mujoco.MjModel, field: str, row: int) -> str:
     """'joint 'x'' for row ``row`` of model array ``field`` (the dof's joint for ``dof_*``), else the row."""
     prefix = field.split("_", 1)[0]

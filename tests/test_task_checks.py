@@ -162,3 +162,33 @@ def test_a_physics_step_that_is_not_positive_is_refused(box_push, timestep: str)
     box_push(scene=lambda xml: re.sub(r'timestep="[^"]*"', f'timestep="{timestep}"', xml, count=1))
     with refused(rf"copy/scene\.xml \(with its includes\): <option timestep>: must be > 0 s, got {timestep}"):
         load_task("copy")
+
+
+_POSITION = '<position name="pusher_x" joint="pusher_x" kp="400" kv="40"'
+
+
+@pytest.mark.parametrize(
+    ("actuator", "match"),
+    [
+        ('<motor name="pusher_x" joint="pusher_x"', r"\(its bias is not -kp q \(biasprm 0 0 0\)\)"),
+        ('<velocity name="pusher_x" joint="pusher_x" kv="40"', r"its bias is not -kp q \(biasprm 0 0 -40\)"),
+        ('<position name="pusher_x" joint="pusher_x" kp="0"', r"its gain is not a fixed kp > 0 \(kp 0\)"),
+        (_POSITION + ' gear="2"', r"its gear is 2, not 1"),
+        (
+            '<general name="pusher_x" joint="pusher_x" dyntype="integrator" gainprm="400" biastype="affine" '
+            'biasprm="0 -400 -40"',
+            r"its dynamics mjDYN_INTEGRATOR are not a filter",
+        ),
+    ],
+)
+def test_an_actuator_that_is_not_a_position_servo_is_refused(box_push, actuator: str, match: str) -> None:
+    """The action is a position reference sent as the actuator's control: a motor took it for a torque, a velocity
+    actuator for a speed, kp=0 ignored it, a gear of 2 tracked half of it; each loaded and planned silently."""
+    box_push(scene=lambda xml: xml.replace(_POSITION, actuator, 1))
+    with refused(r"copy/task\.yaml: robot_joints\[0\]: actuator 'pusher_x' is not a position servo .*" + match):
+        load_task("copy")
+
+
+def test_a_filtered_position_actuator_still_loads(box_push) -> None:
+    box_push(scene=lambda xml: xml.replace(_POSITION, _POSITION + ' timeconst="0.01"', 1))
+    assert load_task("copy").mj_model.na == 1
