@@ -340,6 +340,16 @@ def as_seed(value: int, what: str, limit: int = SEED_LIMIT) -> int:
     return int(value)
 
 
+def site_joints(m: mujoco.MjModel, site: int) -> set[int]:
+    """The joints that move site ``site``: those of its body and of every body above it."""
+    joints, body = set(), int(m.site_bodyid[site])
+    while body > 0:
+        start = int(m.body_jntadr[body])
+        joints |= set(range(start, start + int(m.body_jntnum[body])))
+        body = int(m.body_parentid[body])
+    return joints
+
+
 def envs_dir() -> Path:
     """Folder holding one sub-folder per task: ``$JACTA_ENVS`` or the repository's ``envs/``."""
     return Path(os.environ.get(ENVS_DIR_VARIABLE, _REPO_ENVS))
@@ -451,13 +461,17 @@ def _build_task(name: str, folder: Path, spec: TaskSpec, m: mujoco.MjModel, sour
         )
 
     sites = []
+    movers = {"robot_site": (set(robot_ids), "robot"), "object_site": (set(object_ids), "object")}
     for i, sensor in enumerate(spec.proximity.sensors):
         pair = []
         for role in ("robot_site", "object_site"):
-            sname = getattr(sensor, role)
+            sname, key = getattr(sensor, role), f"proximity.sensors[{i}].{role}"
             sid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, sname)
             if sid < 0:
-                raise ConfigError(source, f"proximity.sensors[{i}].{role}", f"no site named {sname!r} in the model")
+                raise ConfigError(source, key, f"no site named {sname!r} in the model")
+            joints, group = movers[role]
+            if not joints & site_joints(m, sid):  # a distance to a fixed point, or from the object to itself
+                raise ConfigError(source, key, f"site {sname!r} moves with none of the {group} joints")
             pair.append(sid)
         sites.append(pair)
 

@@ -192,3 +192,22 @@ def test_an_actuator_that_is_not_a_position_servo_is_refused(box_push, actuator:
 def test_a_filtered_position_actuator_still_loads(box_push) -> None:
     box_push(scene=lambda xml: xml.replace(_POSITION, _POSITION + ' timeconst="0.01"', 1))
     assert load_task("copy").mj_model.na == 1
+
+
+@pytest.mark.parametrize(
+    ("sensor", "match"),
+    [
+        (["pusher_front", "pusher_front"], r"object_site: site 'pusher_front' moves with none of the object joints"),
+        (["box_back", "box_back"], r"robot_site: site 'box_back' moves with none of the robot joints"),
+        (["fixed", "box_back"], r"robot_site: site 'fixed' moves with none of the robot joints"),
+    ],
+)
+def test_a_proximity_sensor_pairs_a_robot_site_with_an_object_site(box_push, sensor: list, match: str) -> None:
+    """A pair of one site (distance 0 everywhere), reversed roles, or a site on the world loaded, and the proximity
+    reward and actions silently measured something else than robot-to-object distance."""
+    box_push(
+        lambda s: s["proximity"].update(sensors=[{"robot_site": sensor[0], "object_site": sensor[1]}]),
+        scene=lambda xml: xml.replace("<worldbody>", '<worldbody><site name="fixed"/>', 1),
+    )
+    with refused(r"copy/task\.yaml: proximity\.sensors\[0\]\." + match):
+        load_task("copy")
