@@ -377,6 +377,8 @@ def load_task(name: str) -> Task:
         raise TypeError(f"a task name is a string, got {type(name).__name__} {name!r}")
     folder = envs_dir() / name
     yaml_path = folder / "task.yaml"
+    if yaml_path.exists() and not yaml_path.is_file():  # was "unknown task: no .../task.yaml", which is there
+        raise ConfigError(str(yaml_path), "", "is a directory (or other non-file), not the task's YAML file")
     if not yaml_path.is_file():
         known = ", ".join(available_tasks()) or "none"
         raise ValueError(f"unknown task {name!r}: no {yaml_path} (available tasks: {known})")
@@ -385,7 +387,8 @@ def load_task(name: str) -> Task:
     spec = parse(TaskSpec, mapping, source)
     model_path = folder / spec.model
     if not model_path.is_file():
-        raise ConfigError(source, "model", f"MJCF file {model_path} does not exist")
+        problem = "is not a file (a directory?)" if model_path.exists() else "does not exist"
+        raise ConfigError(source, "model", f"MJCF file {model_path} {problem}")
     try:
         mj_model = mujoco.MjModel.from_xml_path(str(model_path))
     except ValueError as err:

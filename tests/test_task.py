@@ -104,3 +104,17 @@ def test_malformed_yaml_and_mjcf(task_copy) -> None:
     (folder / "scene.xml").write_text("<mujoco><worldbody><body></mujoco>")
     with pytest.raises(ConfigError, match="malformed MJCF"):
         load_task("copy")
+
+
+def test_a_directory_where_a_task_file_belongs_is_named_as_such(task_copy) -> None:
+    """Both were reported as missing ("unknown task 'copy': no .../task.yaml", "MJCF file ... does not exist")."""
+    folder, spec, write = task_copy
+    write({**spec, "model": "."})
+    with pytest.raises(ConfigError, match=r"copy/task\.yaml: model: MJCF file .*copy is not a file \(a directory\?\)"):
+        load_task("copy")
+    (folder / "task.yaml").unlink()
+    (folder / "task.yaml").mkdir()
+    with pytest.raises(
+        ConfigError, match=r"copy/task\.yaml: is a directory \(or other non-file\), not the task's YAML"
+    ):
+        load_task("copy")
