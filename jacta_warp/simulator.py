@@ -31,6 +31,7 @@ from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import ClassVar
 
+import numpy as np
 import torch
 from tensordict import TensorDict
 
@@ -181,10 +182,12 @@ class Simulator(ABC):
     """[nworld, nu] last commanded absolute position of each actuator."""
 
     def __init__(self, task: Task, nworld: int, device: torch.device, max_action_steps: int):
-        if nworld < 1:
-            raise ValueError(f"nworld must be >= 1, got {nworld}")
-        if max_action_steps < 1:
-            raise ValueError(f"max_action_steps must be >= 1, got {max_action_steps}")
+        if not isinstance(task, Task):
+            raise TypeError(f"task must be a Task (jacta_warp.load_task), got {type(task).__name__} {task!r}")
+        for name, value in (("nworld", nworld), ("max_action_steps", max_action_steps)):
+            if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
+                raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+        nworld, max_action_steps = int(nworld), int(max_action_steps)
         self.task = task
         self.nworld = nworld
         self.device = device
@@ -258,7 +261,8 @@ class Simulator(ABC):
             state: start states, TensorDict [nworld] (qpos, qvel, act, setpoint).
             action: [nworld, nu] relative position command, joint units.
             k: [nworld] int base action steps per world (1..max_action_steps), or one int for all.
-            k_max: the largest value in ``k``, if the caller knows it (saves a device sync).
+            k_max: the largest value in ``k``, if the caller knows it (saves a device sync; a ``k`` on the CPU is
+                checked against it, on CUDA a ``k`` above it is the caller's error).
             record_steps: also return the state after each base step under ``"steps"``.
 
         Returns:
@@ -292,11 +296,16 @@ class Simulator(ABC):
         """
         n = self.nworld
         self._check_state(state, n)
+        if not isinstance(action, torch.Tensor):
+            raise TypeError(f"action must be a torch.Tensor [{n}, {self.task.nu}], got {type(action).__name__}")
         if tuple(action.shape) != (n, self.task.nu):
             raise ValueError(f"action has shape {list(action.shape)}, expected [{n}, {self.task.nu}]")
-        k, _ = self._check_k(k, self.max_action_steps if mask is not None else None)
-        if mask is not None and (tuple(mask.shape) != (n,) or mask.dtype != torch.bool):
-            raise ValueError(f"mask must be a bool tensor of shape [{n}], got {mask.dtype} {list(mask.shape)}")
+        if mask is not None and (
+            not isinstance(mask, torch.Tensor) or tuple(mask.shape) != (n,) or mask.dtype != torch.bool
+        ):
+            found = f"{mask.dtype} {list(mask.shape)}" if isinstance(mask, torch.Tensor) else type(mask).__name__
+            raise ValueError(f"mask must be a bool tensor of shape [{n}], got {found}")
+        k, _ = self._check_k(k, self.max_action_steps if mask is not None else None, mask)
         self._begin(state, action.to(self.device), k.to(self.device), mask)
 
     @abstractmethod
@@ -341,20 +350,40 @@ class Simulator(ABC):
             if shape != (n, width):
                 raise ValueError(f"state[{key!r}] has shape {list(shape)}, expected [{n}, {width}]")
 
-    def _check_k(self, k: torch.Tensor | int, k_max: int | None) -> tuple[torch.Tensor, int]:
-        n = self.nworld
-        if isinstance(k, int):
-            k_max = k
-            k = torch.full((n,), k, dtype=torch.int32, device=self.device)
-        elif tuple(k.shape) != (n,) or k.dtype.is_floating_point:
+    def _check_k(
+        self, k: torch.Tensor | int, k_max: int | None, mask: torch.Tensor | None = None
+    ) -> tuple[torch.Tensor, int]:
+        """``k`` as an int tensor [nworld] with every value (of the ``mask`` rows) in [1, k_max], and ``k_max``.
+
+        ``k_max`` (a caller's bound on ``k``, which saves a device sync) must lie in [1, max_action_steps]. A ``k``
+        on the CPU is checked against it too (cheap); on CUDA the bound is trusted. A ``k`` above it left worlds
+        unfinished and returned their previous end states; one of 0 ended at once, with the previous end state.
+        """
+        n, limit = self.nworld, self.max_action_steps
+        if k_max is not None and (isinstance(k_max, bool) or not isinstance(k_max, int | np.integer)):
+            raise ValueError(f"k_max must be an integer in [1, {limit}], got {k_max!r}")
+        if isinstance(k, int | np.integer) and not isinstance(k, bool):
+            if not 1 <= k <= limit:
+                raise ValueError(f"k must lie in [1, {limit}], got {k}")
+            k_max = int(k)
+            k = torch.full((n,), k_max, dtype=torch.int32, device=self.device)
+        elif not isinstance(k, torch.Tensor):
+            raise ValueError(f"k must be an int or an int tensor of shape [{n}], got {type(k).__name__} {k!r}")
+        elif tuple(k.shape) != (n,) or k.dtype.is_floating_point or k.dtype.is_complex or k.dtype == torch.bool:
             raise ValueError(f"k must be an int tensor of shape [{n}], got {k.dtype} {list(k.shape)}")
-        if k_max is None:
-            k_min, k_max = (int(v) for v in torch.aminmax(k))
-        else:
-            k_min = 1
-        if k_min < 1 or k_max > self.max_action_steps:
-            raise ValueError(f"k must lie in [1, {self.max_action_steps}], got [{k_min}, {k_max}]")
-        return k, k_max
+        if k_max is not None and not 1 <= k_max <= limit:
+            raise ValueError(f"k_max must lie in [1, {limit}], got {k_max}")
+        if k_max is None or k.device.type == "cpu":
+            values = k if mask is None else k[mask.to(k.device)]
+            if values.numel():
+                k_min, k_top = (int(v) for v in torch.aminmax(values))
+                bound = limit if k_max is None else k_max
+                if k_min < 1 or k_top > bound:
+                    raise ValueError(f"k must lie in [1, {bound}], got [{k_min}, {k_top}]")
+                k_max = k_top if k_max is None else k_max
+            elif k_max is None:
+                k_max = 1
+        return k, int(k_max)
 
     def _check_snapshot(self, snapshot: TensorDict, keys: tuple[str, ...]) -> None:
         if snapshot.batch_size != torch.Size([self.nworld]):

@@ -169,6 +169,35 @@ def test_bad_shapes_are_clear_errors(backend: str) -> None:
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
+def test_k_outside_its_bound_and_arguments_of_the_wrong_type_are_refused(backend: str) -> None:
+    """A k_max below a world's k, or a masked start with k 0 or beyond max_action_steps, ran and returned the
+    worlds' previous end states; a bool k was k = 1; a NumPy action, a float nworld and a task name were
+    AttributeErrors or TypeErrors from deep inside."""
+    sim = cached_sim("box_push_friction", NWORLD, backend=backend)
+    state, action, _ = scenario("box_push_friction", NWORLD)
+    three = torch.full((NWORLD,), 3, dtype=torch.int32)
+    with pytest.raises(ValueError, match=r"k must lie in \[1, 1\], got \[3, 3\]"):
+        sim.rollout(state, action, three, k_max=1)
+    with pytest.raises(ValueError, match=r"k_max must lie in \[1, 3\], got 7"):
+        sim.rollout(state, action, three, k_max=7)
+    everywhere = torch.ones(NWORLD, dtype=torch.bool)
+    for bad in (0, 7):
+        with pytest.raises(ValueError, match=rf"k must lie in \[1, 3\], got \[{bad}, {bad}\]"):
+            sim.start(state, action, torch.full((NWORLD,), bad, dtype=torch.int32), everywhere)
+    sim.start(state, action, torch.tensor([0, 1, 2, 3, 1, 2], dtype=torch.int32), torch.arange(NWORLD) > 0)  # ignored
+    with pytest.raises(ValueError, match=r"k must be an int tensor of shape \[6\], got torch.bool"):
+        sim.rollout(state, action, everywhere)
+    with pytest.raises(ValueError, match=r"k must be an int or an int tensor of shape \[6\], got bool True"):
+        sim.rollout(state, action, True)
+    with pytest.raises(TypeError, match=r"action must be a torch.Tensor \[6, 1\], got ndarray"):
+        sim.rollout(state, action.numpy(), 1)
+    with pytest.raises(ValueError, match=r"nworld must be an integer >= 1, got 2.0"):
+        make_sim(sim.task, 2.0, "cpu", backend)
+    with pytest.raises(TypeError, match=r"task must be a Task \(jacta_warp.load_task\), got str"):
+        make_sim("box_push_friction", 2, "cpu", backend)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
 def test_get_and_set_subsets_of_worlds(backend: str) -> None:
     sim = cached_sim("box_push_friction", 4, backend=backend)
     sim.reset()
