@@ -279,11 +279,9 @@ class MujocoSim(Simulator):
         self.setpoint.copy_(out["setpoint"])
         return out
 
-    def penetration(self, qpos: torch.Tensor) -> torch.Tensor:
+    def _penetration(self, qpos: torch.Tensor) -> torch.Tensor:
         """[nworld] deepest contact penetration (m, >= 0) of each world posed at ``qpos`` [nworld, nq], at
         rest; the worlds' own state is left as it is."""
-        if tuple(qpos.shape) != (self.nworld, self.task.nq):
-            raise ValueError(f"qpos has shape {list(qpos.shape)}, expected [{self.nworld}, {self.task.nq}]")
         n, m = self.nworld, self.model
         state0 = np.repeat(self._state0[:1], n, axis=0)
         state0[:, self._qpos_at] = qpos.to(torch.float64).numpy()

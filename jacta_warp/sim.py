@@ -346,13 +346,11 @@ class BatchedSim(Simulator):
             self.setpoint.copy_(out["setpoint"])
         return out
 
-    def penetration(self, qpos: torch.Tensor) -> torch.Tensor:
+    def _penetration(self, qpos: torch.Tensor) -> torch.Tensor:
         """[nworld] deepest contact penetration (m, >= 0) of each world posed at ``qpos`` [nworld, nq].
 
         Overwrites the worlds' positions (velocities are untouched); call between actions only.
         """
-        if tuple(qpos.shape) != (self.nworld, self.task.nq):
-            raise ValueError(f"qpos has shape {list(qpos.shape)}, expected [{self.nworld}, {self.task.nq}]")
         with self._on_sim_stream(), wp.ScopedDevice(self._wp_device):
             self.qpos.copy_(qpos)
             mjw.kinematics(self.model, self.data)

@@ -325,12 +325,23 @@ class Simulator(ABC):
         """End states of the worlds' last finished actions (copies), as returned by ``rollout``;
         also sets ``setpoint`` to the commanded end of each world's action."""
 
-    @abstractmethod
     def penetration(self, qpos: torch.Tensor) -> torch.Tensor:
-        """[nworld] deepest contact penetration (m, >= 0) of each world posed at ``qpos`` [nworld, nq].
+        """[nworld] deepest contact penetration (m, >= 0) of each world posed at ``qpos`` [nworld, nq]; inf for a
+        world whose ``qpos`` is not finite (no pose, so never taken for free of contact).
 
         May overwrite the worlds' positions; call between actions only.
         """
+        if not isinstance(qpos, torch.Tensor) or tuple(qpos.shape) != (self.nworld, self.task.nq):
+            found = list(qpos.shape) if isinstance(qpos, torch.Tensor) else type(qpos).__name__
+            raise ValueError(f"qpos has shape {found}, expected [{self.nworld}, {self.task.nq}]")
+        posed = qpos.to(self.device)
+        finite = posed.isfinite().all(dim=1)
+        depth = self._penetration(torch.where(finite[:, None], posed, self.task.start_qpos.to(posed)))
+        return torch.where(finite, depth, torch.inf)
+
+    @abstractmethod
+    def _penetration(self, qpos: torch.Tensor) -> torch.Tensor:
+        """``penetration`` of checked, finite ``qpos`` [nworld, nq] on the simulator's device."""
 
     @abstractmethod
     def snapshot(self) -> TensorDict:

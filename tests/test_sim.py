@@ -198,6 +198,16 @@ def test_k_outside_its_bound_and_arguments_of_the_wrong_type_are_refused(backend
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
+def test_the_penetration_of_a_non_finite_pose_is_inf(backend: str) -> None:
+    """Was 0 (warp) or 0.2 m (mujoco, box_push_2d): a NaN pose could pass a goal sampler's penetration bound."""
+    sim = cached_sim("box_push_friction", 2, backend=backend)
+    qpos = start_state(sim.task, 2)["qpos"]
+    qpos[1, 1] = float("nan")
+    depth = sim.penetration(qpos)
+    assert depth[1] == torch.inf and 0.0 <= float(depth[0]) < 1e-3
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
 def test_get_and_set_subsets_of_worlds(backend: str) -> None:
     sim = cached_sim("box_push_friction", 4, backend=backend)
     sim.reset()
