@@ -17,6 +17,8 @@ planner's Jacobians have the same rounding on both backends.
 
 from __future__ import annotations
 
+import math
+
 import torch
 from tensordict import TensorDict
 
@@ -35,8 +37,19 @@ def worlds_per_node(nu: int, centred: bool) -> int:
 def expand_for_jacobian(
     state: TensorDict, action: torch.Tensor, k: torch.Tensor, eps: float = DEFAULT_EPS, centred: bool = False
 ) -> tuple[TensorDict, torch.Tensor, torch.Tensor]:
-    """Perturbation worlds for N nodes: ([N], [N, nu], [N]) -> ([N P], [N P, nu], [N P]), node-major."""
+    """Perturbation worlds for N nodes: ([N], [N, nu], [N] or an int) -> ([N P], [N P, nu], [N P]), node-major."""
+    _check_eps(eps)
+    if not isinstance(action, torch.Tensor) or action.ndim != 2:
+        found = list(action.shape) if isinstance(action, torch.Tensor) else type(action).__name__
+        raise ValueError(f"action must be a tensor [N, nu], got {found}")
     n, nu = action.shape
+    if isinstance(k, int) and not isinstance(k, bool):
+        k = torch.full((n,), k, dtype=torch.int64, device=action.device)
+    if not isinstance(k, torch.Tensor) or tuple(k.shape) != (n,):
+        found = list(k.shape) if isinstance(k, torch.Tensor) else repr(k)
+        raise ValueError(f"k must be an int or a tensor [{n}] (one per node of action), got {found}")
+    if tuple(state.batch_size) != (n,):
+        raise ValueError(f"state is for {list(state.batch_size)} nodes, action for [{n}]")
     p = worlds_per_node(nu, centred)
     eye = torch.eye(nu, device=action.device, dtype=action.dtype) * eps
     offsets = [torch.zeros(1, nu, device=action.device, dtype=action.dtype), eye]
@@ -56,6 +69,7 @@ def jacobian_from_rollout(
     Keys: ``B`` [N, 2nv, nu], ``dsensor`` [N, n_sensors, nu], ``qpos``/``qvel``/``sensor`` of the
     nominal end state, and ``valid`` [N] (every world of the node stayed valid).
     """
+    _check_eps(eps)
     p = worlds_per_node(nu, centred)
     n = result.batch_size[0] // p
     grouped = result.reshape(n, p)
@@ -77,6 +91,12 @@ def jacobian_from_rollout(
         },
         batch_size=[n],
     )
+
+
+def _check_eps(eps: float) -> None:
+    """The finite-difference step is a finite number > 0 (0 divided by zero: non-finite Jacobians, silently)."""
+    if isinstance(eps, bool) or not isinstance(eps, int | float) or not (math.isfinite(eps) and eps > 0):
+        raise ValueError(f"eps must be a finite number > 0 (joint units), got {eps!r}")
 
 
 def control_jacobian(

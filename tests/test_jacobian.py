@@ -144,3 +144,19 @@ def test_wrong_world_count_is_a_clear_error() -> None:
     task, state, action, k = nodes("box_push_friction", 2)
     with pytest.raises(ValueError, match="needs 4 worlds"):
         control_jacobian(BatchedSim(task, 3, "cpu"), state, action, k)
+
+
+def test_nodes_that_disagree_and_a_step_that_is_not_positive_are_clear_errors() -> None:
+    """A state of 3 nodes for 2 actions was tensordict's "Incompatible expanded shape", an int k an
+    AttributeError, and eps = 0 (or NaN) came back as non-finite Jacobians without a word."""
+    task = cached_task("box_push_2d_friction")
+    action, k = torch.zeros(2, 2), torch.ones(2, dtype=torch.int64)
+    with pytest.raises(ValueError, match=r"state is for \[3\] nodes, action for \[2\]"):
+        expand_for_jacobian(start_state(task, 3), action, k)
+    with pytest.raises(ValueError, match=r"k must be an int or a tensor \[2\] \(one per node of action\), got \[3\]"):
+        expand_for_jacobian(start_state(task, 2), action, torch.ones(3, dtype=torch.int64))
+    for eps in (0.0, -1e-3, float("nan")):
+        with pytest.raises(ValueError, match=r"eps must be a finite number > 0"):
+            expand_for_jacobian(start_state(task, 2), action, k, eps=eps)
+    _, _, ks = expand_for_jacobian(start_state(task, 2), action, 2)
+    assert ks.tolist() == [2] * 6
