@@ -404,3 +404,17 @@ class Simulator(ABC):
                 f"snapshot keys {sorted(snapshot.keys())} are not those of a {self.backend} simulator "
                 f"({sorted(keys)}): continue with the backend that saved it (backend=warp or backend=mujoco)"
             )
+        # every world's action: k in [1, max_action_steps] base steps of control_steps reference updates, of which
+        # count are done (or all three 0: never started); else restored worlds never finish, or index past the
+        # recorded steps
+        k, total, count = (snapshot[key].long() for key in ("action_steps", "control_total", "control_count"))
+        started = (k >= 1) & (k <= self.max_action_steps) & (total == k * self.task.control_steps)
+        fresh = (k == 0) & (total == 0)
+        bad = torch.nonzero(~((started | fresh) & (count >= 0) & (count <= total))).flatten()
+        if bad.numel():
+            w = int(bad[0])
+            raise ValueError(
+                f"snapshot world {w}: action_steps {int(k[w])}, control_total {int(total[w])}, control_count "
+                f"{int(count[w])} are no action of 1..{self.max_action_steps} base steps of "
+                f"{self.task.control_steps} updates"
+            )

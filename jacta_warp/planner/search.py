@@ -552,6 +552,7 @@ class Search:
             state["goal_action_fallbacks"] = torch.zeros(config.n_trees, dtype=torch.int64)
         check_layout(state, expected, path / "state")
         _check_node_indices(state, search.tree.count.cpu(), config.capacity, path / "state")
+        _check_state_values(state, config, path / "state")
         for name in (*_TREE_STATE, *_SLOT_STATE):
             setattr(search, name, state[name].to(search.device))
         try:
@@ -560,7 +561,10 @@ class Search:
             raise DataFileError(path / "state", f"generator: not a random state of this device ({err})") from err
         sim = load_tensordict(path / "sim")
         check_layout(sim, {k: (tuple(v.shape), v.dtype) for k, v in search.sim.snapshot().items()}, path / "sim")
-        search.sim.restore(sim.to(search.device))
+        try:
+            search.sim.restore(sim.to(search.device))
+        except ValueError as err:
+            raise DataFileError(path / "sim", str(err)) from err
         search.ticks, search.seconds = meta["ticks"], meta["seconds"]
         search.history = [tuple(h) for h in meta["history"]]
         search.goal_log = meta["goal_log"]
@@ -631,3 +635,29 @@ def _check_node_indices(state: TensorDict, count: torch.Tensor, capacity: int, p
     if bad.any():
         t, s = (int(i) for i in torch.nonzero(bad)[0])
         raise DataFileError(path, f"slot_node: tree {t} slot {s} points at node {int(slots[t, s])} of {int(count[t])}")
+
+
+def _check_state_values(state: TensorDict, config: PlannerConfig, path: Path) -> None:
+    """The search state's numbers are ones a search reaches: β > 0 and n_e finite (a NaN β made node selection
+    index past the tree), goals and slot actions finite, k in [1, k_max], action types and counters in range,
+    best reward and distance not NaN."""
+    finite = ("beta", "n_e", "goal_qpos", "goal_qvel", "slot_action", "slot_direction")
+    ranges = {
+        "slot_k": (1, config.k_max),
+        "slot_type": (0, 3),
+        "goals_used": (0, None),
+        "chains_on_goal": (0, None),
+        "chain_pos": (0, None),
+        "goal_action_fallbacks": (0, None),
+    }
+    problems = [(name, "not finite") for name in finite if not bool(state[name].isfinite().all())]
+    if not bool((state["beta"] > 0).all()):
+        problems.append(("beta", "not > 0"))
+    problems += [(name, "NaN") for name in ("best_reward", "best_task_distance") if bool(state[name].isnan().any())]
+    for name, (low, high) in ranges.items():
+        value = state[name]
+        if bool((value < low).any()) or (high is not None and bool((value > high).any())):
+            problems.append((name, f"outside [{low}, {high if high is not None else 'inf'}]"))
+    if problems:
+        name, problem = problems[0]
+        raise DataFileError(path, f"{name}: {problem} ({state[name].flatten()[:8].tolist()}): not a saved search state")

@@ -125,6 +125,7 @@ class Tree:
         if task is not None:
             check_layout(nodes, {k: ((n_trees, columns, *s), dt) for k, (s, dt) in node_fields(task).items()}, path)
         _check_counts_and_parents(nodes["parent"], count, path)
+        _check_node_values(nodes, count, path)
         return Tree(nodes.to(device), count.to(device))
 
 
@@ -142,3 +143,28 @@ def _check_counts_and_parents(parent: torch.Tensor, count: torch.Tensor, path: P
     if wrong.any():
         t, j = (int(i) for i in torch.nonzero(wrong)[0])
         raise DataFileError(path, f"tree {t} node {j}: parent {int(parent[t, j])} is not an earlier node of the tree")
+
+
+_STATE_FIELDS = ("qpos", "qvel", "act", "setpoint", "action", "direction")
+"""Node fields a search always stores finite (an invalid world's node holds its reset, finite state)."""
+
+
+def _check_node_values(nodes: TensorDict, count: torch.Tensor, path: Path) -> None:
+    """Every node in use has a finite state and action, a reward that is not NaN (sorting put a NaN reward first,
+    so selection took that node for the best) and an action type of the four."""
+    in_use = torch.arange(nodes.batch_size[1])[None, :] < count[:, None]
+    for name in (*_STATE_FIELDS, "reward"):
+        if name not in nodes.keys():
+            continue
+        value = nodes[name].flatten(2) if nodes[name].dim() > 2 else nodes[name][..., None]
+        bad = in_use & (value.isnan().any(-1) if name == "reward" else ~value.isfinite().all(-1))
+        if bad.any():
+            t, j = (int(i) for i in torch.nonzero(bad)[0])
+            what = "NaN" if name == "reward" else "not finite"
+            raise DataFileError(path, f"tree {t} node {j}: {name} is {what}: not a saved search tree")
+    if "action_type" in nodes.keys():
+        kind = nodes["action_type"]
+        bad = in_use & ((kind < 0) | (kind > 3))
+        if bad.any():
+            t, j = (int(i) for i in torch.nonzero(bad)[0])
+            raise DataFileError(path, f"tree {t} node {j}: action_type {int(kind[t, j])} is none of the four")

@@ -72,6 +72,32 @@ def test_state_of_another_layout_and_stale_node_indices_are_refused(copy: Path, 
         load(copy)
 
 
+NAN = float("nan")
+
+
+@pytest.mark.parametrize(
+    ("part", "key", "index", "value", "match"),
+    [
+        ("state", "beta", 0, NAN, r"search/state: beta: not finite \(\[nan, "),  # was an IndexError in select_nodes
+        ("state", "beta", 1, 0.0, r"search/state: beta: not > 0"),
+        ("state", "n_e", 1, float("inf"), r"search/state: n_e: not finite"),
+        ("state", "slot_k", (0, 2), 9, r"search/state: slot_k: outside \[1, 3\]"),
+        ("state", "best_reward", 0, NAN, r"search/state: best_reward: NaN"),
+        ("tree", ("nodes", "qpos"), (0, 1, 0), NAN, r"search/tree: tree 0 node 1: qpos is not finite"),
+        ("tree", ("nodes", "reward"), (1, 2), NAN, r"search/tree: tree 1 node 2: reward is NaN"),
+        ("tree", ("nodes", "action_type"), (0, 1), 7, r"search/tree: tree 0 node 1: action_type 7 is none of the four"),
+        ("sim", "control_total", 0, -5, r"search/sim: snapshot world 0: action_steps \d, control_total -5"),
+        ("sim", "action_steps", 3, 99, r"search/sim: snapshot world 3: action_steps 99"),
+    ],
+)
+def test_numbers_no_search_reaches_are_refused(copy: Path, part: str, key, index, value, match: str) -> None:
+    """A NaN beta was an IndexError deep in node selection; the others resumed silently (a NaN reward sorted first
+    and was selected as the best node, a control_total of -5 or k of 99 left worlds that never finish)."""
+    edit_part(copy / part, lambda d: d[key].__setitem__(index, value))
+    with pytest.raises(DataFileError, match=match):
+        load(copy)
+
+
 def test_corrupt_or_incomplete_metadata_names_the_file(copy: Path) -> None:
     meta = json.loads((copy / "search.json").read_text())
     (copy / "search.json").write_text(json.dumps({k: v for k, v in meta.items() if k != "ticks"}))

@@ -98,6 +98,7 @@ def test_save_and_load_round_trip(tmp_path: Path) -> None:
     tree.count.copy_(torch.tensor([1, 3, 5]))
     tree.data["parent"][:, 0] = -1  # a consistent tree (Tree.load checks every parent is an earlier node)
     tree.data["parent"][:, 1:] = torch.arange(5).expand(3, -1)
+    tree.data["action_type"].remainder_(4)  # one of the four action types (Tree.load checks it)
     target = tmp_path / "tree"
     tree.save(target)
     tree.save(target)  # overwriting an earlier save works too
