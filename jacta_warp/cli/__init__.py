@@ -20,8 +20,9 @@ def pop_flag(overrides: dict[str, Any], key: str, default: bool) -> bool:
 def run_cli(program: str, run: Callable[[list[str]], object], argv: list[str] | None = None) -> int:
     """Exit code of ``run(argv)`` (default ``sys.argv[1:]``): 0, or 2 after one error line naming
     ``program`` (and the rank under torchrun) for bad configuration or input, or 1 after one line for a run
-    that could not produce a valid result (``RunFailed``), or 130 after one line when SIGINT or SIGTERM
-    stopped it (``Interrupted`` says where its work is)."""
+    that could not produce a valid result (``RunFailed``) or whose files failed it (an ``OSError``: a full disk,
+    a read-only folder; its writes go through temporary files, so nothing half-written is left), or 130 after
+    one line when SIGINT or SIGTERM stopped it (``Interrupted`` says where its work is)."""
     try:
         with sigterm_raises():
             run(list(sys.argv[1:] if argv is None else argv))
@@ -30,6 +31,9 @@ def run_cli(program: str, run: Callable[[list[str]], object], argv: list[str] | 
         return 2
     except RunFailed as err:
         print(f"{program}{distributed.launched_rank_label()}: failed: {err}", file=sys.stderr)
+        return 1
+    except OSError as err:  # the disk or folder failed the run (full, read-only, removed): say which file
+        print(f"{program}{distributed.launched_rank_label()}: failed: cannot write or read: {err}", file=sys.stderr)
         return 1
     except Interrupted as stop:
         if str(stop):

@@ -3,6 +3,7 @@ non-finite, and a last line when a run produced no demonstrations."""
 
 from __future__ import annotations
 
+import errno
 import shutil
 from pathlib import Path
 
@@ -11,6 +12,7 @@ import yaml
 
 from jacta_warp.cli.plan import check_nodes, main
 from jacta_warp.errors import RunFailed
+from jacta_warp.planner.search import Search
 from jacta_warp.task import envs_dir
 
 SMALL = ["device=cpu", "n_trees=2", "batch_per_tree=4", "max_nodes=40", "capacity=40", "render=false", "quiet=true"]
@@ -42,3 +44,20 @@ def test_a_run_without_demonstrations_says_so_on_its_last_line(tmp_path: Path, c
     assert main(args) == 0
     last = capsys.readouterr().out.strip().splitlines()[-1]
     assert last.startswith("jacta-plan: box_push: no demonstrations:")
+
+
+def test_a_disk_that_fails_a_snapshot_is_one_line_and_leaves_nothing_half_written(
+    tmp_path: Path, monkeypatch, capsys
+) -> None:
+    """A full disk or a read-only search/ mid-run was a PermissionError/OSError traceback."""
+
+    def full(path, tensors, meta) -> None:
+        raise OSError(errno.ENOSPC, "No space left on device", str(path))
+
+    monkeypatch.setattr(Search, "write", staticmethod(full))
+    out = tmp_path / "run"
+    assert main(["task=box_push", *SMALL, "checkpoint_seconds=0", f"out={out}"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("jacta-plan: failed: cannot write or read: [Errno 28] No space left")
+    assert "run/search" in err[0] and not (out / "summary.json").exists()
+    assert not [p for p in out.rglob("*") if p.name.endswith((".tmp", ".old"))]
