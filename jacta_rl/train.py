@@ -583,15 +583,24 @@ class Trainer:
 
 def planner_cost(demos: str | None) -> dict | None:
     """What the demonstrations cost the planner, from the jacta-plan run folder holding ``demos`` (its
-    ``summary.json``): nodes expanded (one action each) and search seconds; None without one."""
+    ``summary.json``): nodes expanded (one action each) and search seconds; None without one, or with one that is
+    corrupt or holds other than node counts and a finite number of seconds (those were copied into the summary)."""
     if demos is None:
         return None
     path = Path(demos).parent / "summary.json"
     try:
         summary = read_json(path)
-        return {"planner_run": str(path.parent), "nodes": sum(summary["nodes"]), "seconds": summary["search_seconds"]}
+        nodes, seconds = summary["nodes"], summary["search_seconds"]
     except (ValueError, KeyError, TypeError):  # DataFileError (missing, corrupt) is a ValueError
         return None
+
+    def count(v) -> bool:
+        return isinstance(v, int) and not isinstance(v, bool) and v >= 0
+
+    number = isinstance(seconds, int | float) and not isinstance(seconds, bool) and math.isfinite(seconds)
+    if not (isinstance(nodes, list) and all(count(n) for n in nodes) and number and seconds >= 0):
+        return None
+    return {"planner_run": str(path.parent), "nodes": sum(nodes), "seconds": seconds}
 
 
 def run_summary(trainer: Trainer) -> dict:

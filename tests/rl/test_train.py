@@ -222,3 +222,18 @@ def test_a_task_goal_distribution_gives_every_nominal_episode_its_own_goal(tmp_p
         pytest.skip("box_push has no goal distribution")
     goals = trainer.eval_env_nominal.reset()["goal"]
     assert goals.shape[0] == 4 and goals.unique(dim=0).shape[0] == 4
+
+
+def test_a_planner_summary_of_the_wrong_types_gives_no_planner_cost(tmp_path: Path) -> None:
+    """A summary.json beside demos/ whose search_seconds was "lots" (or NaN) went into the training summary as is."""
+    from jacta_rl.train import planner_cost
+
+    demos = str(tmp_path / "demos")
+    for corrupt in ('{"nodes": [1, 2], "search_seconds": "lots"}', '{"nodes": [3], "search_seconds": NaN}'):
+        (tmp_path / "summary.json").write_text(corrupt)
+        assert planner_cost(demos) is None
+    for corrupt in ({"nodes": [1.5], "search_seconds": 1}, {"nodes": 3, "search_seconds": 1}, [1], {"nodes": [1]}):
+        (tmp_path / "summary.json").write_text(json.dumps(corrupt))
+        assert planner_cost(demos) is None
+    (tmp_path / "summary.json").write_text(json.dumps({"nodes": [300, 280], "search_seconds": 4.5}))
+    assert planner_cost(demos) == {"planner_run": str(tmp_path), "nodes": 580, "seconds": 4.5}
