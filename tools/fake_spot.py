@@ -9,9 +9,10 @@ activation, arm joint moves, gripper) and the joint-control command stream. Its 
 each message's position reference with a first-order lag while the message's ``end_time`` (robot
 time) lies ahead; past it the joints freeze (a stalled stream stops the robot). It records every
 stream message with its arrival time, every command, and login / lease / power / E-stop events, and
-can be E-stopped or shut down mid-run, or made to fail returning the lease. The TLS certificate for
-``*.spot.robot`` and its CA are generated at start (``cryptography``); clients load the CA with
-``Sdk.load_robot_cert``.
+can be E-stopped, shut down or have its lease taken by another client mid-run (the lease it held is then
+older: RetainLease says so and ReturnLease refuses it), or made to fail returning the lease. The TLS
+certificate for ``*.spot.robot`` and its CA are generated at start (``cryptography``); clients load the CA
+with ``Sdk.load_robot_cert``.
 """
 
 from __future__ import annotations
@@ -235,6 +236,12 @@ class FakeSpot:
             self.state.reference = None
         self.event("estop")
 
+    def take_lease(self, client: str = "tablet") -> None:
+        """Another client takes the body lease (as a tablet's TakeLease does): the tool's lease is lost."""
+        with self.lock:
+            self.state.lease_holder = client
+        self.event("lease taken")
+
     def robot_time(self) -> float:
         return time.time() + self.skew
 
@@ -389,14 +396,25 @@ class _Lease(_Service, lease_service_pb2_grpc.LeaseServiceServicer):
             self.fake.event("lease return failed")
             context.abort(grpc.StatusCode.UNAVAILABLE, "lease service unavailable")
         with self.fake.lock:
-            self.fake.state.lease_holder = None
+            holds = self.fake.state.lease_holder == request.header.client_name
+            if holds:
+                self.fake.state.lease_holder = None
+        if not holds:  # another client took it: the robot refuses the return of a lease that is no longer active
+            self.fake.event("lease return refused")
+            response = lease_pb2.ReturnLeaseResponse(status=lease_pb2.ReturnLeaseResponse.STATUS_NOT_ACTIVE_LEASE)
+            return _header(self.fake, request, response)
         self.fake.event("lease returned")
         response = lease_pb2.ReturnLeaseResponse(status=lease_pb2.ReturnLeaseResponse.STATUS_OK)
         return _header(self.fake, request, response)
 
     def RetainLease(self, request, context):
         response = lease_pb2.RetainLeaseResponse()
-        response.lease_use_result.status = lease_pb2.LeaseUseResult.STATUS_OK
+        with self.fake.lock:
+            holds = self.fake.state.lease_holder == request.header.client_name
+        # a client whose lease another one took retains an older lease
+        response.lease_use_result.status = (
+            lease_pb2.LeaseUseResult.STATUS_OK if holds else lease_pb2.LeaseUseResult.STATUS_OLDER
+        )
         return _header(self.fake, request, response)
 
     def ListLeases(self, request, context):

@@ -24,6 +24,10 @@ from jacta_rl.deploy.schedule import Schedule, Setpoint
 from jacta_rl.deploy.settings import Safety
 from jacta_rl.deploy.twin import JointState
 
+LEASE_CHECK_S = 0.5
+"""Period of the lease keep-alive's RetainLease, s: a lease that another client took (or a retain that fails) is
+seen within this and stops the run."""
+
 ARM_POINTS = 10
 """Most knots per ArmJointMoveCommand: segments are straight lines in joint space (a hold's ramp,
 the move to the start pose), so knots at the ends and evenly between lose nothing."""
@@ -215,7 +219,14 @@ class SpotLink:
 
         with robot_step(self.address, "lease"):
             self._lease_client = self.robot.ensure_client(LeaseClient.default_service_name)
-            self._keepalive = LeaseKeepAlive(self._lease_client, must_acquire=True, return_at_exit=False)
+            self._keepalive = LeaseKeepAlive(
+                self._lease_client,
+                must_acquire=True,
+                return_at_exit=False,
+                rpc_interval_seconds=LEASE_CHECK_S,
+                on_failure_callback=self._lease_failed,
+                warnings=False,  # the failure stops the run and is its stop_reason
+            )
         self.outcome["lease"] = "held"
         self._log("lease acquired")
         with robot_step(self.address, "power on"):
@@ -241,6 +252,12 @@ class SpotLink:
     def _log(self, event: str) -> None:
         self.events.append(event)
         print(f"[{self.spec.prefix or 'spot'}] {event}", flush=True)
+
+    def _lease_failed(self, err: Exception) -> None:
+        """The keep-alive's RetainLease failed: the lease was taken by another client (or the robot does not
+        confirm it). bosdyn only logs this and retries, so the tool streamed on to the end and reported a
+        completed run."""
+        self._fail(f"lease lost: RetainLease failed: {describe_rpc_error(err)}")
 
     def _fail(self, reason: str) -> None:
         if self._failure is None and not self._closing.is_set():

@@ -23,7 +23,7 @@ from jacta_rl.deploy.cli import deploy, main
 from jacta_rl.deploy.deployment import SPOT_JOINTS, prepare
 from jacta_rl.deploy.schedule import Schedule, Setpoint
 from jacta_rl.deploy.settings import Safety
-from jacta_rl.deploy.spot_link import ARM_POINTS
+from jacta_rl.deploy.spot_link import ARM_POINTS, LEASE_CHECK_S
 from jacta_rl.policy import load_policy
 from jacta_rl.train import TrainConfig, Trainer
 from jacta_warp.task import load_task
@@ -125,6 +125,23 @@ def test_server_disconnect_mid_run_stops_within_bound(run_dir: Path, fake: fake_
     outcome = summary["safe_stop"]["spot"]  # nothing could be confirmed by a robot that is gone
     assert outcome["power"].startswith("unknown") and outcome["lease"].startswith("not returned")
     assert not summary["safe_stop_confirmed"]
+
+
+def test_a_lease_taken_by_another_client_stops_the_run(run_dir: Path, fake: fake_spot.FakeSpot, tmp_path: Path):
+    """bosdyn's keep-alive only logs a failed RetainLease: the tool streamed to the end of the run (8 s more here)
+    under a lease another client held, and reported it completed with the lease returned."""
+    thread, result = execute_in_thread(run_dir, fake, tmp_path / "out", *UNHURRIED)
+    wait_for_messages(fake, 60)
+    fake.take_lease("tablet")
+    taken = fake.event_time("lease taken")
+    thread.join(timeout=30)
+    summary = result["summary"]
+    assert not summary["completed"] and summary["stop_reason"].startswith("lease lost: RetainLease failed")
+    assert summary["stopped_at"] - taken < LEASE_CHECK_S + STOP_BOUND_S
+    assert not [m for m in fake.state.messages if m.received > taken + LEASE_CHECK_S + STOP_BOUND_S]
+    outcome = summary["safe_stop"]["spot"]
+    assert outcome["lease"].startswith("not returned") and not summary["safe_stop_confirmed"]
+    assert "lease return refused" in fake.events() and "lease returned" not in fake.events()
 
 
 def test_ctrl_c_stops_and_returns_the_lease(fake: fake_spot.FakeSpot, execute, tmp_path: Path):
