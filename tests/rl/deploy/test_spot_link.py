@@ -47,7 +47,8 @@ def test_joint_order_is_the_sdk_order():
 
 
 def test_stream_rate_gains_limits_and_end_time(run_dir: Path, fake: fake_spot.FakeSpot, execute, tmp_path: Path):
-    summary = execute(fake, tmp_path / "out")
+    # The stale-state watchdog waits 1 s (a CI scheduling hiccup must not stop it); the horizon stays 0.1 s.
+    summary = execute(fake, tmp_path / "out", "--state-timeout-s", "1.0")
     assert summary["completed"], summary["stop_reason"]
     assert fake.events() == [
         "login",
