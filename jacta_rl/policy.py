@@ -21,7 +21,13 @@ import torch
 from tensordict.nn import TensorDictModule
 
 from jacta_rl.networks import HIDDEN_ACTIVATIONS, Actor
-from jacta_rl.train import CHECKPOINT_VERSION, READABLE_VERSIONS, checkpoint_activation, read_checkpoint
+from jacta_rl.train import (
+    CHECKPOINT_VERSION,
+    READABLE_VERSIONS,
+    checkpoint_activation,
+    first_non_finite,
+    read_checkpoint,
+)
 
 _METADATA_KEYS = (
     "task",
@@ -123,9 +129,9 @@ def load_policy(run_dir: str | Path) -> Policy:
     weights = state["actor"]
     if not isinstance(weights, dict) or not all(isinstance(v, torch.Tensor) for v in weights.values()):
         raise ValueError(f"{path}: the actor weights are not a state dict of tensors")
-    bad = [k for k, v in weights.items() if v.is_floating_point() and not bool(v.isfinite().all())]
-    if bad:  # training never saves these; deployed, the watchdog would stop at the first action
-        raise ValueError(f"{path}: non-finite actor weights ({bad[0]})")
+    bad = first_non_finite({"actor": weights})
+    if bad is not None:  # training never saves these; deployed, the watchdog would stop at the first action
+        raise ValueError(f"{path}: non-finite {bad}")
     nu, state_dim = len(metadata["robot_joints"]), metadata["nq"] + metadata["nv"]
     actor = Actor(state_dim, nu, activation=activation)
     weights = {str(k).removeprefix("module."): v for k, v in weights.items()}

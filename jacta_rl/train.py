@@ -436,13 +436,12 @@ class Trainer:
         return self.history
 
     def _check_finite_weights(self) -> None:
-        """Every parameter and buffer (normaliser statistics, target networks, π_IL) is finite, else ``RunFailed``;
+        """``RunFailed`` unless every parameter and buffer (normaliser statistics, target networks, π_IL) is finite;
         run before the epoch's checkpoint, so a checkpoint never holds non-finite weights."""
         modules = {"actor": self.actor, "critic": self.critic, "target": self.loss, "actor_il": self.actor_il}
-        for name, module in modules.items():
-            for key, value in ({} if module is None else module.state_dict()).items():
-                if value.is_floating_point() and not bool(value.isfinite().all()):
-                    raise RunFailed(self._diverged(f"non-finite {name} weights ({key})"))
+        bad = first_non_finite({name: module.state_dict() for name, module in modules.items() if module is not None})
+        if bad is not None:
+            raise RunFailed(self._diverged(f"non-finite {bad}"))
 
     def _diverged(self, what: str) -> str:
         kept = (
@@ -560,6 +559,10 @@ class Trainer:
                 f"{str(saved.get('task_digest'))[:12]}, now {self.task.digest[:12]}): resume it with the files it was "
                 "trained with, or train again"
             )
+        weights = {name: state.get(name) for name in ("actor", "critic", "target", "actor_il")}
+        bad = first_non_finite({name: part for name, part in weights.items() if isinstance(part, dict)})
+        if bad is not None:  # training never saves these: the file was edited or damaged
+            raise ValueError(f"{path}: non-finite {bad}; training never writes them, so the file is not as saved")
         self.actor.load_state_dict(state["actor"])
         self.critic.load_state_dict(state["critic"])
         if self.actor_il is not None and state.get("actor_il") is not None:
@@ -579,6 +582,16 @@ class Trainer:
             self._set_buffer_state(state["replay_buffer"])
         if Path(path).resolve() == (self.out / "checkpoint.pt").resolve():
             self.saved_epoch = self.epoch
+
+
+def first_non_finite(parts: dict[str, dict]) -> str | None:
+    """The first floating-point tensor of ``{module name: state dict}`` that is not finite, as
+    ``"<module> weights (<key>)"``; None when every one is (entries that are not tensors are skipped)."""
+    for name, weights in parts.items():
+        for key, value in weights.items():
+            if isinstance(value, torch.Tensor) and value.is_floating_point() and not bool(value.isfinite().all()):
+                return f"{name} weights ({key})"
+    return None
 
 
 def planner_cost(demos: str | None) -> dict | None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import re
 from pathlib import Path
 
 import pytest
@@ -67,6 +68,22 @@ def test_a_non_finite_weight_stops_training_and_keeps_the_last_good_checkpoint(t
     saved = torch.load(tmp_path / "checkpoint.pt", weights_only=True)
     assert saved["epoch"] == 1
     assert all(v.isfinite().all() for v in saved["critic"].values() if v.is_floating_point())
+
+
+@pytest.mark.parametrize("part", ["critic", "actor"])
+def test_a_checkpoint_with_a_non_finite_weight_is_refused_on_resume(
+    trainer: Trainer, tmp_path: Path, part: str
+) -> None:
+    """A hand-edited or damaged checkpoint (here a NaN normaliser statistic or weight) is refused when read,
+    rather than resumed until the first update calls it a divergence."""
+    state = torch.load(trainer.out / "checkpoint.pt", weights_only=True)
+    key = next(k for k, v in state[part].items() if v.is_floating_point())
+    state[part][key] = torch.full_like(state[part][key], float("nan"))
+    edited = tmp_path / "checkpoint.pt"
+    torch.save(state, edited)
+    fresh = Trainer("box_push", TrainConfig(**TINY), tmp_path / "resumed")
+    with pytest.raises(ValueError, match=re.escape(f"checkpoint.pt: non-finite {part} weights ({key})")):
+        fresh.load(edited)
 
 
 def test_jacta_train_exits_1_when_training_diverges(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
