@@ -180,6 +180,12 @@ class RunFolder(contextlib.AbstractContextManager):
     def _check(self, state: State, overwrite: bool, resuming: bool) -> None:
         program, path = self.kind.program, self.path
         if state == "foreign":
+            run = path / RUN
+            if run.is_file() and _read_json(run) is None:  # ours or not, overwrite=true deletes only what is ours
+                raise RunFolderError(
+                    f"out={path}: its {RUN} is not readable JSON, so the folder cannot be told for a {program} run "
+                    f"folder; nothing was changed: remove {run} to reuse the folder, or choose another out="
+                )
             raise RunFolderError(
                 f"out={path} is not empty and not a {program} run folder: choose a new or empty folder"
             )

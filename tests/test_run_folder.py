@@ -81,7 +81,7 @@ def test_a_continued_run_keeps_what_it_reads_on(tmp_path: Path) -> None:
         RunFolder.open(path, KIND, resuming=True, overwrite=True)
 
 
-@pytest.mark.parametrize("case", ["file", "under a file", "foreign", "another command"])
+@pytest.mark.parametrize("case", ["file", "under a file", "foreign", "another command", "corrupt run.json"])
 def test_folders_that_are_not_ours_are_refused(tmp_path: Path, case: str) -> None:
     path = tmp_path / "out"
     if case == "file":
@@ -95,6 +95,10 @@ def test_folders_that_are_not_ours_are_refused(tmp_path: Path, case: str) -> Non
         path.mkdir()
         (path / "thesis.tex").write_text("x")
         message = "not empty and not a jacta-test run folder"
+    elif case == "corrupt run.json":
+        finished_run(path)
+        (path / "run.json").write_text('{"program": "jacta-te')
+        message = r"its run.json is not readable JSON, .* nothing was changed: remove .*run.json to reuse"
     else:
         with RunFolder.open(path, RunKind("jacta-other", outputs=())) as other:
             other.begin([])
@@ -105,6 +109,8 @@ def test_folders_that_are_not_ours_are_refused(tmp_path: Path, case: str) -> Non
             RunFolder.open(path, KIND, overwrite=overwrite)
     if case == "foreign":
         assert [p.name for p in path.iterdir()] == ["thesis.tex"]
+    if case == "corrupt run.json":
+        assert (path / "results" / "data").read_text() == "old"
 
 
 def test_a_run_that_did_no_work_leaves_no_folder(tmp_path: Path) -> None:
