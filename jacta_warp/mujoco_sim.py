@@ -26,7 +26,9 @@ where MuJoCo Warp carries it across the base steps of one action. The solver con
 
 from __future__ import annotations
 
+import ctypes
 import os
+import weakref
 from collections.abc import Iterator
 from contextlib import contextmanager
 
@@ -99,6 +101,25 @@ def _without_mujoco_warnings() -> Iterator[None]:
         mujoco.set_mju_user_warning(previous)
 
 
+_POOL_OWNERS: weakref.WeakSet[MujocoSim] = weakref.WeakSet()
+"""Every simulator of this process holding a rollout thread pool, garbage not yet collected included."""
+
+
+def _keep_inherited_pools() -> None:
+    """Runs in the child of ``os.fork`` (a ``fork`` ParallelEnv worker, a multiprocessing pool): the parent's pool
+    threads do not exist there, and a ``Rollout``'s destructor joins them, which hangs or crashes the child
+    (measured: a child's ``gc.collect()`` over a dropped simulator never returned). Each inherited pool gets one
+    reference that is never released, so it is never destroyed in the child, and its simulator starts a new
+    pool at its next rollout."""
+    for sim in list(_POOL_OWNERS):
+        if sim._pool is not None:
+            ctypes.pythonapi.Py_IncRef(ctypes.py_object(sim._pool))
+            sim._pool = None
+
+
+os.register_at_fork(after_in_child=_keep_inherited_pools)
+
+
 class MujocoSim(Simulator):
     """``nworld`` plain-MuJoCo worlds of one task on the CPU threads (see ``Simulator`` and the module).
 
@@ -135,7 +156,8 @@ class MujocoSim(Simulator):
         self.dtype = dtype
         self.model = sensing_model(task)
         m = self.model
-        self._pool = mj_rollout.Rollout(nthread=self.nthread)
+        self._pool: mj_rollout.Rollout | None = mj_rollout.Rollout(nthread=self.nthread)
+        _POOL_OWNERS.add(self)
         self._datas = [mujoco.MjData(m) for _ in range(max(self.nthread, 1))]
 
         nq, nv, na, nu, ns = task.nq, task.nv, m.na, task.nu, task.n_sensors
@@ -385,6 +407,8 @@ class MujocoSim(Simulator):
         """One rollout call: initial states [n, nstate], controls [n, nstep, nu] (C-contiguous float64)
         -> states [n, nstep, nstate] and sensor values [n, nstep, nsensordata], written in place."""
         n, nstep = ctrl.shape[:2]
+        if self._pool is None:  # first call in a forked child (_keep_inherited_pools)
+            self._pool = mj_rollout.Rollout(nthread=self.nthread)
         with _without_mujoco_warnings():
             self._pool.rollout(
                 [self.model] * n,

@@ -100,6 +100,47 @@ def test_thread_count_is_honoured() -> None:
     assert run.returncode == 0, run.stderr
 
 
+FORK_SCRIPT = """
+import gc, os, signal, time
+import torch
+from test_sim import NWORLD, scenario
+from jacta_warp.mujoco_sim import MujocoSim
+from jacta_warp.task import load_task
+
+task = load_task("box_push_2d_friction")
+state, action, k = scenario("box_push_2d_friction", NWORLD)
+live = MujocoSim(task, NWORLD, nthread=2)
+expected = live.rollout(state, action, k)["qpos"]
+dropped = MujocoSim(task, NWORLD, nthread=2)
+dropped.rollout(state, action, k)
+dropped.cycle = dropped  # garbage the parent has not collected yet
+del dropped
+pid = os.fork()
+if pid == 0:  # the child collects the parent's garbage, then steps on the inherited simulator
+    gc.collect()
+    same = torch.equal(live.rollout(state, action, k)["qpos"], expected)
+    os._exit(0 if same else 3)
+deadline = time.monotonic() + 60.0
+while time.monotonic() < deadline:
+    done, status = os.waitpid(pid, os.WNOHANG)
+    if done:
+        break
+    time.sleep(0.05)
+else:
+    os.kill(pid, signal.SIGKILL)
+    raise SystemExit("the forked child hung")
+assert os.waitstatus_to_exitcode(status) == 0, os.waitstatus_to_exitcode(status)
+"""
+
+
+def test_a_forked_child_collects_and_uses_inherited_simulators() -> None:
+    """A ``fork`` ParallelEnv worker inherits the parent's simulators, live and garbage: their rollout pools'
+    threads are not in the child, where destroying a pool hung (CI: segfaults in the workers)."""
+    paths = [str(Path(__file__).parent), *filter(None, [os.environ.get("PYTHONPATH")])]
+    run = run_python(FORK_SCRIPT, {"PYTHONPATH": os.pathsep.join(paths), "OMP_NUM_THREADS": "1"})
+    assert run.returncode == 0, run.stderr
+
+
 def test_model_is_the_tasks_plus_sensors() -> None:
     task = cached_task("planar_hand_flip")
     model = sensing_model(task)
