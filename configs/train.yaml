@@ -17,7 +17,7 @@ demo_strategy: fixed
 demo_ratio: 0.25
 her_fraction: 0.0
 goal_bias: 1.0
-activation: relu
+activation: tanh  # or relu, the paper's (Appendix B); tanh learned faster here (docs/learning.md)
 device: auto
 backend: auto
 seed: 0

@@ -1,8 +1,9 @@
 """Actor and critic of Appendix B: 4 x 256 MLPs behind a running input normaliser.
 
-The hidden layers are ReLU, as in the paper's Appendix B and the public reference learner (``activation``,
-``HIDDEN_ACTIVATIONS``). Runs before 2026-12-21 used tanh, TorchRL's ``MLP`` default, which these modules
-inherited unstated; ``activation="tanh"`` rebuilds those networks (their checkpoints, version 2, load as tanh).
+The hidden layers are tanh by default (TorchRL ``MLP``'s default, which every result of this project used);
+``activation="relu"`` gives the paper's Appendix B networks (``HIDDEN_ACTIVATIONS``). Measured on the CPU
+(docs/learning.md, "Hidden activations"), ReLU learned slower here: planar_hand with 25 % demos, final success
+0.2 and 0.1 against tanh's 0.6 and 0.6 (two seeds, six epochs).
 
 The normaliser lives inside the networks (not as an env transform) because the replay buffer mixes
 online transitions with planner demonstrations that never pass through the env: both must be
@@ -81,7 +82,7 @@ def hidden_activation(name: str) -> type[nn.Module]:
 class Actor(nn.Module):
     """π(s, s_g) -> a in [-1, 1]^nu."""
 
-    def __init__(self, state_dim: int, action_dim: int, hidden: int = 256, depth: int = 4, activation: str = "relu"):
+    def __init__(self, state_dim: int, action_dim: int, hidden: int = 256, depth: int = 4, activation: str = "tanh"):
         super().__init__()
         self.normalizer = RunningNormalizer(state_dim, groups=2)  # state and goal share statistics
         self.mlp = MLP(
@@ -105,7 +106,7 @@ class Critic(nn.Module):
         action_dim: int,
         hidden: int = 256,
         depth: int = 4,
-        activation: str = "relu",
+        activation: str = "tanh",
     ):
         super().__init__()
         self.normalizer = normalizer
@@ -121,7 +122,7 @@ class Critic(nn.Module):
 
 
 def make_actor_critic(
-    state_dim: int, action_dim: int, hidden: int = 256, depth: int = 4, activation: str = "relu"
+    state_dim: int, action_dim: int, hidden: int = 256, depth: int = 4, activation: str = "tanh"
 ) -> tuple[TensorDictModule, TensorDictModule]:
     """TensorDict modules: actor (observation, goal) -> action; critic (+ action) -> state_action_value."""
     actor = Actor(state_dim, action_dim, hidden, depth, activation)

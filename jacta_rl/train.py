@@ -117,9 +117,9 @@ class TrainConfig(Validated):
     pretrain_critic: bool = True
     """With ``imitation_steps``: fit the critic to the demos' returns too (the paper's pre-training setting (2));
     false fits π_IL alone and the critic starts untrained (setting (1))."""
-    activation: Literal["relu", "tanh"] = "relu"
-    """Hidden-layer activation of actor, critic and π_IL: ReLU as in the paper's Appendix B; tanh as every run
-    before 2026-12-21 (TorchRL MLP's default; docs/learning.md)."""
+    activation: Literal["relu", "tanh"] = "tanh"
+    """Hidden-layer activation of actor, critic and π_IL: tanh (TorchRL MLP's default, every result here) or
+    relu (the paper's Appendix B, which learned slower on the CPU tasks measured: docs/learning.md)."""
     device: str = "auto"
     backend: Literal["warp", "mujoco", "auto"] = "auto"
     """Simulator of the envs: MuJoCo Warp, MuJoCo's threaded C rollout (CPU only), or auto (warp on CUDA,

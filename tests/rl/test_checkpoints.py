@@ -94,21 +94,29 @@ def test_jacta_train_exits_1_when_training_diverges(tmp_path: Path, capsys: pyte
     assert not (tmp_path / "checkpoint.pt").exists()
 
 
-def test_a_version_2_checkpoint_loads_as_the_tanh_networks_it_trained(trainer: Trainer, tmp_path: Path) -> None:
-    """Version 2 predates ``activation``: its networks were tanh. The weights fit a ReLU network as well, so
-    reading them as the default would change the policy without a word."""
+def test_a_checkpoint_is_read_with_the_activation_it_trained(trainer: Trainer, tmp_path: Path) -> None:
+    """Version 3 carries ``activation``; version 2 predates it and its networks were tanh. The weights of one
+    fit the other network, so reading them with the wrong activation would change the policy without a word."""
     state = torch.load(trainer.out / "checkpoint.pt", weights_only=True)
-    assert state["version"] == 3 and state["config"]["activation"] == "relu"
-    old = tmp_path / "checkpoint.pt"
+    assert state["version"] == 3 and state["config"]["activation"] == "tanh"
+    old, relu_file = tmp_path / "v2.pt", tmp_path / "relu.pt"
     torch.save({**state, "version": 2, "config": {k: v for k, v in state["config"].items() if k != "activation"}}, old)
+    torch.save({**state, "config": {**state["config"], "activation": "relu"}}, relu_file)
     assert checkpoint_config(old)["activation"] == "tanh"  # what a resume through jacta-train builds
+    assert checkpoint_config(relu_file)["activation"] == "relu"
     observation = torch.randn(5, trainer.task.nq + trainer.task.nv)
     goal = torch.randn_like(observation)
-    tanh_actor = Actor(observation.shape[-1], trainer.task.nu, activation="tanh")
-    tanh_actor.load_state_dict({k.removeprefix("module."): v for k, v in state["actor"].items()})
-    torch.testing.assert_close(load_policy(old).actor(observation, goal), tanh_actor(observation, goal))
-    relu = load_policy(trainer.out).actor(observation, goal)
-    assert not torch.allclose(relu, tanh_actor(observation, goal)), "the two readings differ"
+    weights = {k.removeprefix("module."): v for k, v in state["actor"].items()}
+    readings = {}
+    for name in ("tanh", "relu"):
+        actor = Actor(observation.shape[-1], trainer.task.nu, activation=name)
+        actor.load_state_dict(weights)
+        readings[name] = actor(observation, goal)
+    torch.testing.assert_close(load_policy(old).actor(observation, goal), readings["tanh"])
+    torch.testing.assert_close(load_policy(relu_file).actor(observation, goal), readings["relu"])
+    assert not torch.allclose(readings["relu"], readings["tanh"]), "the two readings differ"
     with pytest.raises(ValueError, match=r"was trained with activation=tanh, not relu"):
-        trainer.load(old)
-    Trainer("box_push", TrainConfig(**TINY, activation="tanh"), tmp_path / "resumed").load(old)
+        Trainer("box_push", TrainConfig(**TINY, activation="relu"), tmp_path / "relu_run").load(old)
+    with pytest.raises(ValueError, match=r"was trained with activation=relu, not tanh"):
+        trainer.load(relu_file)
+    Trainer("box_push", TrainConfig(**TINY), tmp_path / "resumed").load(old)

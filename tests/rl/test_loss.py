@@ -64,8 +64,8 @@ def test_actor_is_bounded_and_critic_scalar() -> None:
 
 @pytest.mark.parametrize(("name", "module"), [("relu", torch.nn.ReLU), ("tanh", torch.nn.Tanh)])
 def test_hidden_layers_use_the_named_activation(name: str, module: type) -> None:
-    """ReLU by default (the paper's Appendix B); tanh as TorchRL MLP's default, which every earlier run used."""
-    actor, critic = make_actor_critic(state_dim=4, action_dim=2, **({} if name == "relu" else {"activation": name}))
+    """tanh by default (TorchRL MLP's default, every result here); ReLU as the paper's Appendix B on request."""
+    actor, critic = make_actor_critic(state_dim=4, action_dim=2, **({} if name == "tanh" else {"activation": name}))
     for net in (actor.module.mlp, critic.module.mlp):
         layers = list(net)
         assert [type(m) for m in layers if not isinstance(m, torch.nn.Linear)] == [module] * 4

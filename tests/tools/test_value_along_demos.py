@@ -18,7 +18,7 @@ from jacta_warp.planner.demos import save_demos
 def checkpoint(path: Path, task, demos: Path, seed: int) -> torch.nn.Module:
     """A checkpoint with the fields the tool reads (version, task metadata, config, critic, epoch)."""
     torch.manual_seed(seed)
-    _, critic = make_actor_critic(task.nq + task.nv, task.nu)
+    _, critic = make_actor_critic(task.nq + task.nv, task.nu, activation="relu")  # not the default: read from config
     meta = {"task": task.name, "nq": task.nq, "nv": task.nv, "robot_joints": list(task.spec.robot_joints)}
     config = {"gamma": 0.98, "demos": str(demos), "activation": "relu"}
     torch.save({"version": CHECKPOINT_VERSION, "task": meta, "config": config, "critic": critic.state_dict(),
