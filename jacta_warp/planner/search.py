@@ -644,7 +644,7 @@ def _check_state_values(state: TensorDict, config: PlannerConfig, path: Path) ->
     finite = ("beta", "n_e", "goal_qpos", "goal_qvel", "slot_action", "slot_direction")
     ranges = {
         "slot_k": (1, config.k_max),
-        "slot_type": (0, 3),
+        "slot_type": (0, len(A.ACTION_TYPES) - 1),
         "goals_used": (0, None),
         "chains_on_goal": (0, None),
         "chain_pos": (0, None),

@@ -12,6 +12,7 @@ import torch
 from tensordict import TensorDict
 
 from jacta_warp.files import DataFileError, check_layout, load_tensordict, save_tensordict
+from jacta_warp.planner.actions import ACTION_TYPES
 from jacta_warp.task import Task
 
 
@@ -151,7 +152,7 @@ _STATE_FIELDS = ("qpos", "qvel", "act", "setpoint", "action", "direction")
 
 def _check_node_values(nodes: TensorDict, count: torch.Tensor, path: Path) -> None:
     """Every node in use has a finite state and action, a reward that is not NaN (sorting put a NaN reward first,
-    so selection took that node for the best) and an action type of the four."""
+    so selection took that node for the best) and an action type of ``ACTION_TYPES``."""
     in_use = torch.arange(nodes.batch_size[1])[None, :] < count[:, None]
     for name in (*_STATE_FIELDS, "reward"):
         if name not in nodes.keys():
@@ -164,7 +165,7 @@ def _check_node_values(nodes: TensorDict, count: torch.Tensor, path: Path) -> No
             raise DataFileError(path, f"tree {t} node {j}: {name} is {what}: not a saved search tree")
     if "action_type" in nodes.keys():
         kind = nodes["action_type"]
-        bad = in_use & ((kind < 0) | (kind > 3))
+        bad = in_use & ((kind < 0) | (kind >= len(ACTION_TYPES)))
         if bad.any():
             t, j = (int(i) for i in torch.nonzero(bad)[0])
             raise DataFileError(path, f"tree {t} node {j}: action_type {int(kind[t, j])} is none of the four")
