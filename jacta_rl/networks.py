@@ -70,6 +70,8 @@ class RunningNormalizer(nn.Module):
 
 HIDDEN_ACTIVATIONS: dict[str, type[nn.Module]] = {"relu": nn.ReLU, "tanh": nn.Tanh}
 """Activation of every hidden layer of actor and critic, by name (see the module docstring)."""
+DEFAULT_ACTIVATION = "tanh"
+"""The networks' and ``TrainConfig.activation``'s default."""
 
 
 def hidden_activation(name: str) -> type[nn.Module]:
@@ -82,7 +84,9 @@ def hidden_activation(name: str) -> type[nn.Module]:
 class Actor(nn.Module):
     """π(s, s_g) -> a in [-1, 1]^nu."""
 
-    def __init__(self, state_dim: int, action_dim: int, hidden: int = 256, depth: int = 4, activation: str = "tanh"):
+    def __init__(
+        self, state_dim: int, action_dim: int, hidden: int = 256, depth: int = 4, activation: str = DEFAULT_ACTIVATION
+    ):
         super().__init__()
         self.normalizer = RunningNormalizer(state_dim, groups=2)  # state and goal share statistics
         self.mlp = MLP(
@@ -106,7 +110,7 @@ class Critic(nn.Module):
         action_dim: int,
         hidden: int = 256,
         depth: int = 4,
-        activation: str = "tanh",
+        activation: str = DEFAULT_ACTIVATION,
     ):
         super().__init__()
         self.normalizer = normalizer
@@ -122,7 +126,7 @@ class Critic(nn.Module):
 
 
 def make_actor_critic(
-    state_dim: int, action_dim: int, hidden: int = 256, depth: int = 4, activation: str = "tanh"
+    state_dim: int, action_dim: int, hidden: int = 256, depth: int = 4, activation: str = DEFAULT_ACTIVATION
 ) -> tuple[TensorDictModule, TensorDictModule]:
     """TensorDict modules: actor (observation, goal) -> action; critic (+ action) -> state_action_value."""
     actor = Actor(state_dim, action_dim, hidden, depth, activation)

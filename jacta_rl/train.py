@@ -39,7 +39,7 @@ from jacta_rl.buffers import DemoSchedule, her_relabel
 from jacta_rl.collectors import MixingCollector, PlannerCollector
 from jacta_rl.env import JactaEnv
 from jacta_rl.loss import make_ddpg_loss, sync_target_normalizer
-from jacta_rl.networks import Actor, make_actor_critic
+from jacta_rl.networks import DEFAULT_ACTIVATION, Actor, make_actor_critic
 from jacta_rl.pretrain import BetterOfTwo, pretrain
 from jacta_rl.starts import evaluation_noise
 from jacta_rl.threads import set_torch_threads
@@ -117,7 +117,7 @@ class TrainConfig(Validated):
     pretrain_critic: bool = True
     """With ``imitation_steps``: fit the critic to the demos' returns too (the paper's pre-training setting (2));
     false fits π_IL alone and the critic starts untrained (setting (1))."""
-    activation: Literal["relu", "tanh"] = "tanh"
+    activation: Literal["relu", "tanh"] = DEFAULT_ACTIVATION
     """Hidden-layer activation of actor, critic and π_IL: tanh (TorchRL MLP's default, every result here) or
     relu (the paper's Appendix B, which learned slower on the CPU tasks measured: docs/learning.md)."""
     device: str = "auto"
