@@ -3,7 +3,7 @@
     python tools/benchmark_report.py --gpu benchmarks/results/scaling_cuda_20261214.json \\
         --gpu-jacobian benchmarks/results/scaling_cuda_jacobian_20261214.json \\
         --cpu benchmarks/results/scaling_cpu_20261214.json --planner benchmarks/results/planner_cpu \\
-        --cpu-backends benchmarks/results/scaling_cpu_backends_20261215.json \
+        --cpu-backends benchmarks/results/scaling_cpu_backends_20261215.json \\
         benchmarks/results/scaling_cpu_robot_backends_20261221.json --out benchmarks/results/REPORT.md
 
 GPU figures and the CPU baseline come from different machines (the GPU host and the 2-core
