@@ -20,7 +20,7 @@ from pathlib import Path
 import torch
 from tensordict.nn import TensorDictModule
 
-from jacta_rl.networks import HIDDEN_ACTIVATIONS, Actor
+from jacta_rl.networks import Actor
 from jacta_rl.train import (
     CHECKPOINT_VERSION,
     READABLE_VERSIONS,
@@ -112,11 +112,7 @@ def load_policy(run_dir: str | Path) -> Policy:
     if not isinstance(state, dict) or state.get("version") not in READABLE_VERSIONS:
         found = state.get("version") if isinstance(state, dict) else type(state).__name__
         raise ValueError(f"{path} is not a jacta-train checkpoint of version {CHECKPOINT_VERSION} (found {found!r})")
-    activation = checkpoint_activation(state)
-    if activation not in HIDDEN_ACTIVATIONS:
-        raise ValueError(
-            f"{path}: its config's activation {activation!r} is not one of {', '.join(HIDDEN_ACTIVATIONS)}"
-        )
+    activation = checkpoint_activation(state, path)
     metadata = state.get("task")
     missing = [k for k in _METADATA_KEYS if not isinstance(metadata, dict) or k not in metadata]
     if missing:

@@ -39,7 +39,7 @@ from jacta_rl.buffers import DemoSchedule, her_relabel
 from jacta_rl.collectors import MixingCollector, PlannerCollector
 from jacta_rl.env import JactaEnv
 from jacta_rl.loss import make_ddpg_loss, sync_target_normalizer
-from jacta_rl.networks import DEFAULT_ACTIVATION, Actor, make_actor_critic
+from jacta_rl.networks import DEFAULT_ACTIVATION, HIDDEN_ACTIVATIONS, Actor, make_actor_critic
 from jacta_rl.pretrain import BetterOfTwo, pretrain
 from jacta_rl.starts import evaluation_noise
 from jacta_rl.threads import set_torch_threads
@@ -547,7 +547,7 @@ class Trainer:
         state = read_checkpoint(Path(path), self.device)
         if not isinstance(state, dict) or state.get("version") not in READABLE_VERSIONS:
             raise ValueError(f"{path} is not a jacta-train checkpoint (version {CHECKPOINT_VERSION})")
-        trained = checkpoint_activation(state)
+        trained = checkpoint_activation(state, path)
         if trained != self.config.activation:  # the weights fit either network: loading would change the policy
             raise ValueError(f"{path} was trained with activation={trained}, not {self.config.activation}")
         saved = state.get("task") if isinstance(state.get("task"), dict) else {}
@@ -638,14 +638,24 @@ def checkpoint_config(path: Path) -> dict:
     config = state.get("config") if isinstance(state, dict) else None
     if not isinstance(config, dict):
         raise ValueError(f"{path} is not a jacta-train checkpoint (no config)")
-    return {**config, "activation": checkpoint_activation(state)}
+    return {**config, "activation": _stored_activation(state)}  # TrainConfig's validation judges the whole config
 
 
-def checkpoint_activation(state: dict) -> str:
-    """The hidden activation a checkpoint's networks were trained with: its config's (version 3), tanh for
-    version 2 (``VERSION_2_ACTIVATION``). A value that is not a name is returned as it is, for the caller's
-    check to refuse."""
+def _stored_activation(state: dict) -> object:
+    """The hidden activation a checkpoint's networks were trained with, as stored: its config's (version 3), tanh
+    for version 2 (``VERSION_2_ACTIVATION``)."""
     if state.get("version") == 2:
         return VERSION_2_ACTIVATION
     config = state.get("config")
     return config.get("activation") if isinstance(config, dict) else None
+
+
+def checkpoint_activation(state: dict, path: Path | str) -> str:
+    """``_stored_activation`` of checkpoint ``state`` (read from ``path``); one that is none of
+    ``HIDDEN_ACTIVATIONS`` is a ValueError naming the file."""
+    activation = _stored_activation(state)
+    if activation not in HIDDEN_ACTIVATIONS:
+        raise ValueError(
+            f"{path}: its config's activation {activation!r} is not one of {', '.join(HIDDEN_ACTIVATIONS)}"
+        )
+    return activation

@@ -23,7 +23,7 @@ import torch
 from learning_report import labelled_path
 
 from jacta_rl.buffers import load_demo_transitions
-from jacta_rl.networks import HIDDEN_ACTIVATIONS, make_actor_critic
+from jacta_rl.networks import make_actor_critic
 from jacta_rl.train import CHECKPOINT_VERSION, READABLE_VERSIONS, checkpoint_activation, read_checkpoint
 from jacta_rl.value_front import value_along_demos
 from jacta_warp.files import save_figure, write_json
@@ -38,11 +38,10 @@ def load_critic(path: Path) -> tuple[torch.nn.Module, dict]:
     if not isinstance(state, dict) or state.get("version") not in READABLE_VERSIONS or "critic" not in state:
         raise SystemExit(f"{checkpoint}: not a jacta-train checkpoint of version {CHECKPOINT_VERSION}")
     meta = state["task"]
-    activation = checkpoint_activation(state)
-    if activation not in HIDDEN_ACTIVATIONS:
-        raise SystemExit(
-            f"{checkpoint}: its config's activation {activation!r} is not one of {list(HIDDEN_ACTIVATIONS)}"
-        )
+    try:
+        activation = checkpoint_activation(state, checkpoint)
+    except ValueError as err:
+        raise SystemExit(str(err)) from err
     _, critic = make_actor_critic(int(meta["nq"]) + int(meta["nv"]), len(meta["robot_joints"]), activation=activation)
     try:
         critic.load_state_dict(state["critic"])

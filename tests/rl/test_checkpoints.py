@@ -120,3 +120,13 @@ def test_a_checkpoint_is_read_with_the_activation_it_trained(trainer: Trainer, t
     with pytest.raises(ValueError, match=r"was trained with activation=relu, not tanh"):
         trainer.load(relu_file)
     Trainer("box_push", TrainConfig(**TINY), tmp_path / "resumed").load(old)
+
+
+def test_a_checkpoint_of_an_unknown_activation_is_refused_naming_the_file(trainer: Trainer, tmp_path: Path) -> None:
+    state = torch.load(trainer.out / "checkpoint.pt", weights_only=True)
+    edited = tmp_path / "checkpoint.pt"
+    torch.save({**state, "config": {**state["config"], "activation": "gelu"}}, edited)
+    message = re.escape(f"{edited}: its config's activation 'gelu' is not one of relu, tanh")
+    for read in (load_policy, Trainer("box_push", TrainConfig(**TINY), tmp_path / "run").load):
+        with pytest.raises(ValueError, match=message):
+            read(edited)
