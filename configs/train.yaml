@@ -19,6 +19,8 @@ her_fraction: 0.0
 goal_bias: 1.0
 activation: tanh  # or relu, the paper's (Appendix B); tanh learned faster here (docs/learning.md)
 device: auto
+update_mode: auto  # eager | fused | graph; auto: graph on CUDA, fused otherwise (jacta_rl/update.py)
+env_device: auto  # auto: the CPU beside a CUDA learner for a handful of worlds
 backend: auto
 seed: 0
 torch_threads: 0

@@ -68,7 +68,33 @@ class RunningNormalizer(nn.Module):
         return ((self._blocks(x) - self.mean) / self.std).clamp(-self.clip, self.clip).flatten(-2)
 
 
-HIDDEN_ACTIVATIONS: dict[str, type[nn.Module]] = {"relu": nn.ReLU, "tanh": nn.Tanh}
+class _LogisticTanh(torch.autograd.Function):
+    """tanh(x) = 2 sigmoid(2x) - 1 with tanh's own backward, grad (1 - y^2)."""
+
+    @staticmethod
+    def forward(ctx, x: torch.Tensor) -> torch.Tensor:
+        y = torch.sigmoid(x * 2.0).mul_(2.0).sub_(1.0)
+        ctx.save_for_backward(y)
+        return y
+
+    @staticmethod
+    def backward(ctx, grad: torch.Tensor) -> torch.Tensor:
+        (y,) = ctx.saved_tensors
+        return torch.ops.aten.tanh_backward(grad, y)
+
+
+class Tanh(nn.Module):
+    """The hidden tanh: ``torch.tanh``, but on the CPU through the logistic function, 2 sigmoid(2x) - 1.
+
+    torch's CPU tanh kernel took 205 us on a [256, 256] float32 tensor on one thread of the development machine,
+    its sigmoid 30 us (``benchmarks/results/learner_cpu_*.json``: a fifth of a DDPG update was tanh); the two agree
+    within 2e-7 (absolute, float32), so a network computes the same function on either device."""
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return torch.tanh(x) if x.device.type != "cpu" else _LogisticTanh.apply(x)
+
+
+HIDDEN_ACTIVATIONS: dict[str, type[nn.Module]] = {"relu": nn.ReLU, "tanh": Tanh}
 """Activation of every hidden layer of actor and critic, by name (see the module docstring)."""
 DEFAULT_ACTIVATION = "tanh"
 """The networks' and ``TrainConfig.activation``'s default."""

@@ -16,6 +16,7 @@ state and every random generator), so ``load`` continues exactly as the uninterr
 
 from __future__ import annotations
 
+import copy
 import csv
 import dataclasses
 import io
@@ -44,6 +45,14 @@ from jacta_rl.pretrain import BetterOfTwo, pretrain
 from jacta_rl.starts import evaluation_noise
 from jacta_rl.threads import set_torch_threads
 from jacta_rl.transforms import ABSORBING_KEY, AbsorbingSuccess, DropInvalid
+from jacta_rl.update import (
+    LOSS_KEYS,
+    DDPGUpdater,
+    UpdateMode,
+    configure_optimizer,
+    make_optimizers,
+    resolve_update_mode,
+)
 from jacta_warp import distributed
 from jacta_warp.config import Validated, bounded
 from jacta_warp.errors import RunFailed
@@ -51,6 +60,12 @@ from jacta_warp.files import read_json, temporary, write_text
 from jacta_warp.planner.demos import load_demos
 from jacta_warp.simulator import resolve_device
 from jacta_warp.task import SEED_LIMIT, Task, as_task
+
+CPU_ENV_LIMIT = 64
+"""``env_device=auto`` keeps envs of at most this many worlds on the CPU beside a CUDA learner. Measured on one
+H100 machine (2026-12-21): a cycle of 2 envs x 75 steps took 680 ms on CUDA and 135 ms with the CPU's mujoco
+backend; a CUDA step costs about the same up to thousands of worlds, the CPU's grows with them (the crossover is
+estimated from those per-step costs, not yet measured directly)."""
 
 CHECKPOINT_VERSION = 3
 """3: the networks' hidden activation is the config's ``activation``; 2: one set of normaliser statistics
@@ -121,6 +136,15 @@ class TrainConfig(Validated):
     """Hidden-layer activation of actor, critic and π_IL: tanh (TorchRL MLP's default, every result here) or
     relu (the paper's Appendix B, which learned slower on the CPU tasks measured: docs/learning.md)."""
     device: str = "auto"
+    update_mode: UpdateMode = "auto"
+    """How a cycle's DDPG updates run (``jacta_rl.update``): ``eager`` (TorchRL's DDPGLoss), ``fused`` (the same
+    losses as plain tensor code, fused Adam), ``graph`` (the fused cycle as one CUDA graph), or auto: graph on CUDA
+    in one process, fused otherwise. Every mode draws the same minibatches and computes the same losses."""
+    env_device: str = "auto"
+    """Device of the training and evaluation envs and of the policy copy acting in them (synchronised with the
+    learner's before every rollout): ``cpu``, ``cuda[:N]``, or auto: the CPU when the learner is on CUDA with at
+    most ``CPU_ENV_LIMIT`` worlds per env (a handful of worlds is no work for a GPU, and each step costs it
+    launches and host round trips), else the learner's device."""
     backend: Literal["warp", "mujoco", "auto"] = "auto"
     """Simulator of the envs: MuJoCo Warp, MuJoCo's threaded C rollout (CPU only), or auto (warp on CUDA,
     mujoco on the CPU: jacta_warp/backends.py)."""
@@ -131,6 +155,17 @@ class TrainConfig(Validated):
     seed: int = bounded(0, ge=0, lt=SEED_LIMIT)
     """As the planner's and the task's seeds: below 2**63 (the envs and ranks draw from seed + 1, seed + 2 and
     seed + rank * ``distributed.SEED_STRIDE``, each inside a torch generator's [0, 2**64))."""
+
+
+def resolve_env_device(requested: str, learner: torch.device, worlds: int) -> torch.device:
+    """The envs' device for ``env_device=requested`` beside a learner on ``learner``, for envs of at most ``worlds``
+    worlds (``TrainConfig.env_device``)."""
+    if requested != "auto":
+        try:
+            return resolve_device(requested)
+        except ValueError as err:
+            raise ValueError(f"env_device: {err}") from err
+    return torch.device("cpu") if learner.type == "cuda" and worlds <= CPU_ENV_LIMIT else learner
 
 
 def task_metadata(task: Task) -> dict:
@@ -200,14 +235,15 @@ class Trainer:
         torch.manual_seed(seed)
         self.generator = torch.Generator(self.device).manual_seed(seed)
         task = self.task
+        self.env_device = resolve_env_device(config.env_device, self.device, max(config.rollouts, config.eval_episodes))
         self.env = JactaEnv(
-            task, config.rollouts, self.device, goal_bias=config.goal_bias, seed=seed, backend=config.backend
+            task, config.rollouts, self.env_device, goal_bias=config.goal_bias, seed=seed, backend=config.backend
         )
         noise = evaluation_noise(task, config.eval_robot_noise, config.eval_object_noise)
         self.eval_env = JactaEnv(
             task,
             config.eval_episodes,
-            self.device,
+            self.env_device,
             goal_bias=config.goal_bias,
             start_noise=noise,
             seed=config.seed + 1,
@@ -220,7 +256,7 @@ class Trainer:
         self.eval_env_nominal = JactaEnv(
             task,
             1 if fixed_goal else config.eval_episodes,
-            self.device,
+            self.env_device,
             goal_bias=config.goal_bias,
             nominal_start=True,
             seed=config.seed + 2,
@@ -236,8 +272,21 @@ class Trainer:
         self.absorbing = AbsorbingSuccess(config.absorbing_success)
         self.drop_invalid = DropInvalid()
         self.updater = SoftUpdate(self.loss, tau=config.tau)
-        self.actor_optim = torch.optim.Adam(self.loss.actor_network_params.values(True, True), lr=config.actor_lr)
-        self.critic_optim = torch.optim.Adam(self.loss.value_network_params.values(True, True), lr=config.critic_lr)
+        self.update_mode = resolve_update_mode(config.update_mode, self.device, distributed.active())
+        self.actor_optim, self.critic_optim = make_optimizers(
+            self.loss, self.update_mode, config.actor_lr, config.critic_lr
+        )
+        self.ddpg = DDPGUpdater(
+            self.loss,
+            self.actor_optim,
+            self.critic_optim,
+            gamma=config.gamma,
+            horizon=task.horizon,
+            mode=self.update_mode,
+            generator=self.generator,
+            after_backward=distributed.average_gradients if distributed.active() else None,
+        )
+        """The cycle's DDPG updates; minibatch indices come from ``generator``."""
         schedule = DemoSchedule(config.demo_strategy if config.demos else "none", config.demo_ratio)
         demos = load_demos(config.demos, task) if config.demos else None  # checked before training starts
         planner = (
@@ -257,11 +306,15 @@ class Trainer:
                 in_keys=["observation", "goal"],
                 out_keys=["action"],
             )
-        spec = self.env.action_spec
+        self.env_acting = (
+            self.acting if self.env_device == self.device else copy.deepcopy(self.acting).to(self.env_device)
+        )
+        """The acting policy where the envs run (``sync_env_policy`` copies the learner's weights into it)."""
+        spec, env_device = self.env.action_spec, self.env_device
         self.explore = TensorDictSequential(
-            self.acting,
-            AdditiveGaussianModule(spec, sigma_init=config.noise_std, sigma_end=config.noise_std, device=self.device),
-            EGreedyModule(spec, config.random_action_probability, config.random_action_probability, device=self.device),
+            self.env_acting,
+            AdditiveGaussianModule(spec, sigma_init=config.noise_std, sigma_end=config.noise_std, device=env_device),
+            EGreedyModule(spec, config.random_action_probability, config.random_action_probability, device=env_device),
         )
         self.buffer = ReplayBuffer(
             storage=LazyTensorStorage(config.buffer_size, device=self.device), batch_size=config.batch_size
@@ -312,12 +365,19 @@ class Trainer:
         )
         return actor_il, losses
 
+    def sync_env_policy(self) -> None:
+        """Copy the learner's acting weights (and normaliser statistics) into the envs' policy, where that is a copy
+        on another device: one transfer per rollout, none per step."""
+        if self.env_acting is not self.acting:
+            self.env_acting.load_state_dict(self.acting.state_dict())
+
     def _online_episodes(self):
-        """Endless exploring-policy episodes [rollouts, horizon] of the env."""
+        """Endless exploring-policy episodes [rollouts, horizon] of the env, on the learner's device."""
         while True:
+            self.sync_env_policy()
             with set_exploration_type(ExplorationType.RANDOM), torch.no_grad():
                 episodes = self.env.rollout(self.task.horizon, self.explore, break_when_any_done=False, auto_reset=True)
-            yield episodes  # outside the with: a suspended generator must not keep grad mode off
+            yield episodes.to(self.device)  # outside the with: a suspended generator must not keep grad mode off
 
     def collect(self, success_rate: float) -> TensorDict:
         """One cycle's episodes [rollouts, horizon] from the mixing collector (demonstrations first)."""
@@ -331,40 +391,34 @@ class Trainer:
         return self.absorbing(batch)
 
     def update(self) -> dict[str, float]:
-        """``updates`` DDPG steps on minibatches from the whole buffer, then one Polyak step of the
-        target networks (Alg. 3); mean losses."""
-        totals = {"loss_actor": 0.0, "loss_value": 0.0}
+        """``updates`` DDPG steps on minibatches from the whole buffer (``self.ddpg``, ``update_mode``), then one
+        Polyak step of the target networks (Alg. 3); mean losses. The loss sums are read here, once per cycle: a
+        non-finite one stops training on every rank at the same cycle."""
         sync_target_normalizer(self.loss)
-        for _ in range(self.config.updates):
-            sample = self.buffer.sample().to(self.device)
-            losses = self.loss(sample)  # the actor loss sees detached critic parameters
-            self.actor_optim.zero_grad()
-            self.critic_optim.zero_grad()
-            (losses["loss_actor"] + losses["loss_value"]).backward()
-            distributed.average_gradients(self.loss.parameters())  # data-parallel under torchrun
-            values = {key: float(losses[key].detach()) for key in totals}
-            here = not all(math.isfinite(v) for v in values.values())
-            if distributed.all_sum(int(here)):  # every rank stops at the same update
-                found = ", ".join(f"{key} {value:g}" for key, value in values.items()) if here else "on another rank"
-                raise RunFailed(self._diverged(f"a non-finite loss ({found})"))
-            self.actor_optim.step()
-            self.critic_optim.step()
-            for key, value in values.items():
-                totals[key] += value
+        updates = self.config.updates
+        sums = self.ddpg.run(self.buffer.storage, len(self.buffer), updates, self.config.batch_size)
+        means = dict(zip(LOSS_KEYS, (sums / updates).tolist(), strict=True))  # the cycle's one read of the device
+        here = not all(math.isfinite(v) for v in means.values())
+        if distributed.all_sum(int(here)):  # every rank stops at the same cycle
+            found = ", ".join(f"mean {key} {value:g}" for key, value in means.items()) if here else "on another rank"
+            raise RunFailed(self._diverged(f"a non-finite loss in the cycle's updates ({found})"))
         self.updater.step()
-        return {k: v / self.config.updates for k, v in totals.items()}
+        return means
 
     @torch.no_grad()
     def evaluate(self, env: JactaEnv | None = None, policy: TensorDictModule | None = None) -> tuple[float, float]:
         """Noiseless episodes of ``policy`` (default: the acting policy) in ``env`` (default ``eval_env``) from its
         first random draws: success rate at the last step, and the median final d(s, s_g) / d(s_0, s_g)."""
         env = self.eval_env if env is None else env
+        if policy is None:
+            self.sync_env_policy()
+            policy = self.env_acting
+        elif self.env_device != self.device:
+            policy = copy.deepcopy(policy).to(self.env_device)
         env.rewind()
         self.eval_env_steps += env.num_envs * self.task.horizon
         with set_exploration_type(ExplorationType.DETERMINISTIC):
-            rollout = env.rollout(
-                self.task.horizon, self.acting if policy is None else policy, break_when_any_done=False
-            )
+            rollout = env.rollout(self.task.horizon, policy, break_when_any_done=False)
         ratio = env.distance_to_goal(rollout["next", "observation"][:, -1]) / env.start_distance
         successes = rollout["next", "success"][:, -1]
         return int(successes.sum()) / successes.numel(), float(ratio.median())  # an exact fraction, 9 / 10 = 0.9
@@ -570,6 +624,9 @@ class Trainer:
         self.loss.load_state_dict(state["target"])
         self.actor_optim.load_state_dict(state["actor_optim"])
         self.critic_optim.load_state_dict(state["critic_optim"])
+        for optim in (self.actor_optim, self.critic_optim):
+            configure_optimizer(optim, self.update_mode)  # the saved run may have used another mode
+        self.ddpg.reset()
         self.epoch, self.env_steps, self.history = state["epoch"], state["env_steps"], state["history"]
         self.demo_steps, self.eval_env_steps = state.get("demo_steps", 0), state.get("eval_env_steps", 0)
         self.imitation_only = state.get("imitation_only")

@@ -7,7 +7,7 @@ import torch
 from tensordict import TensorDict
 
 from jacta_rl.loss import make_ddpg_loss, sync_target_normalizer, value_bounds
-from jacta_rl.networks import RunningNormalizer, make_actor_critic
+from jacta_rl.networks import RunningNormalizer, Tanh, make_actor_critic
 
 
 def random_transitions(n: int, action_dim: int) -> TensorDict:
@@ -62,7 +62,7 @@ def test_actor_is_bounded_and_critic_scalar() -> None:
     assert sum(p.numel() for p in actor.parameters()) > 3 * 256 * 256, "four hidden layers of 256"
 
 
-@pytest.mark.parametrize(("name", "module"), [("relu", torch.nn.ReLU), ("tanh", torch.nn.Tanh)])
+@pytest.mark.parametrize(("name", "module"), [("relu", torch.nn.ReLU), ("tanh", Tanh)])
 def test_hidden_layers_use_the_named_activation(name: str, module: type) -> None:
     """tanh by default (TorchRL MLP's default, every result here); ReLU as the paper's Appendix B on request."""
     actor, critic = make_actor_critic(state_dim=4, action_dim=2, **({} if name == "tanh" else {"activation": name}))
@@ -72,6 +72,16 @@ def test_hidden_layers_use_the_named_activation(name: str, module: type) -> None
         assert isinstance(layers[-1], torch.nn.Linear)
     with pytest.raises(ValueError, match="activation must be one of relu, tanh, got 'gelu'"):
         make_actor_critic(state_dim=4, action_dim=2, activation="gelu")
+
+
+def test_the_hidden_tanh_is_tanh_in_value_and_gradient() -> None:
+    """On the CPU it is computed through the logistic function (faster there): within 2e-7 of torch.tanh, also
+    far in the saturated tails, and its gradient is tanh's."""
+    x = torch.cat((torch.linspace(-30.0, 30.0, 100_001), torch.randn(10_000))).requires_grad_()
+    y = Tanh()(x)
+    (grad,) = torch.autograd.grad(y, x, torch.ones_like(y))
+    assert (y - torch.tanh(x)).abs().max() < 2e-7
+    assert (grad - (1 - torch.tanh(x) ** 2)).abs().max() < 1e-6
 
 
 def test_value_bounds_and_clipped_target() -> None:
