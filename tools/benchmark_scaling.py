@@ -35,7 +35,6 @@ import argparse
 import contextlib
 import datetime as dt
 import os
-import platform
 import shlex
 import socket
 import statistics
@@ -48,10 +47,8 @@ import matplotlib
 import mujoco
 import mujoco_warp as mjw
 import numpy as np
-import tensordict
 import torch
 import torch.multiprocessing as mp
-import torchrl
 import warp as wp
 from mujoco import rollout as mj_rollout
 from tensordict import TensorDict
@@ -65,6 +62,7 @@ from jacta_warp.jacobian import control_jacobian, expand_for_jacobian, jacobian_
 from jacta_warp.mujoco_sim import MujocoSim
 from jacta_warp.planner.config import PlannerConfig
 from jacta_warp.planner.search import Search
+from jacta_warp.provenance import device_name, versions
 from jacta_warp.reference import chained_one_step_jacobian, foh_controls, one_step_transition
 from jacta_warp.simulator import Simulator, resolve_device, start_state
 from jacta_warp.task import Task, load_task
@@ -512,24 +510,6 @@ def backend_ratios(rows: list[dict], size: str | tuple[str, ...], metric: str) -
                 }
             )
     return out
-
-
-def versions() -> dict:
-    return {
-        "python": platform.python_version(),
-        "torch": torch.__version__,
-        "warp": wp.config.version,
-        "mujoco": mujoco.__version__,
-        "mujoco_warp": mjw.__version__,
-        "tensordict": tensordict.__version__,
-        "torchrl": torchrl.__version__,
-    }
-
-
-def device_name(device: torch.device) -> str:
-    if device.type == "cuda":
-        return torch.cuda.get_device_name(device)
-    return f"{platform.processor() or platform.machine()} ({os.cpu_count()} cores)"
 
 
 BACKEND_STYLE = {"warp": "-", "mujoco": "--"}

@@ -23,12 +23,12 @@ import time
 from pathlib import Path
 
 import torch
-from benchmark_scaling import device_name, versions
 
 from jacta_warp.cli.plan import Snapshots
 from jacta_warp.files import write_json
 from jacta_warp.planner.config import load_planner_config, parse_overrides
 from jacta_warp.planner.search import Search
+from jacta_warp.provenance import device_name, versions
 from jacta_warp.sim import warp_quietly
 from jacta_warp.task import load_task
 

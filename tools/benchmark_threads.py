@@ -81,7 +81,8 @@ def main() -> None:
         print(json.dumps(child(args)))
         return
     import torch
-    from benchmark_scaling import device_name, versions
+
+    from jacta_warp.provenance import device_name, versions
 
     cores = os.cpu_count() or 1
     settings = (

@@ -24,9 +24,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 import torch
-from benchmark_scaling import device_name, versions
 
 from jacta_warp.files import save_figure, write_json
+from jacta_warp.provenance import device_name, versions
 
 
 def labelled_path(item: str, what: str = "DIR") -> tuple[str, Path]:

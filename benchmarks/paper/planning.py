@@ -31,11 +31,12 @@ from typing import Any, Literal
 
 import torch
 
-from benchmarks.paper.store import device_name, digest, git_commit, now, say
+from benchmarks.paper.store import digest, git_commit, now, say
 from jacta_warp.cli.plan import solution_progress, time_to_solution
 from jacta_warp.files import read_json, write_json
 from jacta_warp.planner.config import PlannerConfig, config_dict, load_planner_config
 from jacta_warp.planner.search import Search
+from jacta_warp.provenance import device_name
 from jacta_warp.sim import warp_quietly
 from jacta_warp.task import Task, load_task
 

@@ -21,8 +21,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
-import mujoco
 import torch
+
+from jacta_warp.provenance import device_name, versions
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -31,29 +32,6 @@ def digest(data: Any) -> str:
     """Short stable hash of JSON-able ``data`` (key order does not matter)."""
     text = json.dumps(data, sort_keys=True, default=str)
     return hashlib.sha1(text.encode()).hexdigest()[:10]
-
-
-def versions() -> dict[str, str]:
-    import mujoco_warp
-    import tensordict
-    import torchrl
-    import warp
-
-    return {
-        "python": platform.python_version(),
-        "torch": torch.__version__,
-        "warp": warp.config.version,
-        "mujoco": mujoco.__version__,
-        "mujoco_warp": mujoco_warp.__version__,
-        "tensordict": tensordict.__version__,
-        "torchrl": torchrl.__version__,
-    }
-
-
-def device_name(device: torch.device) -> str:
-    if device.type == "cuda":
-        return torch.cuda.get_device_name(device)
-    return f"{platform.processor() or platform.machine()} ({os.cpu_count()} cores)"
 
 
 def git_commit() -> str:
