@@ -20,7 +20,7 @@ out=/tmp/jacta_out/$PHASE
 mkdir -p "$out"
 pack() { [ -n "${OUT:-}" ] && tar czf "$OUT/$PHASE.tgz" --exclude=search --exclude=demos -C /tmp/jacta_out "$PHASE"; }
 trap pack EXIT
-bench() { python3 tools/benchmark_scaling.py --device cuda --baseline-threads "$(nproc)" --out "$out" "$@"; }
+bench() { python3 benchmarks/benchmark_scaling.py --device cuda --baseline-threads "$(nproc)" --out "$out" "$@"; }
 plan() {  # plan <task> <max_seconds> [extra overrides]
   local task=$1 seconds=$2
   shift 2

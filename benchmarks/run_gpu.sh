@@ -10,5 +10,5 @@ nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv | tee "$out
 if [ "${SKIP_TESTS:-0}" != 1 ]; then
   python3 -m pytest -q -m gpu -p no:cacheprovider tests 2>&1 | tee "$out/gpu_tests.log"
 fi
-python3 tools/benchmark_scaling.py --device cuda --sections "${SECTIONS:-sim,jacobian}" \
+python3 benchmarks/benchmark_scaling.py --device cuda --sections "${SECTIONS:-sim,jacobian}" \
   --baseline-threads "$(nproc)" --out "$out" --tag "${TAG:-cuda}" ${EXTRA_ARGS:-} 2>&1 | tee "$out/benchmark.log"

@@ -3,7 +3,7 @@
 A DDPG update of the 4 x 256 networks on a batch of 256 is too small to split: with torch at the
 machine's thread count its threads contend with the simulator's (MuJoCo's rollout pool, warp's CPU
 kernels) and with each other, and on the 2-core development machine one update took 110 ms on two threads
-against 37 ms on one (``tools/benchmark_threads.py``, ``benchmarks/results/threads_cpu_20261218.json``;
+against 37 ms on one (``benchmarks/benchmark_threads.py``, ``benchmarks/results/threads_cpu_20261218.json``;
 575-850 ms against 17-19 ms in an earlier session).
 ``torch_threads=0`` (the default of ``jacta-train`` and the examples) therefore means one thread when
 training on the CPU and torch's own setting on CUDA, where the updates do not run on CPU threads.

@@ -2,7 +2,7 @@
 C rollout, ``MujocoSim``) or ``auto``.
 
 ``auto`` takes warp on CUDA and ``CPU_DEFAULT`` on the CPU: the backend measured faster there. In
-``benchmarks/results/scaling_cpu_backends_20261215.json`` (``tools/benchmark_scaling.py --device cpu``,
+``benchmarks/results/scaling_cpu_backends_20261215.json`` (``benchmarks/benchmark_scaling.py --device cpu``,
 both backends in one run on a 2-core CPU shared with other jobs) mujoco ran every configuration
 faster on box_push_friction, box_push_2d_friction, planar_hand_flip and floating_hand_quarter_turn (the
 task names since issue 19): 2.1-8x the rollout physics steps/s (1 to 64 worlds), 1.1-6.5x the

@@ -59,7 +59,7 @@ sanity:
   max_abs_qpos: 100.0
   max_abs_qvel: 1000.0
 # Per-world contact / constraint-row capacity, about twice the measured peaks (CPU, 32 worlds, 10 s each):
-# random relative actions 10 contacts / 40 rows; random absolute targets (tools/measure_capacity.py
+# random relative actions 10 contacts / 40 rows; random absolute targets (benchmarks/measure_capacity.py
 # "targets") 13 / 52.
 capacity:
   nconmax: 32

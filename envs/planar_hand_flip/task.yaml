@@ -45,7 +45,7 @@ sanity:
   max_abs_qpos: 100.0
   max_abs_qvel: 1000.0
 # Per-world capacity of the batched simulator: under 10 s of random relative actions and of random-target
-# swings (32 worlds, tools/measure_capacity.py, benchmarks/results/capacity_cpu_20261215.json) the peaks
+# swings (32 worlds, benchmarks/measure_capacity.py, benchmarks/results/capacity_cpu_20261215.json) the peaks
 # were 10 contacts and 41 constraint rows per world; these leave more than 2x.
 capacity:
   nconmax: 24

@@ -41,7 +41,7 @@ sanity:
   max_abs_qpos: 100.0
   max_abs_qvel: 1000.0
 # Per-world contact / constraint-row capacity, more than twice the measured peaks (CPU, 10 s each): random
-# relative actions 8 contacts / 33 rows, random absolute targets (tools/measure_capacity.py "targets")
+# relative actions 8 contacts / 33 rows, random absolute targets (benchmarks/measure_capacity.py "targets")
 # 7 / 28 (32 worlds, benchmarks/results/capacity_cpu_20261215.json).
 capacity:
   nconmax: 24

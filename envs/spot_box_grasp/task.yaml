@@ -42,7 +42,7 @@ sanity:
   max_abs_qpos: 100.0
   max_abs_qvel: 1000.0
 # Per-world capacity of the batched simulator: peaks measured under random actions and random-target
-# swings (tools/measure_capacity.py, benchmarks/results/capacity_cpu_*.json) were <= 8 contacts and
+# swings (benchmarks/measure_capacity.py, benchmarks/results/capacity_cpu_*.json) were <= 8 contacts and
 # 32 constraint rows per world; these leave about 3x for contact-rich planner states.
 capacity:
   nconmax: 24

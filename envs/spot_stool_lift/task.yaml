@@ -54,7 +54,7 @@ sanity:
   max_abs_qpos: 100.0
   max_abs_qvel: 1000.0
 # Per-world capacity of the batched simulator: peaks measured under random actions and random-target
-# swings (tools/measure_capacity.py, benchmarks/results/capacity_cpu_*.json) were <= 10 contacts and
+# swings (benchmarks/measure_capacity.py, benchmarks/results/capacity_cpu_*.json) were <= 10 contacts and
 # 41 constraint rows per world; these leave about 3x for two arms pressing on the stool.
 capacity:
   nconmax: 32

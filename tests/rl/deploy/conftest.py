@@ -1,5 +1,5 @@
 """Fixtures of the deployment tests: an untrained spot_box_grasp checkpoint in jacta-train's format and a
-fake Spot served over real gRPC (TLS) on 127.0.0.1 (tools/fake_spot.py)."""
+fake Spot served over real gRPC (TLS) on 127.0.0.1 (jacta_rl.deploy.testing)."""
 
 from __future__ import annotations
 

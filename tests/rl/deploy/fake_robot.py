@@ -1,4 +1,4 @@
-"""Helpers of the deployment tests: the fake Spot of tools/fake_spot.py posed for spot_box_grasp, and short
+"""Helpers of the deployment tests: the fake Spot of jacta_rl.deploy.testing posed for spot_box_grasp, and short
 runs of the command against it."""
 
 from __future__ import annotations
@@ -7,9 +7,8 @@ import threading
 import time
 from pathlib import Path
 
-import fake_spot
-
 from jacta_rl.deploy.cli import deploy
+from jacta_rl.deploy.testing import STAND, FakeSpot
 from jacta_warp.task import load_task
 
 TASK = "spot_box_grasp"
@@ -20,24 +19,22 @@ UNHURRIED = ["--state-timeout-s", "1.0", "--command-horizon-s", "1.0"]
 2-core CI machine (joint state 106 ms old once) must not stop them first (those watchdogs have their own tests)."""
 
 
-def start_fake(cert_dir: Path, **kwargs) -> fake_spot.FakeSpot:
+def start_fake(cert_dir: Path, **kwargs) -> FakeSpot:
     """A fake Spot whose arm rests at the task's start pose (so the move phase is short)."""
-    robot = fake_spot.FakeSpot(cert_dir, **kwargs).start()
-    pose = fake_spot.STAND.copy()
+    robot = FakeSpot(cert_dir, **kwargs).start()
+    pose = STAND.copy()
     pose[12:19] = load_task(TASK).start_qpos.numpy()[:7]
     robot.set_pose(pose)
     return robot
 
 
-def robot_args(run_dir: Path, robot: fake_spot.FakeSpot, out: Path, *extra: str) -> list[str]:
+def robot_args(run_dir: Path, robot: FakeSpot, out: Path, *extra: str) -> list[str]:
     """Command line of a short --execute run against ``robot`` writing its report to ``out``."""
     args = ["--checkpoint", str(run_dir), "--hostname", "127.0.0.1", "--port", str(robot.port)]
     return [*args, "--robot-cert", str(robot.ca_path), "--execute", "--out", str(out), *FAST, *extra]
 
 
-def execute_in_thread(
-    run_dir: Path, robot: fake_spot.FakeSpot, out: Path, *extra: str
-) -> tuple[threading.Thread, dict]:
+def execute_in_thread(run_dir: Path, robot: FakeSpot, out: Path, *extra: str) -> tuple[threading.Thread, dict]:
     """A 20-action run in a thread (for faults injected while it runs); the summary lands in the dict."""
     result: dict = {}
 
@@ -49,7 +46,7 @@ def execute_in_thread(
     return thread, result
 
 
-def wait_for_messages(robot: fake_spot.FakeSpot, count: int, timeout: float = 20.0) -> None:
+def wait_for_messages(robot: FakeSpot, count: int, timeout: float = 20.0) -> None:
     deadline = time.time() + timeout
     while len(robot.state.messages) < count:
         assert time.time() < deadline, f"fewer than {count} stream messages arrived"

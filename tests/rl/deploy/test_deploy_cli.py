@@ -10,7 +10,6 @@ import sys
 import tomllib
 from pathlib import Path
 
-import fake_spot
 import numpy as np
 import pytest
 import torch
@@ -18,6 +17,7 @@ from conftest import run_python
 
 from jacta_rl.deploy import cli
 from jacta_rl.deploy.cli import deploy, main
+from jacta_rl.deploy.testing import make_certificates
 from jacta_rl.train import TrainConfig, Trainer
 from jacta_warp.task import load_task
 
@@ -142,7 +142,7 @@ def test_login_certificate_and_network_failures_are_one_line(
         monkeypatch.setenv("BOSDYN_CLIENT_PASSWORD", "wrong")
         assert "login refused: wrong username or password" in refused(robot_args(run_dir, robot, out), capsys)
         monkeypatch.setenv("BOSDYN_CLIENT_PASSWORD", "password")
-        foreign = fake_spot.make_certificates(tmp_path / "other")[0]
+        foreign = make_certificates(tmp_path / "other")[0]
         args = robot_args(run_dir, robot, out)
         args[args.index("--robot-cert") + 1] = str(foreign)
         assert "TLS handshake failed" in refused(args, capsys)

@@ -1,4 +1,4 @@
-"""The command against a fake Spot served over real gRPC (TLS) on 127.0.0.1 (tools/fake_spot.py).
+"""The command against a fake Spot served over real gRPC (TLS) on 127.0.0.1 (jacta_rl.deploy.testing).
 
 Stop-latency bounds checked here: after an E-stop the tool has stopped streaming and begun the safe
 stop within ``STOP_BOUND_S``; after the robot's server disappears it has stopped within
@@ -14,7 +14,6 @@ import threading
 import time
 from pathlib import Path
 
-import fake_spot
 import numpy as np
 import pytest
 from bosdyn.api.spot import spot_constants_pb2
@@ -24,6 +23,7 @@ from jacta_rl.deploy.deployment import SPOT_JOINTS, prepare
 from jacta_rl.deploy.schedule import Schedule, Setpoint
 from jacta_rl.deploy.settings import Safety
 from jacta_rl.deploy.spot_link import ARM_POINTS, LEASE_CHECK_S
+from jacta_rl.deploy.testing import JOINTS, STAND, FakeSpot
 from jacta_rl.policy import load_policy
 from jacta_rl.train import TrainConfig, Trainer
 from jacta_warp.task import load_task
@@ -43,10 +43,10 @@ SAFE_STOP = {
 def test_joint_order_is_the_sdk_order():
     by_index = sorted(spot_constants_pb2.JointIndex.items(), key=lambda kv: kv[1])
     sdk = [n.removeprefix("JOINT_INDEX_").lower().replace("a0_", "arm0.").replace("_", ".") for n, _ in by_index]
-    assert list(SPOT_JOINTS) == sdk == list(fake_spot.JOINTS)
+    assert list(SPOT_JOINTS) == sdk == list(JOINTS)
 
 
-def test_stream_rate_gains_limits_and_end_time(run_dir: Path, fake: fake_spot.FakeSpot, execute, tmp_path: Path):
+def test_stream_rate_gains_limits_and_end_time(run_dir: Path, fake: FakeSpot, execute, tmp_path: Path):
     # The stale-state watchdog waits 1 s (a CI scheduling hiccup must not stop it); the horizon stays 0.1 s.
     summary = execute(fake, tmp_path / "out", "--state-timeout-s", "1.0")
     assert summary["completed"], summary["stop_reason"]
@@ -95,7 +95,7 @@ def test_stream_rate_gains_limits_and_end_time(run_dir: Path, fake: fake_spot.Fa
     np.testing.assert_allclose(q[arm], positions[-1, arm], atol=0.05)  # the fake's joints followed
 
 
-def test_estop_mid_run_stops_within_bound(run_dir: Path, fake: fake_spot.FakeSpot, tmp_path: Path):
+def test_estop_mid_run_stops_within_bound(run_dir: Path, fake: FakeSpot, tmp_path: Path):
     thread, result = execute_in_thread(run_dir, fake, tmp_path / "out", *UNHURRIED)
     wait_for_messages(fake, 60)
     fake.estop()
@@ -112,7 +112,7 @@ def test_estop_mid_run_stops_within_bound(run_dir: Path, fake: fake_spot.FakeSpo
     assert outcome["lease"] == "returned" and summary["safe_stop_confirmed"]
 
 
-def test_server_disconnect_mid_run_stops_within_bound(run_dir: Path, fake: fake_spot.FakeSpot, tmp_path: Path):
+def test_server_disconnect_mid_run_stops_within_bound(run_dir: Path, fake: FakeSpot, tmp_path: Path):
     thread, result = execute_in_thread(run_dir, fake, tmp_path / "out")
     wait_for_messages(fake, 60)
     fake.shutdown()
@@ -128,7 +128,7 @@ def test_server_disconnect_mid_run_stops_within_bound(run_dir: Path, fake: fake_
     assert not summary["safe_stop_confirmed"]
 
 
-def test_a_lease_taken_by_another_client_stops_the_run(run_dir: Path, fake: fake_spot.FakeSpot, tmp_path: Path):
+def test_a_lease_taken_by_another_client_stops_the_run(run_dir: Path, fake: FakeSpot, tmp_path: Path):
     """bosdyn's keep-alive only logs a failed RetainLease: the tool streamed to the end of the run (8 s more here)
     under a lease another client held, and reported it completed with the lease returned."""
     thread, result = execute_in_thread(run_dir, fake, tmp_path / "out", *UNHURRIED)
@@ -145,7 +145,7 @@ def test_a_lease_taken_by_another_client_stops_the_run(run_dir: Path, fake: fake
     assert "lease return refused" in fake.events() and "lease returned" not in fake.events()
 
 
-def test_ctrl_c_stops_and_returns_the_lease(fake: fake_spot.FakeSpot, execute, tmp_path: Path):
+def test_ctrl_c_stops_and_returns_the_lease(fake: FakeSpot, execute, tmp_path: Path):
     def interrupt() -> None:
         wait_for_messages(fake, 40)
         _thread.interrupt_main()
@@ -156,7 +156,7 @@ def test_ctrl_c_stops_and_returns_the_lease(fake: fake_spot.FakeSpot, execute, t
     assert fake.events()[-2:] == ["safe power off", "lease returned"]
 
 
-def test_arm_trajectory_mode_without_joint_control(fake: fake_spot.FakeSpot, execute, tmp_path: Path):
+def test_arm_trajectory_mode_without_joint_control(fake: FakeSpot, execute, tmp_path: Path):
     summary = execute(fake, tmp_path / "out", "--mode", "arm-trajectory", *UNHURRIED)
     assert summary["completed"], summary["stop_reason"]
     assert not fake.state.messages and "joint control" not in fake.events()
@@ -184,9 +184,9 @@ def test_two_robots_one_policy_and_an_estop_of_one_stops_both(tmp_path: Path, cr
     stream = json.loads((tmp_path / "dry" / "stream.json").read_text())
     assert sorted(stream) == ["spot1/", "spot2/"] and all(len(v["joints"]) == 7 for v in stream.values())
     assert dry["planned_ticks"] == 20 + 1 + 2 * 40 + 40  # ramp, (empty) move, two actions, hold
-    robots = [fake_spot.FakeSpot(tmp_path / "certs").start() for _ in range(2)]  # one CA signs both
+    robots = [FakeSpot(tmp_path / "certs").start() for _ in range(2)]  # one CA signs both
     for i, robot in enumerate(robots):
-        pose = fake_spot.STAND.copy()
+        pose = STAND.copy()
         pose[12:19] = task.start_qpos.numpy()[7 * i : 7 * i + 7]
         robot.set_pose(pose)
     result: dict = {}
@@ -213,7 +213,7 @@ def test_two_robots_one_policy_and_an_estop_of_one_stops_both(tmp_path: Path, cr
 
 
 def test_a_stalled_loop_lets_the_robot_stop_and_is_not_resumed(
-    fake: fake_spot.FakeSpot, execute, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+    fake: FakeSpot, execute, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ):
     start_action = Schedule.start_action
     calls = []
@@ -240,7 +240,7 @@ def test_a_stalled_loop_lets_the_robot_stop_and_is_not_resumed(
 
 # ----------------------------------------------------------------------------- outgoing-command check, truthful summary
 def test_an_unsafe_command_never_reaches_the_robot(
-    fake: fake_spot.FakeSpot, execute, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+    fake: FakeSpot, execute, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ):
     """A NaN setpoint injected at tick 30 (mid move) is withheld; the robot gets 30 good messages, then the safe
     stop (on main the NaN went out: a NaN --max-joint-speed sent NaN joint commands)."""
@@ -260,7 +260,7 @@ def test_an_unsafe_command_never_reaches_the_robot(
     assert summary["safe_stop"]["spot"] == {"commands_sent": 30, **SAFE_STOP} and summary["safe_stop_confirmed"]
 
 
-def test_an_unsafe_arm_command_is_withheld(fake: fake_spot.FakeSpot, execute, tmp_path: Path, monkeypatch):
+def test_an_unsafe_arm_command_is_withheld(fake: FakeSpot, execute, tmp_path: Path, monkeypatch):
     """Arm-trajectory mode: a segment whose knot jumps beyond the rate limit is not sent."""
     preview = Schedule.preview
 

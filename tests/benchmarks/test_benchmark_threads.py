@@ -1,4 +1,4 @@
-"""tools/benchmark_threads.py: one setting per fresh process, medians, and the default-over-fastest ratio."""
+"""benchmarks/benchmark_threads.py: one setting per fresh process, medians, and the default-over-fastest ratio."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-TOOL = Path(__file__).parents[2] / "tools" / "benchmark_threads.py"
+TOOL = Path(__file__).parents[2] / "benchmarks" / "benchmark_threads.py"
 
 
 def test_a_tiny_measurement_writes_its_json(tmp_path: Path) -> None:

@@ -1,6 +1,6 @@
 """Summarise scaling-benchmark JSON files into a Markdown table of the headline ratios.
 
-    python tools/benchmark_report.py --gpu benchmarks/results/scaling_cuda_20261214.json \\
+    python benchmarks/benchmark_report.py --gpu benchmarks/results/scaling_cuda_20261214.json \\
         --gpu-jacobian benchmarks/results/scaling_cuda_jacobian_20261214.json \\
         --cpu benchmarks/results/scaling_cpu_20261214.json --planner benchmarks/results/planner_cpu \\
         --cpu-backends benchmarks/results/scaling_cpu_backends_20261215.json \\

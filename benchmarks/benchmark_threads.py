@@ -8,7 +8,7 @@ setting: medians, and the epoch time they imply at the default 50 cycles x 40 up
 (50 x (collect + 40 x update); evaluation not included). ``default_over_fastest`` is the ratio of the
 default's implied epoch time to the fastest setting's, from the same run.
 
-    flock /tmp/jacta-bench.lock python tools/benchmark_threads.py --out benchmarks/results/threads_cpu_<date>.json
+    flock /tmp/jacta-bench.lock python benchmarks/benchmark_threads.py --out benchmarks/results/threads_cpu_<date>.json
 """
 
 from __future__ import annotations
@@ -105,7 +105,7 @@ def main() -> None:
     fastest = min(r["epoch_s_implied"] for r in results)
     default = next((r for r in results if r["torch_threads"] == "auto"), None)
     report = {
-        "benchmark": "torch intra-op threads in jacta-train (tools/benchmark_threads.py)",
+        "benchmark": "torch intra-op threads in jacta-train (benchmarks/benchmark_threads.py)",
         "date": dt.datetime.now(dt.UTC).isoformat(timespec="seconds"),
         "command": shlex.join([Path(sys.executable).name, *sys.argv]),
         "device": device_name(torch.device("cpu")),

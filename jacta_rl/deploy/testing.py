@@ -1,6 +1,9 @@
 """A fake Spot: a real gRPC server (TLS, bosdyn-api services) on 127.0.0.1 for testing jacta-deploy-spot.
 
-    python tools/fake_spot.py --port 50051 --cert-dir /tmp/fake_spot     # serves until Ctrl-C
+    python -m jacta_rl.deploy.testing --port 50051 --cert-dir /tmp/fake_spot     # serves until Ctrl-C
+
+The deployment tests (tests/rl/deploy/) and benchmarks/measure_deploy_stops.py use it; it needs the ``spot``
+extra (bosdyn-api, grpcio, cryptography).
 
 It serves what bosdyn-client's ``Robot`` and ``jacta_rl.deploy`` call: robot id, auth, directory, time
 sync (the robot clock runs ``clock_skew_s`` ahead of the host's), lease, E-stop status, power,

@@ -8,7 +8,7 @@ disk, search seconds per tick, and the share of search time the snapshots take a
 ``checkpoint_seconds`` (median / checkpoint_seconds). A snapshot writes the whole preallocated tree
 (``capacity`` nodes per tree), so its cost does not grow as the tree fills.
 
-    python tools/benchmark_snapshot.py --device cpu --tasks box_push,planar_hand
+    python benchmarks/benchmark_snapshot.py --device cpu --tasks box_push,planar_hand
 """
 
 from __future__ import annotations

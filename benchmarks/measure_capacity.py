@@ -13,7 +13,7 @@ into the object and the floor). ``--verify`` reruns ``random`` with the capacity
 ``task.yaml``. The script exits 1 if any world goes invalid or any buffer overflows. Results are
 merged into the JSON report (tasks measured earlier stay), so tasks can be measured one at a time.
 
-    python tools/measure_capacity.py spot_box_grasp spot_ball_turn --nworld 32 --seconds 10 --verify
+    python benchmarks/measure_capacity.py spot_box_grasp spot_ball_turn --nworld 32 --seconds 10 --verify
 """
 
 from __future__ import annotations
@@ -214,7 +214,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"unknown scenarios {sorted(unknown)} (random, targets)")
 
     date = dt.datetime.now(dt.UTC)
-    command = shlex.join(["tools/measure_capacity.py", *(argv if argv is not None else sys.argv[1:])])
+    command = shlex.join(["benchmarks/measure_capacity.py", *(argv if argv is not None else sys.argv[1:])])
     out = args.out or RESULTS / f"capacity_{args.device}_{date:%Y%m%d}.json"
     report = json.loads(out.read_text()) if out.is_file() else {}
     report.update(

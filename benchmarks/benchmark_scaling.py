@@ -24,9 +24,9 @@ Every timing is a median over ``--repeats`` synchronised runs after ``--warmup``
 ``<out>/scaling_<tag>_<date>.json`` (device, date, versions, command; the tag defaults to the
 device type) and a PNG plot of the sim, jacobian and planner sections beside it.
 
-    python tools/benchmark_scaling.py --device cpu --quick          # minutes on a laptop CPU
-    python tools/benchmark_scaling.py --device cuda                 # 1 .. 65536 worlds on a GPU
-    python tools/benchmark_scaling.py --device cuda --sections multi-gpu --tasks planar_hand
+    python benchmarks/benchmark_scaling.py --device cpu --quick          # minutes on a laptop CPU
+    python benchmarks/benchmark_scaling.py --device cuda                 # 1 .. 65536 worlds on a GPU
+    python benchmarks/benchmark_scaling.py --device cuda --sections multi-gpu --tasks planar_hand
 """
 
 from __future__ import annotations

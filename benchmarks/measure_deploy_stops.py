@@ -1,6 +1,6 @@
 """How fast jacta-deploy-spot stops after an E-stop or a lost robot server, against the fake Spot.
 
-Each repeat starts a fake Spot (tools/fake_spot.py), runs a 20-action ``--execute`` run of an untrained
+Each repeat starts a fake Spot (jacta_rl.deploy.testing), runs a 20-action ``--execute`` run of an untrained
 spot_box_grasp checkpoint in a thread, and after 60 stream messages either E-stops the fake or shuts
 its server down. Per repeat it records, relative to that event (host clock, s): when the control loop
 stopped (``stopped_at``), when the tool closed its command stream, when the last message arrived, and
@@ -8,7 +8,7 @@ the last message's ``end_time`` (where the robot stops by itself, whatever the c
 gives every repeat, the median and maximum of each, and the host's load average before and after
 (other processes share the CPU).
 
-    python tools/measure_deploy_stops.py --repeats 10 --out benchmarks/results/deploy_stops_cpu_DATE.json
+    python benchmarks/measure_deploy_stops.py --repeats 10 --out benchmarks/results/deploy_stops_cpu_DATE.json
 """
 
 from __future__ import annotations
@@ -25,10 +25,10 @@ import threading
 import time
 from pathlib import Path
 
-import fake_spot
 import numpy as np
 
 from jacta_rl.deploy.cli import deploy
+from jacta_rl.deploy.testing import STAND, FakeSpot
 from jacta_rl.train import TrainConfig, Trainer
 from jacta_warp.files import write_json
 from jacta_warp.task import load_task
@@ -38,8 +38,8 @@ TASK = "spot_box_grasp"
 
 def one_stop(run_dir: Path, folder: Path, fault: str) -> dict[str, float]:
     """One run stopped by ``fault`` (``estop`` or ``server_loss``) after 60 messages; times after the fault, s."""
-    robot = fake_spot.FakeSpot(folder / "certs").start()
-    pose = fake_spot.STAND.copy()
+    robot = FakeSpot(folder / "certs").start()
+    pose = STAND.copy()
     pose[12:19] = load_task(TASK).start_qpos.numpy()[:7]
     robot.set_pose(pose)
     args = ["--checkpoint", str(run_dir), "--hostname", "127.0.0.1", "--port", str(robot.port), "--execute"]
