@@ -1,7 +1,8 @@
 """``jacta-train task=<name> [key=value ...]``: DDPG with planner demonstrations.
 
 Defaults come from ``configs/train.yaml``; keys are those of ``TrainConfig`` (jacta_rl/train.py)
-plus ``out=<dir>`` (default: the folder of resume=, else runs/train/<task>_<UTC time>),
+plus ``recipe=<name>`` (``configs/train_<name>.yaml`` laid over the defaults, e.g. ``recipe=wide``),
+``out=<dir>`` (default: the folder of resume=, else runs/train/<task>_<UTC time>),
 ``resume=<run folder or its checkpoint.pt>`` (continues exactly, with the checkpoint's configuration;
 keys given here override it), ``overwrite=<bool>`` (replace a run already in out=; default false
 refuses such a folder) and ``quiet=<bool>``. The run folder (``jacta_warp.run_folder``: lock,
@@ -39,6 +40,22 @@ CONTINUED = ("checkpoint.pt", "metrics.csv", "tensorboard")
 """What a run continued in place keeps (metrics.csv is rewritten from the checkpoint's history)."""
 
 
+def recipes() -> list[str]:
+    """The recipe names ``recipe=`` takes: ``configs/train_<name>.yaml``."""
+    return sorted(p.stem.removeprefix("train_") for p in CONFIGS_DIR.glob("train_*.yaml"))
+
+
+def recipe_keys(name: object) -> tuple[dict, Path | None]:
+    """``recipe=<name>``: the keys of ``configs/train_<name>.yaml``, laid over configs/train.yaml (keys on the command
+    line, and a resumed checkpoint's, override them); None: no recipe."""
+    if name is None:
+        return {}, None
+    if not isinstance(name, str) or name not in recipes():
+        raise ConfigError("command line", "recipe", f"unknown recipe {name!r}; known: {', '.join(recipes())}")
+    path = CONFIGS_DIR / f"train_{name}.yaml"
+    return read_yaml_mapping(path), path
+
+
 def checkpoint_file(resume: Path) -> Path:
     """``resume=``: a checkpoint file, or a run folder holding ``checkpoint.pt``."""
     path = resume / "checkpoint.pt" if resume.is_dir() else resume
@@ -74,8 +91,10 @@ def run(argv: list[str]) -> Trainer:
     warp_quietly()
     path = CONFIGS_DIR / "train.yaml"
     defaults = read_yaml_mapping(path) if path.is_file() else {}
-    source = f"{path} + {checkpoint}'s config + command line" if checkpoint else f"{path} + command line"
-    config = parse(TrainConfig, {**defaults, **saved, **overrides}, source)
+    recipe, recipe_path = recipe_keys(overrides.pop("recipe", None))
+    files = " + ".join(str(p) for p in (path, recipe_path) if p is not None)
+    source = f"{files} + {checkpoint}'s config + command line" if checkpoint else f"{files} + command line"
+    config = parse(TrainConfig, {**defaults, **recipe, **saved, **overrides}, source)
     stamp = dt.datetime.now(dt.UTC).strftime("%Y%m%d_%H%M%S")
     out_dir = Path(out) if out else checkpoint.parent if checkpoint else Path(f"runs/train/{task}_{stamp}")
     in_place = checkpoint is not None and same_folder(out_dir, checkpoint.parent)

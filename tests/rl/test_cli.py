@@ -106,3 +106,18 @@ def test_a_folder_named_by_digits_is_a_folder(tmp_path: Path, monkeypatch) -> No
     assert (tmp_path / "007" / "summary.json").is_file()
     assert main([*ARGS, "epochs=2", "resume=007"]) == 0
     assert json.loads((tmp_path / "007" / "summary.json").read_text())["history"][-1]["epoch"] == 2
+
+
+def test_a_recipe_lays_its_keys_under_the_command_line(tmp_path: Path, capsys) -> None:
+    """recipe=wide takes configs/train_wide.yaml over the defaults; keys given on the command line still win."""
+    out = tmp_path / "wide"
+    assert main(["recipe=wide", *ARGS, f"out={out}"]) == 0
+    config = json.loads((out / "summary.json").read_text())["config"]
+    assert config["batch_size"] == 32 and config["rollouts"] == 1, "the command line's keys"
+    assert config["updates"] == 3
+    out = tmp_path / "wide_batch"
+    assert main(["recipe=wide", *[a for a in ARGS if not a.startswith("batch_size")], f"out={out}"]) == 0
+    assert json.loads((out / "summary.json").read_text())["config"]["batch_size"] == 2048, "the recipe's key"
+    assert main(["recipe=huge", *ARGS, f"out={tmp_path / 'huge'}"]) == 2
+    assert "unknown recipe 'huge'; known: wide" in capsys.readouterr().err
+    assert not (tmp_path / "huge").exists()
