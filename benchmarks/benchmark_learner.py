@@ -3,11 +3,13 @@ of the same networks in plain PyTorch (the floor), all in one run.
 
 Every configuration runs in a fresh process that builds jacta-train's ``Trainer`` at the paper's recipe (configs/
 train.yaml: 2 rollouts x 75 steps and 40 updates of batch 256 per cycle, 50 cycles per epoch, 10 evaluation
-episodes), collects ``--warmup`` cycles into the replay buffer (timing each collection), times ``--repeats`` calls of
-``Trainer.update`` (a cycle's 40 updates, synchronised), then trains one whole epoch (collection, updates, evaluation
-and checkpoint: what a user waits for). The floor is a plain PyTorch DDPG update of the same sizes: two 4 x 256 tanh
-MLPs with target copies, torch's default Adam, the critic's TD(0) loss and the actor's -Q + action penalty on a
-fixed random batch; on CUDA also that update captured as one CUDA graph (capturable Adam).
+episodes), collects ``--warmup`` cycles into the replay buffer (timing each collection), then times ``--repeats``
+calls of ``Trainer.update`` (a cycle's 40 updates, synchronised), each followed by 40 updates of the floor in the
+same process (so that the ratio of the two sees the same load), and trains one whole epoch (collection, updates,
+evaluation and checkpoint: what a user waits for). The floor is a plain PyTorch DDPG update of the same sizes: two
+4 x 256 tanh MLPs with target copies, torch's default Adam, the critic's TD(0) loss and the actor's -Q + action
+penalty on a fixed random batch; on CUDA also that update captured as one CUDA graph (capturable Adam). Each
+configuration runs ``--rounds`` times, interleaved with the others; rows hold the medians and every round's values.
 
 ``--baseline-tree DIR`` runs the same measurement once more on the code checked out in DIR (its default
 configuration), e.g. the commit before the fast learner: ``git worktree add --detach /tmp/base 0a18214``. Results
@@ -63,15 +65,18 @@ def child_trainer(args: argparse.Namespace) -> dict:
             trainer.normalizer.update(torch.cat((episodes["observation"], episodes["goal"]), -1))
             trainer.buffer.extend(episodes)
         updates = trainer.config.updates
+        plain = plain_update(args.task, device)
         for _ in range(2):  # warms the autograd paths (graph: the warm-up cycle, then the capture)
             trainer.update()
-        update = []
-        for _ in range(args.repeats):
-            _sync(device)
-            start = time.perf_counter()
-            trainer.update()
-            _sync(device)
-            update.append((time.perf_counter() - start) / updates)
+            timed_ms(plain, device, 5)
+        update, floor = [], []
+        for _ in range(args.repeats):  # alternately, so that a change of load falls on both
+            update.append(timed_ms(trainer.update, device, 1) / updates)
+            floor.append(timed_ms(plain, device, updates))
+        floor_graph = None
+        if device.type == "cuda":
+            replay = captured(plain_update(args.task, device, capturable=True), device)
+            floor_graph = statistics.median(timed_ms(replay, device, updates) for _ in range(args.repeats))
         start = time.perf_counter()
         trainer.train(progress_bar=False)
         _sync(device)
@@ -82,8 +87,12 @@ def child_trainer(args: argparse.Namespace) -> dict:
             "env_device": str(getattr(trainer, "env_device", trainer.device)),
             "backend": trainer.env.sim.backend,
             "torch_threads": torch.get_num_threads(),
-            "update_ms": 1e3 * statistics.median(update),
-            "update_ms_all": [1e3 * t for t in update],
+            "update_ms": statistics.median(update),
+            "update_ms_all": update,
+            "plain_update_ms": statistics.median(floor),
+            "plain_update_ms_all": floor,
+            "plain_graph_update_ms": floor_graph,
+            "update_over_plain": statistics.median(u / f for u, f in zip(update, floor, strict=True)),
             "collect_ms": 1e3 * statistics.median(collect[1:] or collect),
             "collect_ms_all": [1e3 * t for t in collect],
             "epoch_s": epoch,
@@ -92,8 +101,9 @@ def child_trainer(args: argparse.Namespace) -> dict:
         }
 
 
-def child_plain(args: argparse.Namespace) -> dict:
-    """The floor: a plain PyTorch DDPG update of the same networks, eager (and on CUDA, as one captured graph)."""
+def plain_update(task_name: str, device, capturable: bool = False):
+    """One plain PyTorch DDPG update of jacta-train's sizes on a fixed random batch of 256 (a closure): two 4 x 256
+    tanh MLPs with target copies, torch's default Adam (capturable: for a CUDA graph)."""
     import copy
 
     import torch
@@ -101,10 +111,7 @@ def child_plain(args: argparse.Namespace) -> dict:
 
     from jacta_warp.task import load_task
 
-    device = torch.device(args.device)
-    if device.type == "cpu":
-        torch.set_num_threads(1)  # as jacta-train on the CPU (jacta_rl.threads)
-    task = load_task(args.task)
+    task = load_task(task_name)
     state, nu, batch = task.nq + task.nv, task.nu, 256
 
     def mlp(n_in: int, n_out: int) -> nn.Sequential:
@@ -113,61 +120,61 @@ def child_plain(args: argparse.Namespace) -> dict:
             layers += [nn.Linear(n_in if i == 0 else 256, 256), nn.Tanh()]
         return nn.Sequential(*layers, nn.Linear(256, n_out)).to(device)
 
-    def make(capturable: bool):
-        torch.manual_seed(0)
-        actor, critic = mlp(2 * state, nu), mlp(2 * state + nu, 1)
-        actor_target, critic_target = copy.deepcopy(actor), copy.deepcopy(critic)
-        kwargs = {"capturable": True} if capturable else {}
-        actor_optim = torch.optim.Adam(actor.parameters(), lr=1e-3, **kwargs)
-        critic_optim = torch.optim.Adam(critic.parameters(), lr=1e-3, **kwargs)
-        x, x_next = torch.randn(batch, 2 * state, device=device), torch.randn(batch, 2 * state, device=device)
-        a, r = torch.rand(batch, nu, device=device) * 2 - 1, -torch.rand(batch, 1, device=device).round()
-        done = torch.zeros(batch, 1, device=device)
-        critic_params, actor_params = list(critic.parameters()), list(actor.parameters())
+    generator = torch.Generator(device).manual_seed(0)
+    actor, critic = mlp(2 * state, nu), mlp(2 * state + nu, 1)
+    actor_target, critic_target = copy.deepcopy(actor), copy.deepcopy(critic)
+    kwargs = {"capturable": True} if capturable else {}
+    actor_optim = torch.optim.Adam(actor.parameters(), lr=1e-3, **kwargs)
+    critic_optim = torch.optim.Adam(critic.parameters(), lr=1e-3, **kwargs)
 
-        def step() -> None:
-            with torch.no_grad():
-                q_next = critic_target(torch.cat((x_next, torch.tanh(actor_target(x_next))), -1))
-                target = (r + 0.98 * (1 - done) * q_next).clamp(-50.0, 0.0)
-            loss_value = (critic(torch.cat((x, a), -1)) - target).pow(2).mean()
-            action = torch.tanh(actor(x))
-            loss_actor = -critic(torch.cat((x, action), -1)).mean() + action.pow(2).mean()
-            actor_optim.zero_grad(set_to_none=False)
-            critic_optim.zero_grad(set_to_none=False)
-            loss_value.backward(inputs=critic_params)
-            loss_actor.backward(inputs=actor_params)
-            actor_optim.step()
-            critic_optim.step()
+    def data(*shape: int):
+        return torch.rand(*shape, device=device, generator=generator) * 2 - 1
 
-        return step
+    x, x_next, a = data(batch, 2 * state), data(batch, 2 * state), data(batch, nu)
+    r, done = -(data(batch, 1) > 0).float(), torch.zeros(batch, 1, device=device)
+    critic_params, actor_params = list(critic.parameters()), list(actor.parameters())
 
-    def median_ms(fn, n: int = 40) -> float:
-        for _ in range(5):
-            fn()
-        times = []
-        for _ in range(args.repeats):
-            _sync(device)
-            start = time.perf_counter()
-            for _ in range(n):
-                fn()
-            _sync(device)
-            times.append((time.perf_counter() - start) / n)
-        return 1e3 * statistics.median(times)
+    def step() -> None:
+        with torch.no_grad():
+            q_next = critic_target(torch.cat((x_next, torch.tanh(actor_target(x_next))), -1))
+            target = (r + 0.98 * (1 - done) * q_next).clamp(-50.0, 0.0)
+        loss_value = (critic(torch.cat((x, a), -1)) - target).pow(2).mean()
+        action = torch.tanh(actor(x))
+        loss_actor = -critic(torch.cat((x, action), -1)).mean() + action.pow(2).mean()
+        actor_optim.zero_grad(set_to_none=False)
+        critic_optim.zero_grad(set_to_none=False)
+        loss_value.backward(inputs=critic_params)
+        loss_actor.backward(inputs=actor_params)
+        actor_optim.step()
+        critic_optim.step()
 
-    result = {"mode": "plain", "update_ms": median_ms(make(False)), "torch_threads": torch.get_num_threads()}
-    if device.type == "cuda":
-        step = make(True)
-        stream = torch.cuda.Stream(device)
-        stream.wait_stream(torch.cuda.current_stream(device))
-        with torch.cuda.stream(stream):
-            for _ in range(3):
-                step()
-        torch.cuda.current_stream(device).wait_stream(stream)
-        graph = torch.cuda.CUDAGraph()
-        with torch.cuda.graph(graph, stream=stream):
+    return step
+
+
+def captured(step, device):
+    """``step`` captured as one CUDA graph (after three warm-up calls on the capture's stream); its replay."""
+    import torch
+
+    stream = torch.cuda.Stream(device)
+    stream.wait_stream(torch.cuda.current_stream(device))
+    with torch.cuda.stream(stream):
+        for _ in range(3):
             step()
-        result["graph_update_ms"] = median_ms(graph.replay)
-    return result
+    torch.cuda.current_stream(device).wait_stream(stream)
+    graph = torch.cuda.CUDAGraph()
+    with torch.cuda.graph(graph, stream=stream):
+        step()
+    return graph.replay
+
+
+def timed_ms(fn, device, calls: int) -> float:
+    """Milliseconds per call of ``calls`` synchronised calls of ``fn``."""
+    _sync(device)
+    start = time.perf_counter()
+    for _ in range(calls):
+        fn()
+    _sync(device)
+    return 1e3 * (time.perf_counter() - start) / calls
 
 
 def run_child(args: argparse.Namespace, mode: str, env_device: str, tree: Path | None = None) -> dict:
@@ -188,23 +195,32 @@ def run_child(args: argparse.Namespace, mode: str, env_device: str, tree: Path |
     return row
 
 
+def merged(rounds: list[dict]) -> dict:
+    """One configuration's rows of every round as one row: medians, and each round's values under ``*_rounds``."""
+    row = dict(rounds[-1])
+    for key in ("update_ms", "plain_update_ms", "update_over_plain", "collect_ms", "epoch_s"):
+        values = [r[key] for r in rounds]
+        row[key], row[f"{key}_rounds"] = statistics.median(values), values
+    return row
+
+
 def summary(rows: list[dict], device: str) -> dict:
     """The ratios the acceptance reads, from rows measured in this run."""
-    plain = next(r for r in rows if r["mode"] == "plain")
-    default = next((r for r in rows if r["mode"] == "auto" and r.get("env_device_requested") == "auto"), None)
-    eager = next((r for r in rows if r["mode"] == "eager" and r.get("env_device_requested") == "auto"), None)
-    baseline = next((r for r in rows if r["mode"] == "baseline"), None)
+    by_name = {r["name"]: r for r in rows}
+    default, eager, baseline = by_name.get("auto/auto"), by_name.get("eager/auto"), by_name.get("baseline")
     out = {"device": device}
     if default:
         out["default_mode"] = default["resolved_mode"]
-        out["default_update_over_plain"] = default["update_ms"] / plain["update_ms"]
+        out["default_update_ms"] = default["update_ms"]
+        out["default_update_over_plain"] = default["update_over_plain"]
+        if default.get("plain_graph_update_ms"):
+            out["default_update_over_plain_graph"] = default["update_ms"] / default["plain_graph_update_ms"]
+        out["default_epoch_s"] = default["epoch_s"]
         if eager:
             out["default_epoch_over_eager"] = default["epoch_s"] / eager["epoch_s"]
         if baseline:
             out["default_epoch_over_baseline"] = default["epoch_s"] / baseline["epoch_s"]
             out["default_update_over_baseline"] = default["update_ms"] / baseline["update_ms"]
-        if "graph_update_ms" in plain:
-            out["default_update_over_plain_graph"] = default["update_ms"] / plain["graph_update_ms"]
     return out
 
 
@@ -216,7 +232,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--env-devices", default="auto", help="env_device values, comma separated")
     parser.add_argument("--baseline-tree", type=Path, default=None, help="a checkout to measure at its defaults")
     parser.add_argument("--warmup", type=int, default=4, help="cycles collected (and timed) before the updates")
-    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--repeats", type=int, default=5, help="timed update cycles per process")
+    parser.add_argument("--rounds", type=int, default=2, help="processes per configuration, interleaved")
     parser.add_argument("--cycles", type=int, default=None, help="cycles of the timed epoch (default: the recipe's)")
     parser.add_argument("--timeout", type=float, default=900.0, help="seconds per configuration")
     parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results")
@@ -230,8 +247,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 def main(argv: list[str] | None = None) -> dict | None:
     args = parse_args(argv)
     if args.child:
-        result = child_plain(args) if args.mode == "plain" else child_trainer(args)
-        print(json.dumps(result))
+        print(json.dumps(child_trainer(args)))
         return None
     import torch
 
@@ -239,17 +255,17 @@ def main(argv: list[str] | None = None) -> dict | None:
     from jacta_warp.provenance import device_name, versions
 
     load_before = Path("/proc/loadavg").read_text().split()[:3]
-    configs = [("plain", "auto")]
-    configs += [(m, e) for m in args.modes.split(",") for e in args.env_devices.split(",")]
-    rows = []
-    for mode, env_device in configs:
-        row = run_child(args, mode, env_device)
-        row["env_device_requested"] = env_device
-        rows.append(row)
-        print(f"{mode:>8} env {env_device}: {json.dumps({k: v for k, v in row.items() if 'all' not in k})}")
+    configs = [(f"{m}/{e}", m, e, None) for m in args.modes.split(",") for e in args.env_devices.split(",")]
     if args.baseline_tree is not None:
-        rows.append(run_child(args, "baseline", "auto", args.baseline_tree.resolve()))
-        print(f"baseline: {json.dumps({k: v for k, v in rows[-1].items() if 'all' not in k})}")
+        configs.append(("baseline", "baseline", "auto", args.baseline_tree.resolve()))
+    measured: dict[str, list[dict]] = {name: [] for name, *_ in configs}
+    for round_ in range(args.rounds):  # every configuration once per round: a change of load falls on all
+        for name, mode, env_device, tree in configs:
+            row = run_child(args, mode, env_device, tree)
+            measured[name].append({**row, "name": name, "env_device_requested": env_device})
+            brief = {k: v for k, v in row.items() if not k.endswith("_all")}
+            print(f"round {round_ + 1} {name}: {json.dumps(brief)}", flush=True)
+    rows = [merged(rounds) for rounds in measured.values()]
     device = torch.device(args.device)
     report = {
         "benchmark": "learner speed (benchmarks/benchmark_learner.py)",

@@ -83,15 +83,22 @@ class _LogisticTanh(torch.autograd.Function):
         return torch.ops.aten.tanh_backward(grad, y)
 
 
+LOGISTIC_TANH_MIN_ELEMENTS = 8192
+"""Below this many elements the logistic form's fixed cost (a Python autograd function, three kernels) outweighs
+its per-element gain: [2, 256] took 28 us that way against torch.tanh's 3 us."""
+
+
 class Tanh(nn.Module):
-    """The hidden tanh: ``torch.tanh``, but on the CPU through the logistic function, 2 sigmoid(2x) - 1.
+    """The hidden tanh: ``torch.tanh``, but for large CPU tensors through the logistic function, 2 sigmoid(2x) - 1.
 
     torch's CPU tanh kernel took 205 us on a [256, 256] float32 tensor on one thread of the development machine,
-    its sigmoid 30 us (``benchmarks/results/learner_cpu_*.json``: a fifth of a DDPG update was tanh); the two agree
-    within 2e-7 (absolute, float32), so a network computes the same function on either device."""
+    its sigmoid 30 us (a fifth of a DDPG update was tanh); the two agree within 2e-7 (absolute, float32), so a
+    network computes the same function on either device and at any batch size."""
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return torch.tanh(x) if x.device.type != "cpu" else _LogisticTanh.apply(x)
+        if x.device.type != "cpu" or x.numel() < LOGISTIC_TANH_MIN_ELEMENTS:
+            return torch.tanh(x)
+        return _LogisticTanh.apply(x)
 
 
 HIDDEN_ACTIVATIONS: dict[str, type[nn.Module]] = {"relu": nn.ReLU, "tanh": Tanh}

@@ -230,12 +230,12 @@ class Trainer:
         if distributed.is_main():  # under torchrun only rank 0 writes
             self.out.mkdir(parents=True, exist_ok=True)
         self.device = resolve_device(distributed.local_device(config.device))
-        self.torch_threads = set_torch_threads(config.torch_threads, self.device)
         seed = distributed.rank_seed(config.seed)  # each rank its own episodes; rank 0: config.seed
         torch.manual_seed(seed)
         self.generator = torch.Generator(self.device).manual_seed(seed)
         task = self.task
         self.env_device = resolve_env_device(config.env_device, self.device, max(config.rollouts, config.eval_episodes))
+        self.torch_threads = set_torch_threads(config.torch_threads, self.env_device)  # the CPU work is the envs'
         self.env = JactaEnv(
             task, config.rollouts, self.env_device, goal_bias=config.goal_bias, seed=seed, backend=config.backend
         )

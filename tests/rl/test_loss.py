@@ -7,7 +7,7 @@ import torch
 from tensordict import TensorDict
 
 from jacta_rl.loss import make_ddpg_loss, sync_target_normalizer, value_bounds
-from jacta_rl.networks import RunningNormalizer, Tanh, make_actor_critic
+from jacta_rl.networks import LOGISTIC_TANH_MIN_ELEMENTS, RunningNormalizer, Tanh, make_actor_critic
 
 
 def random_transitions(n: int, action_dim: int) -> TensorDict:
@@ -78,6 +78,7 @@ def test_the_hidden_tanh_is_tanh_in_value_and_gradient() -> None:
     """On the CPU it is computed through the logistic function (faster there): within 2e-7 of torch.tanh, also
     far in the saturated tails, and its gradient is tanh's."""
     x = torch.cat((torch.linspace(-30.0, 30.0, 100_001), torch.randn(10_000))).requires_grad_()
+    assert x.numel() >= LOGISTIC_TANH_MIN_ELEMENTS, "the logistic form is tested"
     y = Tanh()(x)
     (grad,) = torch.autograd.grad(y, x, torch.ones_like(y))
     assert (y - torch.tanh(x)).abs().max() < 2e-7

@@ -32,8 +32,10 @@ def trained(trainer: Trainer, cycles: int = 3) -> tuple[list[dict], dict[str, to
 def assert_same_training(a: tuple[list[dict], dict], b: tuple[list[dict], dict], atol: float) -> None:
     for left, right in zip(a[0], b[0], strict=True):
         assert left == pytest.approx(right, rel=1e-4, abs=1e-6)
-    for key, value in a[1].items():
-        torch.testing.assert_close(b[1][key], value, atol=atol, rtol=1e-4, msg=key)
+    for key, value in a[1].items():  # the loss module's state: weights, normaliser statistics, its gamma
+        torch.testing.assert_close(
+            b[1][key].to(value.device), value, atol=atol, rtol=1e-4, msg=lambda m, key=key: f"{key}: {m}"
+        )
 
 
 @pytest.mark.parametrize("action_l2", [1.0, 0.0])
