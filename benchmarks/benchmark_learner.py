@@ -244,6 +244,63 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     return parser.parse_args(argv)
 
 
+def measure(args: argparse.Namespace) -> dict:
+    """Every configuration of ``args`` (``parse_args``), ``--rounds`` times interleaved: rows and the summary."""
+    import torch
+
+    from jacta_warp.provenance import device_name
+
+    configs = [(f"{m}/{e}", m, e, None) for m in args.modes.split(",") for e in args.env_devices.split(",")]
+    if args.baseline_tree is not None:
+        configs.append(("baseline", "baseline", "auto", Path(args.baseline_tree).resolve()))
+    measured: dict[str, list[dict]] = {name: [] for name, *_ in configs}
+    for round_ in range(args.rounds):  # every configuration once per round: a change of load falls on all
+        for name, mode, env_device, tree in configs:
+            row = run_child(args, mode, env_device, tree)
+            measured[name].append({**row, "name": name, "env_device_requested": env_device})
+            brief = {k: v for k, v in row.items() if not k.endswith("_all")}
+            print(f"round {round_ + 1} {name}: {json.dumps(brief)}", flush=True)
+    rows = [merged(rounds) for rounds in measured.values()]
+    return {
+        "task": args.task,
+        "recipe": "configs/train.yaml (paper Table 3): cycles of 2 x 75-step rollouts + 40 updates of 256",
+        "cycles": args.cycles or 50,
+        "rows": rows,
+        "summary": summary(rows, device_name(torch.device(args.device))),
+    }
+
+
+def plot(report: dict, path: Path) -> None:
+    """Bars: one update (ms; the plain floor beside each) and one epoch (s) per configuration."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from jacta_warp.files import save_figure
+
+    rows = report["rows"]
+    names = [r["name"] for r in rows]
+    fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4))
+    x = range(len(rows))
+    left.bar([i - 0.2 for i in x], [r["update_ms"] for r in rows], 0.4, label="jacta-train update")
+    left.bar([i + 0.2 for i in x], [r["plain_update_ms"] for r in rows], 0.4, label="plain PyTorch (same process)")
+    graphs = [r.get("plain_graph_update_ms") for r in rows]
+    if any(graphs):
+        left.axhline(min(g for g in graphs if g), color="k", ls=":", label="plain PyTorch, one CUDA graph")
+    times = [t for r in rows for t in (r["update_ms"], r["plain_update_ms"])]
+    spread = max(times) / min(times) > 20  # CUDA: eager and one graph lie an order of magnitude apart
+    scale = "log" if spread else "linear"
+    left.set(ylabel="ms per DDPG update", yscale=scale, title=f"one update ({report['device']})")
+    right.bar(list(x), [r["epoch_s"] for r in rows], 0.6)
+    right.set(ylabel="s", title=f"one paper-recipe epoch, {report['cycles']} cycles")
+    for ax in (left, right):
+        ax.set_xticks(list(x), names, rotation=20)
+    left.legend(fontsize=8)
+    fig.tight_layout()
+    save_figure(fig, path)
+
+
 def main(argv: list[str] | None = None) -> dict | None:
     args = parse_args(argv)
     if args.child:
@@ -255,17 +312,6 @@ def main(argv: list[str] | None = None) -> dict | None:
     from jacta_warp.provenance import device_name, versions
 
     load_before = Path("/proc/loadavg").read_text().split()[:3]
-    configs = [(f"{m}/{e}", m, e, None) for m in args.modes.split(",") for e in args.env_devices.split(",")]
-    if args.baseline_tree is not None:
-        configs.append(("baseline", "baseline", "auto", args.baseline_tree.resolve()))
-    measured: dict[str, list[dict]] = {name: [] for name, *_ in configs}
-    for round_ in range(args.rounds):  # every configuration once per round: a change of load falls on all
-        for name, mode, env_device, tree in configs:
-            row = run_child(args, mode, env_device, tree)
-            measured[name].append({**row, "name": name, "env_device_requested": env_device})
-            brief = {k: v for k, v in row.items() if not k.endswith("_all")}
-            print(f"round {round_ + 1} {name}: {json.dumps(brief)}", flush=True)
-    rows = [merged(rounds) for rounds in measured.values()]
     device = torch.device(args.device)
     report = {
         "benchmark": "learner speed (benchmarks/benchmark_learner.py)",
@@ -274,18 +320,16 @@ def main(argv: list[str] | None = None) -> dict | None:
         "device": device_name(device),
         "versions": versions(),
         "load_average_before": load_before,
+        **measure(args),
         "load_average_after": Path("/proc/loadavg").read_text().split()[:3],
-        "task": args.task,
-        "recipe": "configs/train.yaml (paper Table 3): 50 cycles x (2 x 75-step rollouts + 40 updates of 256)",
-        "rows": rows,
-        "summary": summary(rows, device_name(device)),
     }
     stamp = dt.datetime.now(dt.UTC).strftime("%Y%m%d")
     path = args.out / f"learner_{args.tag or device.type}_{stamp}.json"
     args.out.mkdir(parents=True, exist_ok=True)
     write_json(path, report)
+    plot(report, path.with_suffix(".png"))
     print(json.dumps(report["summary"], indent=2))
-    print(f"wrote {path}")
+    print(f"wrote {path} and .png")
     return report
 
 

@@ -16,6 +16,9 @@ Sections (``--sections``, comma separated):
             (physics steps/s inside the planner / raw mjw.step at the same worlds), and the per-node rate
             of the reference's sequential loop on plain MuJoCo; ``solution``: time to a solution (progress 1 - ε).
   env       JactaEnv frames/s versus num_envs, with the ratio to raw mjw.step.
+  train     the learner (benchmarks/benchmark_learner.py, run as its own process): one DDPG update, one cycle's
+            collection and one paper-recipe epoch per update mode (``--train-modes``), beside a plain PyTorch update
+            of the same networks; its JSON is embedded under ``sections.train`` and its plot is <stem>_train.png.
   multi-gpu node expansions/s of the search versus the number of processes (1 .. all GPUs, one per
             GPU as ``torchrun`` runs jacta-plan), each running ``--multi-gpu-slots`` chains (weak
             scaling: a fixed load per GPU), all measured in this run; on the CPU, processes on the CPU.
@@ -57,7 +60,7 @@ from tqdm import tqdm
 from jacta_warp import distributed
 from jacta_warp.backends import make_sim, resolve_backend
 from jacta_warp.cli import plan as plan_cli
-from jacta_warp.files import save_figure, write_json
+from jacta_warp.files import read_json, save_figure, temporary, write_json
 from jacta_warp.jacobian import control_jacobian, expand_for_jacobian, jacobian_from_rollout, worlds_per_node
 from jacta_warp.mujoco_sim import MujocoSim
 from jacta_warp.planner.config import PlannerConfig
@@ -389,6 +392,29 @@ def time_to_solution(
     }
 
 
+# ----------------------------------------------------------------------------- train section
+def bench_train(args: argparse.Namespace, device: torch.device, plot_path: Path) -> dict:
+    """benchmarks/benchmark_learner.py in its own process (its configurations are processes of their own): its
+    report, whose plot is copied to ``plot_path``."""
+    import shutil
+    import subprocess
+    import tempfile
+
+    script = Path(__file__).with_name("benchmark_learner.py")
+    with tempfile.TemporaryDirectory() as tmp:
+        command = [sys.executable, str(script), f"--device={device.type}", f"--task={args.train_task}"]
+        command += [f"--modes={args.train_modes}", f"--env-devices={args.train_env_devices}", f"--out={tmp}"]
+        command += [f"--rounds={args.train_rounds}", f"--repeats={args.repeats}", "--tag=section"]
+        command += [f"--cycles={args.train_cycles}"] if args.train_cycles else []
+        command += [f"--baseline-tree={args.train_baseline_tree}"] if args.train_baseline_tree else []
+        subprocess.run(command, check=True)
+        report = read_json(next(Path(tmp).glob("learner_section_*.json")))
+        staged = temporary(plot_path)  # beside the destination: the rename stays on one file system
+        shutil.copyfile(next(Path(tmp).glob("learner_section_*.png")), staged)
+        staged.replace(plot_path)
+    return report
+
+
 # ----------------------------------------------------------------------------- multi-gpu section
 def _multi_gpu_rank(
     rank: int, world: int, port: int, task_name: str, device: str, slots: int, ticks: int, warmup: int, queue
@@ -578,7 +604,9 @@ def plot(results: dict, path: Path) -> None:
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument(
-        "--sections", default="sim,jacobian", help="comma-separated: sim, jacobian, planner, solution, env, multi-gpu"
+        "--sections",
+        default="sim,jacobian",
+        help="comma-separated: sim, jacobian, planner, solution, env, train, multi-gpu",
     )
     parser.add_argument(
         "--tasks",
@@ -602,6 +630,12 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--multi-gpu-slots", type=int, default=None, help="n_trees x batch_per_tree per process")
     parser.add_argument("--solution-batch", type=int, default=None, help="chains per tree for time to solution")
     parser.add_argument("--solution-seconds", type=float, default=60.0, help="search budget per task, s")
+    parser.add_argument("--train-task", default="box_push_friction", help="task of the train section")
+    parser.add_argument("--train-modes", default="auto,eager,fused", help="update modes of the train section")
+    parser.add_argument("--train-env-devices", default="auto", help="env_device values of the train section")
+    parser.add_argument("--train-rounds", type=int, default=2, help="interleaved processes per train configuration")
+    parser.add_argument("--train-cycles", type=int, default=None, help="cycles of its timed epoch (default 50)")
+    parser.add_argument("--train-baseline-tree", default=None, help="a checkout to time at its defaults too")
     parser.add_argument("--baseline-threads", type=int, default=os.cpu_count(), help="threads of plain MuJoCo")
     parser.add_argument("--baseline-batch", type=int, default=256, help="states per plain-MuJoCo rollout call")
     parser.add_argument("--repeats", type=int, default=5)
@@ -617,7 +651,7 @@ def main(argv: list[str] | None = None) -> dict:
     wp.init()
     device = resolve_device(args.device)
     sections = [s.strip() for s in args.sections.split(",") if s.strip()]
-    available = ("sim", "jacobian", "planner", "solution", "env", "multi-gpu")
+    available = ("sim", "jacobian", "planner", "solution", "env", "train", "multi-gpu")
     unknown = set(sections) - set(available)
     if unknown:
         raise SystemExit(f"unknown sections {sorted(unknown)}; available: {', '.join(available)}")
@@ -738,6 +772,9 @@ def main(argv: list[str] | None = None) -> dict:
             save_partial("solution", rows)
         results["sections"]["solution"] = rows
         write_json(out_dir / f"{stem}.json", results)
+    if "train" in sections:
+        results["sections"]["train"] = bench_train(args, device, out_dir / f"{stem}_train.png")
+        write_json(out_dir / f"{stem}.json", results)
     results.pop("incomplete_section", None)
     results["load_average_at_end"] = os.getloadavg()
     write_json(out_dir / f"{stem}.json", results)
@@ -748,6 +785,11 @@ def main(argv: list[str] | None = None) -> dict:
 
 
 def print_summary(results: dict) -> None:
+    for r in results["sections"].get("train", {}).get("rows", []):
+        print(
+            f"train {r['name']:<14} update {r['update_ms']:.2f} ms (plain {r['plain_update_ms']:.2f} ms), collection "
+            f"{r['collect_ms']:.0f} ms, epoch {r['epoch_s']:.1f} s"
+        )
     sim = results["sections"].get("sim")
     if sim:
         print(
