@@ -348,10 +348,13 @@ class MujocoSim(Simulator):
 
     # ------------------------------------------------------------------------- one base step
     def _base_step(self, worlds: torch.Tensor) -> None:
-        """One base step of the running ``worlds`` [n] (indices, at most one block)."""
+        """One base step of the running ``worlds`` [n] (ascending indices, at most one block)."""
         n, nphys = worlds.numel(), self._nstep - 1
-        count, total = self._count[worlds], self._total[worlds]
-        start, end = self._from[worlds], self._to[worlds]
+        first, last = int(worlds[0]), int(worlds[-1])
+        # a contiguous block (every world of an env step, most planner ticks) is read and written through views
+        at = slice(first, last + 1) if last - first + 1 == n else worlds
+        count, total = self._count[at], self._total[at]
+        start, end = self._from[at], self._to[at]
         # reference updates count + 1 .. count + n_c of the world's k n_c, each held for control_substeps steps
         alpha = (count[:, None] + torch.arange(1, self._updates + 1, dtype=torch.float64)) / total[:, None]
         reference = start[:, None] + alpha[..., None] * (end - start)[:, None]  # [n, n_c, nu]
@@ -359,9 +362,9 @@ class MujocoSim(Simulator):
         ctrl[:, :nphys] = reference[..., self._actuator_order].repeat_interleave(self._substeps, dim=1)
         ctrl[:, nphys] = ctrl[:, nphys - 1]
         state0 = torch.from_numpy(self._state0[:n])
-        state0[:, self._qpos_at] = self._qpos[worlds]
-        state0[:, self._qvel_at] = self._qvel[worlds]
-        state0[:, self._act_at] = self._act[worlds]
+        state0[:, self._qpos_at] = self._qpos[at]
+        state0[:, self._qvel_at] = self._qvel[at]
+        state0[:, self._act_at] = self._act[at]
         self._run(self._state0[:n], self._ctrl[:n], self._states[:n], self._sensors[:n])
 
         states, sensors = torch.from_numpy(self._states[:n]), torch.from_numpy(self._sensors[:n])
@@ -373,21 +376,21 @@ class MujocoSim(Simulator):
         # MuJoCo's own reset of a diverging world stops its rollout: its time falls behind
         ok &= (states[:, -1, 0] - self._end_time).abs() < 0.5 * self.model.opt.timestep
         last = states[:, nphys - 1]
-        qpos = torch.where(ok[:, None], last[:, self._qpos_at], self._qpos_start[worlds])
-        qvel = torch.where(ok[:, None], last[:, self._qvel_at], self._qvel_start[worlds])
-        act = torch.where(ok[:, None], last[:, self._act_at], self._act_start[worlds])
-        self._qpos[worlds], self._qvel[worlds], self._act[worlds] = qpos, qvel, act
-        valid = self._valid[worlds] & ok
-        self._valid[worlds] = valid
+        qpos = torch.where(ok[:, None], last[:, self._qpos_at], self._qpos_start[at])
+        qvel = torch.where(ok[:, None], last[:, self._qvel_at], self._qvel_start[at])
+        act = torch.where(ok[:, None], last[:, self._act_at], self._act_start[at])
+        self._qpos[at], self._qvel[at], self._act[at] = qpos, qvel, act
+        valid = self._valid[at] & ok
+        self._valid[at] = valid
         # site positions at the end state (an invalid world's, which is undefined, at the base step's start)
         sites = torch.where(ok[:, None], sensors[:, nphys, self._site_columns], sensors[:, 0, self._site_columns])
         sites = sites.reshape(n, self._nsites, 3)
         sensor = (sites[:, self._pairs[:, 0]] - sites[:, self._pairs[:, 1]]).norm(dim=-1)
 
         count = count + self._updates
-        self._count[worlds] = count
+        self._count[at] = count
         j = count // self._updates - 1  # the world's base step just simulated
-        k = self._k[worlds]
+        k = self._k[at]
         setpoint = start + ((j + 1) / k.double())[:, None] * (end - start)
         for key, value in (
             ("qpos", qpos),

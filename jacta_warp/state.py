@@ -129,9 +129,21 @@ def rotvec_to_quat(r: torch.Tensor) -> torch.Tensor:
     return torch.cat((torch.cos(half), r * sinc), dim=-1)
 
 
+def broadcast_shape(a: tuple[int, ...], b: tuple[int, ...]) -> tuple[int, ...]:
+    """``torch.broadcast_shapes(a, b)`` for two concrete shapes. torch's own goes through its symbolic-shape
+    reference implementation, 0.2 ms a call on the CPU: more than the arithmetic of a small batch it shapes."""
+    if a == b:
+        return tuple(a)
+    n = max(len(a), len(b))
+    a, b = (1,) * (n - len(a)) + tuple(a), (1,) * (n - len(b)) + tuple(b)
+    if any(x != y and 1 not in (x, y) for x, y in zip(a, b, strict=True)):
+        raise RuntimeError(f"shapes {list(a)} and {list(b)} do not broadcast")
+    return tuple(y if x == 1 else x for x, y in zip(a, b, strict=True))
+
+
 def qpos_difference(layout: JointLayout, qpos_to: torch.Tensor, qpos_from: torch.Tensor) -> torch.Tensor:
     """Tangent difference qpos_to ⊖ qpos_from: [..., nq] x [..., nq] -> [..., nv]."""
-    shape = torch.broadcast_shapes(qpos_to.shape, qpos_from.shape)[:-1]
+    shape = broadcast_shape(qpos_to.shape, qpos_from.shape)[:-1]
     out = qpos_to.new_zeros((*shape, layout.nv))
     lin_q, lin_d = layout.linear_qpos.to(qpos_to.device), layout.linear_dofs.to(qpos_to.device)
     out[..., lin_d] = qpos_to[..., lin_q] - qpos_from[..., lin_q]
@@ -144,7 +156,7 @@ def qpos_difference(layout: JointLayout, qpos_to: torch.Tensor, qpos_from: torch
 
 def qpos_integrate(layout: JointLayout, qpos: torch.Tensor, dq: torch.Tensor) -> torch.Tensor:
     """qpos ⊕ dq: [..., nq] x [..., nv] -> [..., nq]; quaternions renormalised."""
-    shape = torch.broadcast_shapes(qpos.shape[:-1], dq.shape[:-1])
+    shape = broadcast_shape(qpos.shape[:-1], dq.shape[:-1])
     out = qpos.expand(*shape, layout.nq).clone()
     lin_q, lin_d = layout.linear_qpos.to(qpos.device), layout.linear_dofs.to(qpos.device)
     out[..., lin_q] = out[..., lin_q] + dq[..., lin_d]

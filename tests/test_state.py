@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import mujoco
 import numpy as np
+import pytest
 import torch
 
-from jacta_warp.state import JointLayout, normalize_quaternions, qpos_difference, qpos_integrate
+from jacta_warp.state import JointLayout, broadcast_shape, normalize_quaternions, qpos_difference, qpos_integrate
 
 MJCF = """
 <mujoco>
@@ -63,3 +64,11 @@ def test_normalising_scales_quaternions_and_makes_a_zero_one_the_identity_as_muj
         mujoco.mju_normalize4(expected)  # (0, 0, 0, 0) -> (1, 0, 0, 0)
         np.testing.assert_array_equal(ours.numpy(), expected.astype(np.float32))
     assert torch.equal(out[:, :3], qpos[:, :3]) and torch.equal(out[:, 11:], qpos[:, 11:])
+
+
+def test_broadcast_shape_is_torchs() -> None:
+    cases = [((3, 4), (3, 4)), ((2, 1, 5), (4, 5)), ((5,), (7, 1, 5)), ((), (2, 3)), ((1, 1), (6, 1)), ((0, 3), (1, 3))]
+    for a, b in cases:
+        assert broadcast_shape(torch.Size(a), torch.Size(b)) == tuple(torch.broadcast_shapes(a, b)), (a, b)
+    with pytest.raises(RuntimeError, match=r"shapes \[2, 3\] and \[4, 3\] do not broadcast"):
+        broadcast_shape(torch.Size([2, 3]), torch.Size([4, 3]))
