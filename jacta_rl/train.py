@@ -33,12 +33,12 @@ from tensordict import TensorDict
 from tensordict.nn import TensorDictModule, TensorDictSequential
 from torchrl.data import LazyTensorStorage, ReplayBuffer
 from torchrl.envs.utils import ExplorationType, set_exploration_type
-from torchrl.modules import AdditiveGaussianModule, EGreedyModule
 from torchrl.objectives import SoftUpdate
 
 from jacta_rl.buffers import DemoSchedule, her_relabel
 from jacta_rl.collectors import MixingCollector, PlannerCollector
 from jacta_rl.env import JactaEnv
+from jacta_rl.exploration import GaussianEpsilonNoise
 from jacta_rl.loss import make_ddpg_loss, sync_target_normalizer
 from jacta_rl.networks import DEFAULT_ACTIVATION, HIDDEN_ACTIVATIONS, Actor, make_actor_critic
 from jacta_rl.pretrain import BetterOfTwo, pretrain
@@ -306,15 +306,11 @@ class Trainer:
                 in_keys=["observation", "goal"],
                 out_keys=["action"],
             )
-        self.env_acting = (
-            self.acting if self.env_device == self.device else copy.deepcopy(self.acting).to(self.env_device)
-        )
-        """The acting policy where the envs run (``sync_env_policy`` copies the learner's weights into it)."""
-        spec, env_device = self.env.action_spec, self.env_device
+        on_learner = self.env_device == self.device
+        self._acting_copy = None if on_learner else copy.deepcopy(self.acting).to(self.env_device)
+        """The acting policy on the envs' device when that is not the learner's (``sync_env_policy`` fills it)."""
         self.explore = TensorDictSequential(
-            self.env_acting,
-            AdditiveGaussianModule(spec, sigma_init=config.noise_std, sigma_end=config.noise_std, device=env_device),
-            EGreedyModule(spec, config.random_action_probability, config.random_action_probability, device=env_device),
+            self.env_acting, GaussianEpsilonNoise(config.noise_std, config.random_action_probability)
         )
         self.buffer = ReplayBuffer(
             storage=LazyTensorStorage(config.buffer_size, device=self.device), batch_size=config.batch_size
@@ -365,11 +361,16 @@ class Trainer:
         )
         return actor_il, losses
 
+    @property
+    def env_acting(self) -> TensorDictModule:
+        """The acting policy where the envs run: ``acting`` itself, or its copy on the envs' device."""
+        return self.acting if self._acting_copy is None else self._acting_copy
+
     def sync_env_policy(self) -> None:
         """Copy the learner's acting weights (and normaliser statistics) into the envs' policy, where that is a copy
         on another device: one transfer per rollout, none per step."""
-        if self.env_acting is not self.acting:
-            self.env_acting.load_state_dict(self.acting.state_dict())
+        if self._acting_copy is not None:
+            self._acting_copy.load_state_dict(self.acting.state_dict())
 
     def _online_episodes(self):
         """Endless exploring-policy episodes [rollouts, horizon] of the env, on the learner's device."""
