@@ -2,8 +2,9 @@
 # One GPU lease in phases, each sized to fit one device call (600 s): run from the repository root on the
 # GPU machine after the stack is installed (../shared/device/README.md). Every step has its own timeout so a
 # slow step cannot cost the results of the others. Results are written under /tmp/jacta_out/<phase> (kept
-# while the machine stays warm, so train can reuse demos planned earlier) and packed, without the large
-# search/ and demos/ folders, into one archive $OUT/<phase>.tgz (the device tool returns at most 8 files).
+# while the machine stays warm, so train can reuse demos planned earlier; JACTA_OUT moves that folder) and
+# packed, without the large search/ and demos/ folders, into one archive $OUT/<phase>.tgz (the device tool
+# returns at most 8 files).
 #   PHASE=check   pytest -m gpu (GPU against float64 MuJoCo), sim + jacobian sections, default tasks
 #   PHASE=robot   jacta-plan, 5 trees x 512 chains, on the four robot tasks and the planar-hand throw,
 #                 then the sim/jacobian/planner sections on the robot tasks
@@ -13,26 +14,39 @@
 #   PHASE=scale   planner section (up to 32768 chains; SCALE_SECONDS, default 330), then the solution
 #                 section (SOLUTION_SECONDS, default 200) on box_push and planar_hand; each section's JSON
 #                 keeps the rows measured before its time limit
+# DRY_RUN=1 runs nothing: each step prints "step <seconds> <command>" (tests/benchmarks/test_gpu_session.py
+# checks every phase's commands on the CPU).
 set -uo pipefail
 export PYTHONUNBUFFERED=1 PYTHONPATH=$PWD:/tmp/site
 : "${PHASE:?set PHASE=check, robot, train or scale}"
-out=/tmp/jacta_out/$PHASE
+root=${JACTA_OUT:-/tmp/jacta_out}
+out=$root/$PHASE
 mkdir -p "$out"
-pack() { [ -n "${OUT:-}" ] && tar czf "$OUT/$PHASE.tgz" --exclude=search --exclude=demos -C /tmp/jacta_out "$PHASE"; }
+dry() { [ "${DRY_RUN:-0}" = 1 ]; }
+step() {  # step <seconds> <program> [args]: the program (not a shell function) under its own time limit
+  local seconds=$1
+  shift
+  if dry; then
+    echo "step $seconds ${*@Q}"
+  else
+    timeout "$seconds" "$@"
+  fi
+}
+pack() { [ -n "${OUT:-}" ] && ! dry && tar czf "$OUT/$PHASE.tgz" --exclude=search --exclude=demos -C "$root" "$PHASE"; }
 trap pack EXIT
-bench() { python3 benchmarks/benchmark_scaling.py --device cuda --baseline-threads "$(nproc)" --out "$out" "$@"; }
+bench=(python3 benchmarks/benchmark_scaling.py --device cuda --baseline-threads "$(nproc)" --out "$out")
 plan() {  # plan <task> <max_seconds> [extra overrides]
   local task=$1 seconds=$2
   shift 2
-  timeout $((seconds + 200)) python3 -m jacta_warp.cli.plan task="$task" device=cuda n_trees=5 batch_per_tree=512 \
+  step $((seconds + 200)) python3 -m jacta_warp.cli.plan task="$task" device=cuda n_trees=5 batch_per_tree=512 \
     capacity=200000 max_nodes=200000 max_seconds="$seconds" progress_threshold=0.95 seed=1 quiet=true \
     render=false out="$out/planner_cuda/$task" overwrite=true "$@" 2>&1 | tail -n 5
 }
-nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv | tee "$out/gpu.txt"
+dry || nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv | tee "$out/gpu.txt"
 case "$PHASE" in
   check)
-    timeout 280 python3 -m pytest -q -m gpu -p no:cacheprovider tests 2>&1 | tee "$out/gpu_tests.log" | tail -n 15
-    timeout 250 bench --sections sim,jacobian --nworlds 1,1024,8192,32768 --jacobian-nodes 16,1024,16384 \
+    step 280 python3 -m pytest -q -m gpu -p no:cacheprovider tests 2>&1 | tee "$out/gpu_tests.log" | tail -n 15
+    step 250 "${bench[@]}" --sections sim,jacobian --nworlds 1,1024,8192,32768 --jacobian-nodes 16,1024,16384 \
       --repeats 3 --warmup 1 --tag cuda_check 2>&1 | tail -n 40
     ;;
   robot)
@@ -40,23 +54,29 @@ case "$PHASE" in
       plan "$task" "${ROBOT_SECONDS:-40}"
     done
     plan planar_hand_throw "${THROW_SECONDS:-60}" goal_bias=0.5 beta_max=0.4  # as planner_cpu_acceptance.sh
-    timeout 150 bench --sections sim,jacobian,planner --tasks robot --nworlds 1024,8192 --jacobian-nodes 1024 \
+    step 150 "${bench[@]}" --sections sim,jacobian,planner --tasks robot --nworlds 1024,8192 --jacobian-nodes 1024 \
       --planner-slots 2048 --planner-ticks 10 --repeats 3 --warmup 1 --tag cuda_robot 2>&1 | tail -n 25
     ;;
   train)
     for task in ${TRAIN_TASKS:-box_push_friction planar_hand_flip}; do
       demos=runs/learning/$task/plan/demos
       [ -d "$demos" ] || { demos=$out/planner_cuda/$task/demos; plan "$task" 60 n_trees=16 progress_threshold=0.99; }
-      [ -d "$demos" ] && timeout "${TRAIN_SECONDS:-150}" python3 -m jacta_rl.cli task="$task" demos="$demos" \
-        device=cuda quiet=true out="$out/train_cuda/$task" overwrite=true 2>&1 | tail -n 2
+      if [ -d "$demos" ] || dry; then
+        step "${TRAIN_SECONDS:-150}" python3 -m jacta_rl.cli task="$task" demos="$demos" device=cuda quiet=true \
+          out="$out/train_cuda/$task" overwrite=true 2>&1 | tail -n 2
+      fi
     done
-    timeout 150 bench --sections env --tasks box_push,planar_hand --nworlds 1024,8192 --env-steps 50 --repeats 3 \
+    step 150 "${bench[@]}" --sections env --tasks box_push,planar_hand --nworlds 1024,8192 --env-steps 50 --repeats 3 \
       --warmup 1 --tag cuda_env 2>&1 | tail -n 12
     ;;
   scale)
-    timeout "${SCALE_SECONDS:-330}" bench --sections planner --tasks box_push,planar_hand \
+    step "${SCALE_SECONDS:-330}" "${bench[@]}" --sections planner --tasks box_push,planar_hand \
       --planner-slots 512,2048,8192,32768 --planner-ticks 10 --repeats 3 --warmup 1 --tag cuda_planner 2>&1 | tail -n 20
-    timeout "${SOLUTION_SECONDS:-200}" bench --sections solution --tasks box_push,planar_hand --solution-seconds 20 \
+    step "${SOLUTION_SECONDS:-200}" "${bench[@]}" --sections solution --tasks box_push,planar_hand --solution-seconds 20 \
       --repeats 3 --warmup 1 --tag cuda_solution 2>&1 | tail -n 8
+    ;;
+  *)
+    echo "gpu_session.sh: unknown PHASE=$PHASE (check, robot, train or scale)" >&2
+    exit 2
     ;;
 esac

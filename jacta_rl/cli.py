@@ -19,6 +19,7 @@ episodes; ``env_steps`` counts all ranks.
 
 from __future__ import annotations
 
+import dataclasses
 import datetime as dt
 import shlex
 import sys
@@ -60,7 +61,22 @@ def interrupted_message(task: str, trainer: Trainer | None, out: Path) -> str:
     return f"jacta-train: interrupted{during}; {where} in {checkpoint}; continue with: {command}"
 
 
-def run(argv: list[str]) -> Trainer:
+@dataclasses.dataclass(frozen=True)
+class TrainCommand:
+    """A checked ``jacta-train`` command line: the configuration validated, the run folder and flags resolved."""
+
+    task: str
+    config: TrainConfig
+    out_dir: Path
+    checkpoint: Path | None
+    """The ``resume=`` checkpoint file, or None."""
+    overwrite: bool
+    quiet: bool
+
+
+def parse_command(argv: list[str]) -> TrainCommand:
+    """What ``jacta-train argv`` asks for, without running it (a ``resume=`` checkpoint's configuration is read,
+    nothing is written); ``ConfigError`` or ``ValueError`` names a bad argument."""
     overrides = parse_overrides(argv, PATH_KEYS)
     task = overrides.pop("task", None)
     if not task:
@@ -78,13 +94,20 @@ def run(argv: list[str]) -> Trainer:
     config = parse(TrainConfig, {**defaults, **saved, **overrides}, source)
     stamp = dt.datetime.now(dt.UTC).strftime("%Y%m%d_%H%M%S")
     out_dir = Path(out) if out else checkpoint.parent if checkpoint else Path(f"runs/train/{task}_{stamp}")
+    return TrainCommand(str(task), config, out_dir, checkpoint, overwrite, quiet)
+
+
+def run(argv: list[str]) -> Trainer:
+    command = parse_command(argv)
+    task, config, out_dir, checkpoint = command.task, command.config, command.out_dir, command.checkpoint
+    overwrite, quiet = command.overwrite, command.quiet
     in_place = checkpoint is not None and same_folder(out_dir, checkpoint.parent)
     main = distributed.is_main
     with distributed.process_group(config.device):
         folder = open_on_main(lambda: RunFolder.open(out_dir, TRAIN_RUN, overwrite=overwrite, resuming=in_place))
         trainer = None
         try:
-            trainer = Trainer(str(task), config, out_dir)
+            trainer = Trainer(task, config, out_dir)
             if checkpoint:
                 trainer.load(checkpoint)
             if folder is not None:
@@ -95,7 +118,7 @@ def run(argv: list[str]) -> Trainer:
             plot_learning_curve(trainer.history, out_dir / "learning_curve.png", title=f"{task} ({trainer.device})")
             folder.commit(run_summary(trainer))
         except KeyboardInterrupt:
-            raise Interrupted(interrupted_message(str(task), trainer, out_dir) if main() else "") from None
+            raise Interrupted(interrupted_message(task, trainer, out_dir) if main() else "") from None
         finally:
             if folder is not None:
                 folder.close()

@@ -42,6 +42,18 @@ BACKENDS = ["warp", "mujoco"]
 """Parametrisation for tests of the simulator interface: both backends must pass them."""
 
 
+WITHOUT_SPOT_EXTRA = """
+import importlib.abc, sys
+class Block(importlib.abc.MetaPathFinder):
+    def find_spec(self, name, path=None, target=None):
+        if name.split(".")[0] in ("bosdyn", "grpc"):
+            raise ModuleNotFoundError(f"No module named {name!r}")
+sys.meta_path.insert(0, Block())
+"""
+"""Source for ``run_python`` to start with: bosdyn (the ``spot`` extra) and grpc cannot be imported after it, as on a
+machine without the extra."""
+
+
 def run_python(code: str, env: dict[str, str] | None = None, timeout: float = 300) -> subprocess.CompletedProcess:
     """Runs ``code`` in a fresh interpreter (this one's, with ``env`` over this process's environment).
 

@@ -221,8 +221,22 @@ def interrupted_message(task: Task, run_dir: Path, ticks: int | None) -> str:
     return f"jacta-plan: interrupted; search saved at tick {ticks} in {run_dir / 'search'}; continue with: {command}"
 
 
-def run(argv: list[str]) -> dict | None:
-    """One planning run; returns the summary on rank 0 (None on other ranks, which write nothing)."""
+@dataclasses.dataclass(frozen=True)
+class PlanCommand:
+    """A checked ``jacta-plan`` command line: the task loaded, the configuration validated, the flags read."""
+
+    task: Task
+    config: PlannerConfig
+    out: str | None
+    resume: str | None
+    render: bool
+    quiet: bool
+    overwrite: bool
+
+
+def parse_command(argv: list[str]) -> PlanCommand:
+    """What ``jacta-plan argv`` asks for, without running it (a ``resume=`` folder's configuration is read, nothing
+    is written); ``ConfigError`` or ``ValueError`` names a bad argument."""
     overrides = parse_overrides(argv, PATH_KEYS)
     task_name = overrides.pop("task", None)
     if not task_name:
@@ -235,11 +249,16 @@ def run(argv: list[str]) -> dict | None:
     saved = resume_config(Path(str(resume))) if resume else {}
     config = load_planner_config({**saved, **overrides})
     warp_quietly()
-    task = load_task(str(task_name))
+    return PlanCommand(load_task(str(task_name)), config, out, resume, render, quiet, overwrite)
+
+
+def run(argv: list[str]) -> dict | None:
+    """One planning run; returns the summary on rank 0 (None on other ranks, which write nothing)."""
+    c = parse_command(argv)
     # rank 0 waits for the slowest shard: its whole time budget, plus demo extraction
-    timeout = dt.timedelta(seconds=config.max_seconds) + distributed.DEFAULT_TIMEOUT
-    with distributed.process_group(config.device, timeout) as device:
-        return plan(task, config, device, argv, out, resume, render, quiet, overwrite)
+    timeout = dt.timedelta(seconds=c.config.max_seconds) + distributed.DEFAULT_TIMEOUT
+    with distributed.process_group(c.config.device, timeout) as device:
+        return plan(c.task, c.config, device, argv, c.out, c.resume, c.render, c.quiet, c.overwrite)
 
 
 def plan(

@@ -1,15 +1,22 @@
 """Helpers of the deployment tests: the fake Spot of jacta_rl.deploy.testing posed for spot_box_grasp, and short
-runs of the command against it."""
+runs of the command against it. The fake needs the ``spot`` extra; without it the tests that use it skip."""
 
 from __future__ import annotations
 
 import threading
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+import pytest
 
 from jacta_rl.deploy.cli import deploy
-from jacta_rl.deploy.testing import STAND, FakeSpot
 from jacta_warp.task import load_task
+
+if TYPE_CHECKING:
+    from jacta_rl.deploy.testing import FakeSpot
+
+SPOT_EXTRA = "the fake Spot needs the spot extra (bosdyn-client): pip install 'jacta-warp[spot]'"
 
 TASK = "spot_box_grasp"
 FAST = ["--gain-ramp-s", "0.2", "--actions", "2"]
@@ -20,7 +27,11 @@ UNHURRIED = ["--state-timeout-s", "1.0", "--command-horizon-s", "1.0"]
 
 
 def start_fake(cert_dir: Path, **kwargs) -> FakeSpot:
-    """A fake Spot whose arm rests at the task's start pose (so the move phase is short)."""
+    """A fake Spot whose arm rests at the task's start pose (so the move phase is short); skips the calling test
+    where the ``spot`` extra is not installed."""
+    pytest.importorskip("bosdyn.client", reason=SPOT_EXTRA)
+    from jacta_rl.deploy.testing import STAND, FakeSpot
+
     robot = FakeSpot(cert_dir, **kwargs).start()
     pose = STAND.copy()
     pose[12:19] = load_task(TASK).start_qpos.numpy()[:7]

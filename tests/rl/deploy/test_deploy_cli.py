@@ -13,11 +13,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-from conftest import run_python
+from conftest import WITHOUT_SPOT_EXTRA, run_python
 
 from jacta_rl.deploy import cli
 from jacta_rl.deploy.cli import deploy, main
-from jacta_rl.deploy.testing import make_certificates
 from jacta_rl.train import TrainConfig, Trainer
 from jacta_warp.task import load_task
 
@@ -142,6 +141,8 @@ def test_login_certificate_and_network_failures_are_one_line(
         monkeypatch.setenv("BOSDYN_CLIENT_PASSWORD", "wrong")
         assert "login refused: wrong username or password" in refused(robot_args(run_dir, robot, out), capsys)
         monkeypatch.setenv("BOSDYN_CLIENT_PASSWORD", "password")
+        from jacta_rl.deploy.testing import make_certificates  # the fake (and bosdyn) are there: robot started
+
         foreign = make_certificates(tmp_path / "other")[0]
         args = robot_args(run_dir, robot, out)
         args[args.index("--robot-cert") + 1] = str(foreign)
@@ -191,13 +192,8 @@ def test_execute_needs_a_hostname(run_dir: Path, capsys):
 
 def test_without_bosdyn_the_dry_run_works_and_execute_names_the_extra(run_dir: Path, tmp_path: Path):
     """bosdyn-client is the optional ``spot`` extra: jacta_rl and the dry run must not need it."""
-    script = f"""
-import importlib.abc, runpy, sys
-class Block(importlib.abc.MetaPathFinder):
-    def find_spec(self, name, path=None, target=None):
-        if name.split(".")[0] in ("bosdyn", "grpc"):
-            raise ModuleNotFoundError(f"No module named {{name!r}}")
-sys.meta_path.insert(0, Block())
+    script = f"""{WITHOUT_SPOT_EXTRA}
+import runpy
 import jacta_rl, jacta_rl.deploy.cli, jacta_rl.deploy.spot_link
 from jacta_rl.deploy.cli import main
 assert main(["--checkpoint", {str(run_dir)!r}, "--hostname", "h", "--execute"]) == 2

@@ -16,19 +16,22 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from bosdyn.api.spot import spot_constants_pb2
 
 from jacta_rl.deploy.cli import deploy, main
 from jacta_rl.deploy.deployment import SPOT_JOINTS, prepare
 from jacta_rl.deploy.schedule import Schedule, Setpoint
 from jacta_rl.deploy.settings import Safety
 from jacta_rl.deploy.spot_link import ARM_POINTS, LEASE_CHECK_S
-from jacta_rl.deploy.testing import JOINTS, STAND, FakeSpot
 from jacta_rl.policy import load_policy
 from jacta_rl.train import TrainConfig, Trainer
 from jacta_warp.task import load_task
 
-from .fake_robot import FAST, UNHURRIED, execute_in_thread, robot_args, start_fake, wait_for_messages
+from .fake_robot import FAST, SPOT_EXTRA, UNHURRIED, execute_in_thread, robot_args, start_fake, wait_for_messages
+
+pytest.importorskip("bosdyn.client", reason=SPOT_EXTRA)
+from bosdyn.api.spot import spot_constants_pb2
+
+from jacta_rl.deploy.testing import JOINTS, STAND, FakeSpot
 
 STOP_BOUND_S = 0.3
 """Largest time from an E-stop or a lost server to the tool's stop (E-stop poll 50 ms + one RPC + ticks)."""
