@@ -176,6 +176,8 @@ class FakeSpot:
         lag_s: time constant of the joints' first-order tracking of the reference, s.
         fail_lease_return: answer ReturnLease with gRPC UNAVAILABLE (the lease stays taken).
         fail_power_on: answer a motor power-on request with STATUS_FAULTED (the motors stay off).
+        stream_hiccup: (n, s): after every n-th joint-control message, read none for s seconds (a busy machine's
+            gRPC thread), so the messages queued meanwhile arrive together; (0, 0.0): read each at once.
     """
 
     def __init__(
@@ -192,12 +194,14 @@ class FakeSpot:
         lag_s: float = 0.03,
         fail_lease_return: bool = False,
         fail_power_on: bool = False,
+        stream_hiccup: tuple[int, float] = (0, 0.0),
     ):
         self.ca_path, key, cert = make_certificates(Path(cert_dir))
         self.username, self.password = username, password
         self.n = 19 if arm else 12
         self.estop_endpoint, self.skew, self.rate, self.lag = estop_endpoint, clock_skew_s, state_rate_hz, lag_s
         self.fail_lease_return, self.fail_power_on = fail_lease_return, fail_power_on
+        self.stream_hiccup = stream_hiccup
         self.state = FakeSpotState()
         self.lock = threading.Lock()
         self._done = threading.Event()
@@ -602,6 +606,10 @@ class _CommandStream(_Service, robot_command_service_pb2_grpc.RobotCommandStream
                 reference = fake.state.q.copy()
                 reference[: fake.n] = np.array(cmd.position)
                 fake.state.reference, fake.state.reference_end = reference, end
+                count = len(fake.state.messages)
+            every, pause = fake.stream_hiccup
+            if every and count % every == 0:
+                time.sleep(pause)
         else:
             response.status = status.STATUS_OK
         fake.event("stream ended")

@@ -9,6 +9,8 @@ import numpy as np
 import pytest
 import torch
 
+from jacta_rl.deploy import loop
+from jacta_rl.deploy import twin as twin_module
 from jacta_rl.deploy.deployment import prepare
 from jacta_rl.deploy.errors import UnsafeCommand
 from jacta_rl.deploy.loop import run
@@ -119,3 +121,77 @@ def test_a_stop_before_the_first_tick_is_reported(run_dir: Path):
     summary = run(dep, schedule, [Failed(twin, dep, SAFETY, 0)], twin, SAFETY, twin, twin_is_robot=True)
     assert summary["stop_reason"] == "robot state stream ended"
     assert summary["ticks_sent"] == 0 and summary["planned_ticks"] is None and summary["goal_distance_ratio"] is None
+
+
+# ----------------------------------------------------------------------------- timing, on a simulated clock
+class Clock:
+    """``time`` for the loop and the twin: sleeping advances it exactly, ``delay`` adds a scheduling delay. No
+    test below depends on how busy the machine is."""
+
+    def __init__(self) -> None:
+        self.now = 1000.0
+
+    def perf_counter(self) -> float:
+        return self.now
+
+    def time(self) -> float:
+        return self.now
+
+    def sleep(self, seconds: float) -> None:
+        self.now += max(seconds, 0.0)
+
+    def delay(self, seconds: float) -> None:
+        self.now += seconds
+
+
+class Timed(TwinLink):
+    """A twin robot that records when each tick's command was sent; ``held[k]`` s pass after it sent tick k (the
+    loop's thread held up by the machine)."""
+
+    def __init__(self, clock: Clock, held: dict[int, float], *args) -> None:
+        super().__init__(*args)
+        self.clock, self.held, self.sent_at = clock, held, []
+
+    def send(self, command: dict, tick: int) -> None:
+        super().send(command, tick)
+        self.sent_at.append(self.clock.now)
+        self.clock.delay(self.held.get(tick, 0.0))
+
+
+def timed_run(run_dir: Path, monkeypatch: pytest.MonkeyPatch, held: dict[int, float]) -> tuple[dict, np.ndarray]:
+    """A two-action dry run on ``Clock``; returns its summary and each sent tick's time after tick 0's, s."""
+    clock = Clock()
+    monkeypatch.setattr(loop, "time", clock)
+    monkeypatch.setattr(twin_module, "time", clock)
+    dep = prepare(load_policy(run_dir), None, SAFETY)
+    schedule, twin = Schedule(dep, 100.0, SAFETY, n_actions=2), Twin(dep, 100.0)
+    link = Timed(clock, held, twin, dep, SAFETY, 0)
+    summary = run(dep, schedule, [link], twin, SAFETY, twin, twin_is_robot=True)
+    return summary, np.array(link.sent_at) - link.sent_at[0]
+
+
+def test_ticks_go_out_on_the_rate_grid(run_dir: Path, monkeypatch: pytest.MonkeyPatch):
+    summary, sent = timed_run(run_dir, monkeypatch, {})
+    assert summary["completed"] and len(sent) == summary["planned_ticks"]
+    np.testing.assert_allclose(sent, np.arange(len(sent)) / 100.0, rtol=0, atol=1e-9)  # tick k at k / 100 s
+    assert summary["tick_lateness_ms"]["max"] < 1e-6 and summary["overruns"] == 0
+
+
+def test_a_late_tick_is_caught_up_without_drift(run_dir: Path, monkeypatch: pytest.MonkeyPatch):
+    """Held up 35 ms after tick 19, under the 100 ms command horizon: ticks 20-22 go out at once, 25 ms late at
+    most, and tick 23 is back on the grid; none goes out early."""
+    summary, sent = timed_run(run_dir, monkeypatch, {19: 0.035})
+    grid = np.arange(len(sent)) / 100.0
+    assert summary["completed"] and (sent >= grid - 1e-9).all()
+    np.testing.assert_allclose(sent[20:23], grid[19] + 0.035, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(sent[23:], grid[23:], rtol=0, atol=1e-9)
+    assert summary["tick_lateness_ms"]["max"] == pytest.approx(25.0) and summary["overruns"] == 2
+
+
+def test_a_stall_longer_than_the_horizon_stops_and_is_not_resumed(run_dir: Path, monkeypatch: pytest.MonkeyPatch):
+    """Held up 0.31 s after tick 29, so tick 30 would go out 0.3 s (three command horizons) late: the robot has
+    stopped itself at the last message's end_time, so tick 30 is not sent, nor anything after it."""
+    summary, sent = timed_run(run_dir, monkeypatch, {29: 0.31})
+    assert summary["stop_reason"] == "control loop stalled for 300 ms"
+    assert summary["ticks_sent"] == len(sent) == 30
+    np.testing.assert_allclose(sent, np.arange(30) / 100.0, rtol=0, atol=1e-9)

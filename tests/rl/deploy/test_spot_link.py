@@ -49,9 +49,25 @@ def test_joint_order_is_the_sdk_order():
     assert list(SPOT_JOINTS) == sdk == list(JOINTS)
 
 
-def test_stream_rate_gains_limits_and_end_time(run_dir: Path, fake: FakeSpot, execute, tmp_path: Path):
-    # The stale-state watchdog waits 1 s (a CI scheduling hiccup must not stop it); the horizon stays 0.1 s.
-    summary = execute(fake, tmp_path / "out", "--state-timeout-s", "1.0")
+def built_at(message) -> float:
+    """Host time at which the tool built a stream message (its header's request_timestamp), s: unlike the
+    arrival time, gRPC's delivery under load does not move it."""
+    return message.request.header.request_timestamp.ToNanoseconds() * 1e-9
+
+
+@pytest.mark.parametrize("hiccup", [(0, 0.0), (10, 0.06)], ids=["steady", "bursty arrivals"])
+def test_stream_rate_gains_limits_and_end_time(
+    run_dir: Path, execute, tmp_path: Path, credentials: None, hiccup: tuple[int, float]
+):
+    """The stream's timing is read from the messages themselves, not from when they arrived. ``bursty arrivals``:
+    the fake reads nothing for 60 ms after every 10th message, so most arrive in bunches, as on a busy machine
+    (the median arrival period fell to 8.5 ms there). The watchdogs wait 1 s (state age, command horizon): on a
+    loaded 2-core machine a 0.1 s horizon lets the robot stop itself mid-run, which test_loop.py checks."""
+    fake = start_fake(tmp_path / "certs", stream_hiccup=hiccup)
+    try:
+        summary = execute(fake, tmp_path / "out", *UNHURRIED)
+    finally:
+        fake.shutdown()
     assert summary["completed"], summary["stop_reason"]
     assert fake.events() == [
         "login",
@@ -62,15 +78,19 @@ def test_stream_rate_gains_limits_and_end_time(run_dir: Path, fake: FakeSpot, ex
         "stream ended",
         "safe power off",
         "lease returned",
+        "shutdown",
     ]
     messages = fake.state.messages
     assert len(messages) == summary["planned_ticks"] == summary["ticks_sent"]
     assert summary["safe_stop"]["spot"] == {"commands_sent": len(messages), **SAFE_STOP}
     assert summary["safe_stop_confirmed"] and summary["completed"]
-    arrivals = np.array([m.received for m in messages])
-    period = np.median(np.diff(arrivals))
-    assert 0.009 < period < 0.011  # 100 Hz
-    assert (arrivals[-1] - arrivals[0]) == pytest.approx((len(messages) - 1) / 100.0, rel=0.1)
+    assert [m.request.joint_command.user_command_key for m in messages] == list(range(1, len(messages) + 1))
+    # 100 Hz: tick k is built at its slot k / 100 s after the start, or late by the loop's scheduling delay, which
+    # does not add up (test_loop.py); the typical offset from the grid is the same in both halves of the run, where
+    # a 97 Hz stream's would grow by 20 ms
+    offsets = np.array([built_at(m) for m in messages]) - np.arange(len(messages)) / 100.0
+    half = len(offsets) // 2
+    assert abs(np.median(offsets[half:]) - np.median(offsets[:half])) < 0.02
     dep = prepare(load_policy(run_dir), None, Safety())
     arm = slice(12, 19)
     first = messages[0].request.joint_command
@@ -90,10 +110,10 @@ def test_stream_rate_gains_limits_and_end_time(run_dir: Path, fake: FakeSpot, ex
     np.testing.assert_allclose(legs, np.broadcast_to(legs[0], legs.shape))  # held at their activation pose
     for m in messages:
         cmd = m.request.joint_command
-        ahead = cmd.end_time.ToNanoseconds() * 1e-9 - (m.received + fake.skew)
-        assert 0.0 < ahead <= 0.1 + 1e-3  # end_time in robot time, one horizon ahead
+        end = cmd.end_time.ToNanoseconds() * 1e-9 - fake.skew  # robot time -> host time
+        assert 1.0 - 1e-6 <= end - built_at(m) <= 1.0 + 0.02  # one horizon after it was built, in robot time
+        assert end - m.received <= 1.0 + 1e-3  # (the fake refuses one that arrives after its end_time)
         assert cmd.velocity_safety_limit.value == 3.0 and list(cmd.velocity) == [0.0] * 19
-    assert [m.request.joint_command.user_command_key for m in messages] == list(range(1, len(messages) + 1))
     q, _ = fake.joint_arrays()
     np.testing.assert_allclose(q[arm], positions[-1, arm], atol=0.05)  # the fake's joints followed
 
@@ -107,8 +127,7 @@ def test_estop_mid_run_stops_within_bound(run_dir: Path, fake: FakeSpot, tmp_pat
     estop = fake.event_time("estop")
     assert not summary["completed"] and ("E-stop" in summary["stop_reason"] or "closed" in summary["stop_reason"])
     assert summary["stopped_at"] - estop < STOP_BOUND_S
-    late = [m for m in fake.state.messages if m.received > estop + STOP_BOUND_S]
-    assert not late
+    assert not [m for m in fake.state.messages if built_at(m) > estop + STOP_BOUND_S]
     assert fake.events()[-1] == "lease returned"
     outcome = summary["safe_stop"]["spot"]
     assert outcome["stream"].startswith("ended: ") and outcome["power"] == "off (robot reports motors off)"
@@ -142,7 +161,7 @@ def test_a_lease_taken_by_another_client_stops_the_run(run_dir: Path, fake: Fake
     summary = result["summary"]
     assert not summary["completed"] and summary["stop_reason"].startswith("lease lost: RetainLease failed")
     assert summary["stopped_at"] - taken < LEASE_CHECK_S + STOP_BOUND_S
-    assert not [m for m in fake.state.messages if m.received > taken + LEASE_CHECK_S + STOP_BOUND_S]
+    assert not [m for m in fake.state.messages if built_at(m) > taken + LEASE_CHECK_S + STOP_BOUND_S]
     outcome = summary["safe_stop"]["spot"]
     assert outcome["lease"].startswith("not returned") and not summary["safe_stop_confirmed"]
     assert "lease return refused" in fake.events() and "lease returned" not in fake.events()
@@ -218,26 +237,27 @@ def test_two_robots_one_policy_and_an_estop_of_one_stops_both(tmp_path: Path, cr
 def test_a_stalled_loop_lets_the_robot_stop_and_is_not_resumed(
     fake: FakeSpot, execute, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ):
+    """A 1 s stall against a 0.5 s command horizon (margins a busy machine's scheduling delays do not reach; the
+    loop's own timing, at the default 0.1 s, is checked on a simulated clock in test_loop.py)."""
     start_action = Schedule.start_action
     calls = []
 
     def stalling(self, q, action):
         calls.append(time.time())
         if len(calls) == 2:
-            time.sleep(0.3)  # the loop stalls at the second action
+            time.sleep(1.0)  # the loop stalls at the second action
         start_action(self, q, action)
 
     monkeypatch.setattr(Schedule, "start_action", stalling)
-    summary = execute(fake, tmp_path / "out")
+    summary = execute(fake, tmp_path / "out", "--state-timeout-s", "1.0", "--command-horizon-s", "0.5")
     assert summary["stop_reason"].startswith("control loop stalled")
     messages = fake.state.messages
     assert len(messages) == summary["ticks_sent"] and summary["actions"] == 1  # the stalled tick is not sent
-    # nothing is sent after the stall: a message queued before it may reach the fake a little after the
-    # stall began (gRPC streams it from its own thread), one sent after it would arrive >= 0.3 s later
-    assert all(m.received < calls[1] + 0.2 for m in messages)
-    expired = fake.event_time("expired")
+    # nothing is built after the stall began (the messages' own timestamps: gRPC may deliver one queued before it
+    # later)
+    assert all(built_at(m) < calls[1] for m in messages)
     last = messages[-1].request.joint_command.end_time.ToNanoseconds() * 1e-9 - fake.skew
-    assert last < expired < last + 0.02  # the robot froze its joints at the last end_time
+    assert fake.event_time("expired") > last  # the robot froze its joints after the last end_time, not before
     assert fake.events()[-1] == "lease returned"
 
 
