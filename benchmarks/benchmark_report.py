@@ -209,7 +209,7 @@ def main() -> None:
         "",
         f"Task names are today's: measurements dated before {RENAME_DATE} UTC ran the tasks then called "
         + ", ".join(f"{old} (now {new})" for old, new in RENAMED.items())
-        + "; the plain names now hold the paper's definitions (README, Task definitions).",
+        + "; the plain names now hold the paper's definitions (docs/task_format.md, The tasks' definitions).",
         "",
     ]
     if "sim" in gpu["sections"]:
