@@ -8,9 +8,11 @@
 #   PHASE=check   pytest -m gpu (GPU against float64 MuJoCo), sim + jacobian sections, default tasks
 #   PHASE=robot   jacta-plan, 5 trees x 512 chains, on the four robot tasks and the planar-hand throw,
 #                 then the sim/jacobian/planner sections on the robot tasks
-#   PHASE=train   jacta-train for at most TRAIN_SECONDS (stops at success) on box_push_friction and planar_hand_flip (TRAIN_TASKS;
-#                 demos carried along under runs/learning/<task>/plan/demos, else planned on the GPU first), then the env
-#                 section (frames/s against raw steps/s)
+#   PHASE=learner the learner's GPU tests, then the train section (one update, one cycle's collection and one
+#                 paper-recipe epoch per update mode, beside the plain PyTorch floor; benchmarks/benchmark_learner.py)
+#   PHASE=train   jacta-train with the paper's recipe and recipe=wide, at most TRAIN_SECONDS each (stops at success),
+#                 on TRAIN_TASKS (default box_push_friction; demos carried along under runs/learning/<task>/plan/demos,
+#                 else planned on the machine's CPU first), then the env section (frames/s against raw steps/s)
 #   PHASE=scale   planner section (up to 32768 chains; SCALE_SECONDS, default 330), then the solution
 #                 section (SOLUTION_SECONDS, default 200) on box_push and planar_hand; each section's JSON
 #                 keeps the rows measured before its time limit
@@ -18,7 +20,7 @@
 # checks every phase's commands on the CPU).
 set -uo pipefail
 export PYTHONUNBUFFERED=1 PYTHONPATH=$PWD:/tmp/site
-: "${PHASE:?set PHASE=check, robot, train or scale}"
+: "${PHASE:?set PHASE=check, robot, learner, train or scale}"
 root=${JACTA_OUT:-/tmp/jacta_out}
 out=$root/$PHASE
 mkdir -p "$out"
@@ -57,14 +59,26 @@ case "$PHASE" in
     step 150 "${bench[@]}" --sections sim,jacobian,planner --tasks robot --nworlds 1024,8192 --jacobian-nodes 1024 \
       --planner-slots 2048 --planner-ticks 10 --repeats 3 --warmup 1 --tag cuda_robot 2>&1 | tail -n 25
     ;;
+  learner)
+    step 200 python3 -m pytest -q -m gpu -p no:cacheprovider tests/rl/test_update.py tests/rl/test_train_devices.py \
+      2>&1 | tee "$out/gpu_tests_learner.log" | tail -n 15
+    step 380 "${bench[@]}" --sections train --train-modes auto,eager,fused --train-rounds 1 --repeats 3 \
+      --tag cuda_train 2>&1 | tail -n 12
+    ;;
   train)
-    for task in ${TRAIN_TASKS:-box_push_friction planar_hand_flip}; do
+    for task in ${TRAIN_TASKS:-box_push_friction}; do
       demos=runs/learning/$task/plan/demos
-      [ -d "$demos" ] || { demos=$out/planner_cuda/$task/demos; plan "$task" 60 n_trees=16 progress_threshold=0.99; }
-      if [ -d "$demos" ] || dry; then
-        step "${TRAIN_SECONDS:-150}" python3 -m jacta_rl.cli task="$task" demos="$demos" device=cuda quiet=true \
-          out="$out/train_cuda/$task" overwrite=true 2>&1 | tail -n 2
+      if [ ! -d "$demos" ]; then
+        demos=$out/planner_cpu/$task/demos
+        step 150 python3 -m jacta_warp.cli.plan task="$task" device=cpu n_trees=16 batch_per_tree=8 max_nodes=2000 \
+          capacity=2000 seed=0 quiet=true render=false out="$out/planner_cpu/$task" overwrite=true 2>&1 | tail -n 2
       fi
+      for recipe in paper wide; do
+        if [ -d "$demos" ] || dry; then
+          step "${TRAIN_SECONDS:-120}" python3 -m jacta_rl.cli task="$task" demos="$demos" device=cuda recipe="$recipe" \
+            quiet=true out="$out/train_cuda/${task}_$recipe" overwrite=true 2>&1 | tail -n 2
+        fi
+      done
     done
     step 150 "${bench[@]}" --sections env --tasks box_push,planar_hand --nworlds 1024,8192 --env-steps 50 --repeats 3 \
       --warmup 1 --tag cuda_env 2>&1 | tail -n 12
@@ -76,7 +90,7 @@ case "$PHASE" in
       --repeats 3 --warmup 1 --tag cuda_solution 2>&1 | tail -n 8
     ;;
   *)
-    echo "gpu_session.sh: unknown PHASE=$PHASE (check, robot, train or scale)" >&2
+    echo "gpu_session.sh: unknown PHASE=$PHASE (check, robot, learner, train or scale)" >&2
     exit 2
     ;;
 esac

@@ -19,7 +19,7 @@ from jacta_warp.task import load_task
 
 REPO = Path(__file__).resolve().parents[2]
 SCRIPT = REPO / "benchmarks" / "gpu_session.sh"
-PHASES = ("check", "robot", "train", "scale")
+PHASES = ("check", "robot", "learner", "train", "scale")
 
 
 def dry_steps(phase: str, out: Path) -> list[tuple[int, list[str]]]:

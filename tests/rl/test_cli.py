@@ -119,5 +119,5 @@ def test_a_recipe_lays_its_keys_under_the_command_line(tmp_path: Path, capsys) -
     assert main(["recipe=wide", *[a for a in ARGS if not a.startswith("batch_size")], f"out={out}"]) == 0
     assert json.loads((out / "summary.json").read_text())["config"]["batch_size"] == 2048, "the recipe's key"
     assert main(["recipe=huge", *ARGS, f"out={tmp_path / 'huge'}"]) == 2
-    assert "unknown recipe 'huge'; known: wide" in capsys.readouterr().err
+    assert "unknown recipe 'huge'; known: paper, wide" in capsys.readouterr().err
     assert not (tmp_path / "huge").exists()
