@@ -37,11 +37,13 @@ def uninterrupted(tmp_path_factory) -> Path:
     return out
 
 
-def test_a_resumed_trainer_continues_exactly_as_the_uninterrupted_one(tmp_path: Path) -> None:
+@pytest.mark.parametrize("update_mode", ["fused", "eager"])
+def test_a_resumed_trainer_continues_exactly_as_the_uninterrupted_one(tmp_path: Path, update_mode: str) -> None:
     task, demos = box_push_demos()
     save_demos(demos, tmp_path / "demos", task)
     # every source of randomness in use: sampled goals (env generators), HER (the trainer's), demos (the collector's)
     config = dict(TINY, goal_bias=0.5, her_fraction=0.5, demos=str(tmp_path / "demos"), demo_ratio=0.5)
+    config["update_mode"] = update_mode
     straight = Trainer("box_push_friction", TrainConfig(**config), tmp_path / "straight")
     straight.train(progress_bar=False)
     first = Trainer("box_push_friction", TrainConfig(**{**config, "epochs": 1}), tmp_path / "first")
