@@ -357,11 +357,18 @@ def bench_reference_search(task: Task, expansions: int = 100, seed: int = 0) -> 
 
 
 def time_to_solution(
-    task: Task, device: torch.device, backend: str, n_trees: int, per_tree: int, max_seconds: float
+    task: Task,
+    device: torch.device,
+    backend: str,
+    n_trees: int,
+    per_tree: int,
+    max_seconds: float,
+    progress: float | None = None,
+    seed: int = 0,
 ) -> dict:
-    """Search until every tree reaches a solution (progress 1 - ε of Eq. 1): setup (JIT, capture) and search
-    time separately."""
-    solved = plan_cli.solution_progress(task)
+    """Search until every tree reaches ``progress`` (default: a solution, 1 - ε of Eq. 1): setup (JIT, capture) and
+    search time separately, and the ticks and nodes each tree took."""
+    solved = plan_cli.solution_progress(task) if progress is None else progress
     start = time.perf_counter()
     config = PlannerConfig(
         n_trees=n_trees,
@@ -372,6 +379,7 @@ def time_to_solution(
         progress_threshold=solved,
         device=str(device),
         backend=backend,
+        seed=seed,
     )
     search = Search(task, config)
     synchronize(device)
@@ -381,7 +389,9 @@ def time_to_solution(
     seconds = [r["seconds"] for r in reached if r is not None]
     return {
         "task": task.name,
+        "device": device.type,
         "backend": search.sim.backend,
+        "seed": seed,
         "n_trees": n_trees,
         "batch_per_tree": per_tree,
         "setup_seconds_including_jit": setup,
@@ -390,6 +400,66 @@ def time_to_solution(
         "median_seconds_to_solution": float(np.median(seconds)) if len(seconds) == n_trees else None,
         "final_progress": status.progress.tolist(),
     }
+
+
+def bench_solution(args, tasks: list[Task], device: torch.device, backends: list[str], save_partial) -> dict:
+    """Time to a solution against chains per tree (5 trees each), and on CUDA the same problems on this machine's
+    CPU (mujoco, its own best width among ``--solution-cpu-widths``) in the same run: rows and, per task, the best
+    width of each device and the GPU's speed-up over the CPU at their best widths."""
+    gpu = device.type == "cuda"
+    widths = [int(w) for w in args.solution_widths.split(",")] if args.solution_widths else []
+    widths = widths or [args.solution_batch or (512 if gpu else 8)]
+    jobs = [(t, device, b, w) for t in tasks for b in backends for w in widths]
+    if gpu:
+        cpu_widths = [int(w) for w in (args.solution_cpu_widths or "8,32").split(",")]
+        jobs += [(t, torch.device("cpu"), "mujoco", w) for t in tasks for w in cpu_widths]
+    rows = []
+    for task, on, backend, width in tqdm(jobs, desc="solution", unit="config"):
+        rows.append(
+            time_to_solution(
+                task, on, backend, 5, width, args.solution_seconds, args.solution_progress, args.solution_seed
+            )
+        )
+        save_partial("solution", {"rows": rows})
+    best = {}
+    for task in dict.fromkeys(r["task"] for r in rows):
+        per_device = {}
+        for kind in dict.fromkeys(r["device"] for r in rows):
+            solved = [r for r in rows if r["task"] == task and r["device"] == kind and r["median_seconds_to_solution"]]
+            if solved:
+                fastest = min(solved, key=lambda r: r["median_seconds_to_solution"])
+                per_device[kind] = {k: fastest[k] for k in ("batch_per_tree", "backend", "median_seconds_to_solution")}
+        if "cuda" in per_device and "cpu" in per_device:
+            cpu, cuda = per_device["cpu"], per_device["cuda"]
+            per_device["gpu_speedup_over_cpu"] = cpu["median_seconds_to_solution"] / cuda["median_seconds_to_solution"]
+        best[task] = per_device
+    return {"rows": rows, "best": best}
+
+
+def plot_solution(results: dict, path: Path) -> None:
+    """Median time to a solution against chains per tree, per task and device (log-log)."""
+    section = results["sections"].get("solution")
+    if not section:
+        return
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    colors = dict(zip(TASKS + ROBOT_TASKS, plt.rcParams["axes.prop_cycle"].by_key()["color"], strict=False))
+    rows = section["rows"]
+    for task in dict.fromkeys(r["task"] for r in rows):
+        for kind, line in (("cuda", "-o"), ("cpu", "--s")):
+            sub = sorted(
+                (r for r in rows if r["task"] == task and r["device"] == kind), key=lambda r: r["batch_per_tree"]
+            )
+            sub = [r for r in sub if r["median_seconds_to_solution"]]
+            if sub:
+                x, y = [r["batch_per_tree"] for r in sub], [r["median_seconds_to_solution"] for r in sub]
+                ax.plot(x, y, line, color=colors.get(task), label=f"{task} {kind} ({sub[0]['backend']})")
+    ax.set(xscale="log", yscale="log", xlabel="chains per tree (5 trees)", ylabel="median s to a solution")
+    ax.grid(True, which="both", alpha=0.3)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=7)
+    ax.set_title(f"time to solution: {results['device_name']} (solid) and its CPU (dashed)", fontsize=9)
+    fig.tight_layout()
+    save_figure(fig, path)
 
 
 # ----------------------------------------------------------------------------- train section
@@ -629,6 +699,14 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     )
     parser.add_argument("--multi-gpu-slots", type=int, default=None, help="n_trees x batch_per_tree per process")
     parser.add_argument("--solution-batch", type=int, default=None, help="chains per tree for time to solution")
+    parser.add_argument("--solution-widths", default=None, help="comma-separated chains per tree (a width sweep)")
+    parser.add_argument(
+        "--solution-cpu-widths",
+        default=None,
+        help="on CUDA: the same problems on this machine's CPU (mujoco backend) at these widths (default 8,32)",
+    )
+    parser.add_argument("--solution-progress", type=float, default=None, help="progress that counts (default 1 - eps)")
+    parser.add_argument("--solution-seed", type=int, default=1, help="planner seed of the solution section")
     parser.add_argument("--solution-seconds", type=float, default=60.0, help="search budget per task, s")
     parser.add_argument("--train-task", default="box_push_friction", help="task of the train section")
     parser.add_argument("--train-modes", default="auto,eager,fused", help="update modes of the train section")
@@ -764,14 +842,9 @@ def main(argv: list[str] | None = None) -> dict:
         results["sections"]["multi-gpu"] = {"scaling": "weak: the same chains per process", "rows": rows}
         write_json(out_dir / f"{stem}.json", results)
     if "solution" in sections:
-        per_tree = args.solution_batch or (512 if gpu else 8)
-        jobs = [(t, b) for t in tasks for b in backends]
-        rows = []
-        for task, backend in tqdm(jobs, desc="solution", unit="config"):
-            rows.append(time_to_solution(task, device, backend, 5, per_tree, args.solution_seconds))
-            save_partial("solution", rows)
-        results["sections"]["solution"] = rows
+        results["sections"]["solution"] = bench_solution(args, tasks, device, backends, save_partial)
         write_json(out_dir / f"{stem}.json", results)
+        plot_solution(results, out_dir / f"{stem}_solution.png")
     if "train" in sections:
         results["sections"]["train"] = bench_train(args, device, out_dir / f"{stem}_train.png")
         write_json(out_dir / f"{stem}.json", results)
@@ -828,9 +901,12 @@ def print_summary(results: dict) -> None:
             f"multi-gpu {r['task']:<14} processes={r['processes']:<3} slots/process={r['slots_per_process']:<6} "
             f"{r['node_expansions_per_s']:.3g} nodes/s" + (f"  x{speedup:.2f} of 1 process" if speedup else "")
         )
-    for r in results["sections"].get("solution", []):
+    for r in results["sections"].get("solution", {}).get("rows", []):
         median, setup = r["median_seconds_to_solution"], r["setup_seconds_including_jit"]
-        print(f"time to solution {r['task']:<14} {r['backend']:<7} median {median} s (setup incl. JIT {setup:.1f} s)")
+        print(
+            f"time to solution {r['task']:<14} {r['device']:<4} {r['backend']:<7} {r['batch_per_tree']:>5} chains: "
+            f"median {median} s (setup incl. JIT {setup:.1f} s)"
+        )
     for name, section in results["sections"].items():
         for r in section.get("backend_ratio", []) if isinstance(section, dict) else []:
             where = ", ".join(f"{k}={v}" for k, v in r.items() if k not in ("task", "metric", "mujoco_over_warp"))

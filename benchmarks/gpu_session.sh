@@ -13,14 +13,15 @@
 #   PHASE=train   jacta-train with the paper's recipe and recipe=wide, at most TRAIN_SECONDS each (stops at success),
 #                 on TRAIN_TASKS (default box_push_friction; demos carried along under runs/learning/<task>/plan/demos,
 #                 else planned on the machine's CPU first), then the env section (frames/s against raw steps/s)
-#   PHASE=scale   planner section (up to 32768 chains; SCALE_SECONDS, default 330), then the solution
-#                 section (SOLUTION_SECONDS, default 200) on box_push and planar_hand; each section's JSON
-#                 keeps the rows measured before its time limit
+#   PHASE=scale   planner section (up to 32768 chains; SCALE_SECONDS, default 330); its JSON keeps the rows
+#                 measured before its time limit
+#   PHASE=solution time to a solution against chains per tree (SOLUTION_WIDTHS) on the four planar tasks, and the
+#                 same problems on the machine's CPU (mujoco) at 8 and 32 chains, in one run (SOLUTION_SECONDS)
 # DRY_RUN=1 runs nothing: each step prints "step <seconds> <command>" (tests/benchmarks/test_gpu_session.py
 # checks every phase's commands on the CPU).
 set -uo pipefail
 export PYTHONUNBUFFERED=1 PYTHONPATH=$PWD:/tmp/site
-: "${PHASE:?set PHASE=check, robot, learner, train or scale}"
+: "${PHASE:?set PHASE=check, robot, learner, train, scale or solution}"
 root=${JACTA_OUT:-/tmp/jacta_out}
 out=$root/$PHASE
 mkdir -p "$out"
@@ -86,11 +87,14 @@ case "$PHASE" in
   scale)
     step "${SCALE_SECONDS:-330}" "${bench[@]}" --sections planner --tasks box_push,planar_hand \
       --planner-slots 512,2048,8192,32768 --planner-ticks 10 --repeats 3 --warmup 1 --tag cuda_planner 2>&1 | tail -n 20
-    step "${SOLUTION_SECONDS:-200}" "${bench[@]}" --sections solution --tasks box_push,planar_hand --solution-seconds 20 \
-      --repeats 3 --warmup 1 --tag cuda_solution 2>&1 | tail -n 8
+    ;;
+  solution)
+    step "${SOLUTION_SECONDS:-560}" "${bench[@]}" --sections solution --tasks box_push,box_push_2d,planar_hand,floating_hand \
+      --solution-widths "${SOLUTION_WIDTHS:-16,64,256,1024}" --solution-cpu-widths 8,32 --solution-seconds 20 \
+      --solution-progress 0.95 --tag cuda_solution 2>&1 | tail -n 30
     ;;
   *)
-    echo "gpu_session.sh: unknown PHASE=$PHASE (check, robot, learner, train or scale)" >&2
+    echo "gpu_session.sh: unknown PHASE=$PHASE (check, robot, learner, train, scale or solution)" >&2
     exit 2
     ;;
 esac

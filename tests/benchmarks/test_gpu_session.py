@@ -19,7 +19,7 @@ from jacta_warp.task import load_task
 
 REPO = Path(__file__).resolve().parents[2]
 SCRIPT = REPO / "benchmarks" / "gpu_session.sh"
-PHASES = ("check", "robot", "learner", "train", "scale")
+PHASES = ("check", "robot", "learner", "train", "scale", "solution")
 
 
 def dry_steps(phase: str, out: Path) -> list[tuple[int, list[str]]]:
