@@ -5,6 +5,10 @@ from __future__ import annotations
 import pytest
 import torch
 from tensordict import TensorDict
+from tensordict.nn import TensorDictModule, TensorDictSequential
+from torchrl.data import Bounded
+from torchrl.modules import MLP, TanhModule, ValueOperator
+from torchrl.objectives.utils import ValueEstimators
 
 from jacta_rl.loss import make_ddpg_loss, sync_target_normalizer, value_bounds
 from jacta_rl.networks import RunningNormalizer, make_actor_critic
@@ -124,3 +128,62 @@ def test_a_batch_without_the_terminated_key_is_refused() -> None:
     plain = make_ddpg_loss(actor, critic, gamma=0.98, horizon=75)
     with pytest.raises(KeyError, match=r"no \('next', 'terminated'\)"):
         plain(td.exclude(("next", "terminated")))
+
+
+def stock_actor_critic(state_dim: int = 4, action_dim: int = 2) -> tuple[TensorDictSequential, ValueOperator]:
+    """A stock TorchRL actor, TensorDictSequential(MLP -> "param", TanhModule -> "action"), and a ValueOperator
+    critic over (observation, action); the MLP's output is scaled up so that tanh(param) differs from param."""
+    mlp = MLP(in_features=state_dim, out_features=action_dim, num_cells=[16])
+    with torch.no_grad():
+        mlp[-1].weight.mul_(20.0)
+    spec = Bounded(-1.0, 1.0, shape=(action_dim,))
+    actor = TensorDictSequential(
+        TensorDictModule(mlp, in_keys=["observation"], out_keys=["param"]),
+        TanhModule(in_keys=["param"], out_keys=["action"], spec=spec),
+    )
+    critic = ValueOperator(
+        MLP(in_features=state_dim + action_dim, out_features=1, num_cells=[16]), ["observation", "action"]
+    )
+    return actor, critic
+
+
+def test_the_action_penalty_of_a_stock_sequential_actor_is_on_its_action_not_the_pre_tanh_param() -> None:
+    # the penalty read actor.out_keys[0], which for this actor is "param": it penalised the pre-tanh value
+    torch.manual_seed(0)
+    actor, critic = stock_actor_critic()
+    td = random_transitions(32, action_dim=2)
+    plain = make_ddpg_loss(actor, critic, gamma=0.98, horizon=75, action_l2=0.0)(td.clone())["loss_actor"]
+    penalised = make_ddpg_loss(actor, critic, gamma=0.98, horizon=75, action_l2=2.0)(td.clone())["loss_actor"]
+    with torch.no_grad():
+        out = actor(td.select("observation").clone())
+    assert out["param"].abs().max() > 2.0, "param and action differ"
+    torch.testing.assert_close(penalised - plain, 2.0 * out["action"].pow(2).mean(), rtol=1e-5, atol=1e-6)
+
+
+def test_a_critic_that_reads_no_actor_output_is_refused() -> None:
+    actor, _ = stock_actor_critic()
+    critic = ValueOperator(MLP(in_features=6, out_features=1, num_cells=[16]), ["observation", "act"])
+    with pytest.raises(ValueError, match=r"critic must read exactly one of the actor's outputs.*'param', 'action'"):
+        make_ddpg_loss(actor, critic, gamma=0.98, horizon=75)
+
+
+def test_make_value_estimator_after_make_ddpg_loss_keeps_the_clipped_target_and_its_guard() -> None:
+    # the sota-ddpg habit, loss.make_value_estimator(gamma=...), installed TorchRL's plain TD(0): no target clipping,
+    # and a batch without ("next", "absorbing") silently bootstrapped on ("next", "done")
+    actor, critic = make_actor_critic(4, 1)
+    with torch.no_grad():
+        critic.module.mlp[-1].bias.fill_(1e3)  # a wildly optimistic critic
+    loss = make_ddpg_loss(actor, critic, gamma=0.98, horizon=75, terminated_key="absorbing")
+    loss.make_value_estimator(gamma=0.9)
+    td = random_transitions(16, action_dim=1)
+    with pytest.raises(KeyError, match=r"no \('next', 'absorbing'\)"):
+        loss(td.clone())
+    td.set(("next", "absorbing"), torch.zeros(16, 1, dtype=torch.bool))
+    out = loss(td)
+    assert (out["target_value"] <= 0.0).all(), "target clipped to the highest possible return"
+    assert loss.value_estimator.low == pytest.approx(value_bounds(0.9, 75)[0]), "bounds of the new gamma"
+    assert float(loss.value_estimator.gamma) == pytest.approx(0.9)
+    loss.make_value_estimator()  # no gamma: the current one
+    assert float(loss.value_estimator.gamma) == pytest.approx(0.9)
+    with pytest.raises(ValueError, match="would drop the clipping"):
+        loss.make_value_estimator(ValueEstimators.TDLambda, gamma=0.9, lmbda=0.95)
