@@ -28,7 +28,7 @@ from torchrl.objectives import SoftUpdate
 
 from jacta_rl.buffers import TRANSITION_KEYS
 from jacta_rl.collectors import PlannerCollector
-from jacta_rl.env import JactaEnv
+from jacta_rl.env import JactaEnv, is_success
 from jacta_rl.loss import make_ddpg_loss, sync_target_normalizer
 from jacta_rl.networks import make_actor_critic
 from jacta_rl.starts import evaluation_noise
@@ -55,7 +55,7 @@ def success_rate(env: JactaEnv, policy) -> float:
     env.rewind()
     with set_exploration_type(ExplorationType.DETERMINISTIC):
         rollout = env.rollout(env.task.horizon, policy, break_when_any_done=False)
-    return rollout["next", "success"][:, -1].float().mean().item()
+    return is_success(rollout["next", "reward"][:, -1]).float().mean().item()
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:

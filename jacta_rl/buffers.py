@@ -26,13 +26,14 @@ from typing import Literal
 import torch
 from tensordict import TensorDict
 
+from jacta_rl.env import SUCCESS_REWARD
 from jacta_warp.planner.demos import load_demos
 from jacta_warp.task import Task
 
 TRANSITION_KEYS = ("observation", "goal", "action", ("next", "observation"), ("next", "goal"), ("next", "reward"))
-TRANSITION_KEYS += (("next", "success"), ("next", "done"), ("next", "terminated"), ("next", "truncated"))
-TRANSITION_KEYS += (("next", "invalid"),)
-"""The keys every replay-buffer transition carries, from the env or from a demonstration."""
+TRANSITION_KEYS += (("next", "done"), ("next", "terminated"), ("next", "truncated"), ("next", "invalid"))
+"""The keys every replay-buffer transition carries, from the env or from a demonstration (success is the Eq. 1
+reward: ``jacta_rl.env.is_success``)."""
 
 
 def demo_episodes(demos: TensorDict, horizon: int) -> TensorDict:
@@ -60,7 +61,6 @@ def demo_episodes(demos: TensorDict, horizon: int) -> TensorDict:
     out["observation"] = torch.where(pad3, start, out["observation"])
     out[("next", "observation")] = torch.where(pad3, start, out[("next", "observation")])
     out["action"] = torch.where(pad3, 0.0, out["action"])
-    out[("next", "success")] = out[("next", "success")] & ~pad3
     out[("next", "reward")] = torch.where(pad3, -1.0, out[("next", "reward")])
     last = (steps == horizon - 1)[None, :, None].expand(n, horizon, 1)
     out[("next", "done")] = last.clone()
@@ -131,8 +131,8 @@ class DemoSchedule:
 
 def her_relabel(episodes: TensorDict, task, fraction: float, generator: torch.Generator) -> TensorDict:
     """Hindsight relabelling, "future" strategy: for ``fraction`` of the transitions of episodes
-    [n, T], the goal becomes a state reached later in the same episode and the Eq. 1 reward and
-    success are recomputed (distances relative to the episode's start state, as in the env)."""
+    [n, T], the goal becomes a state reached later in the same episode and the Eq. 1 reward is
+    recomputed (distances relative to the episode's start state, as in the env)."""
     from jacta_warp.planner.rewards import weighted_distance
 
     n, t = episodes.batch_size
@@ -152,8 +152,7 @@ def her_relabel(episodes: TensorDict, task, fraction: float, generator: torch.Ge
     d0 = weighted_distance(task, start[..., :nq], start[..., nq:], goal[..., :nq], goal[..., nq:]).clamp_min(1e-9)
     d = weighted_distance(task, nxt[..., :nq], nxt[..., nq:], goal[..., :nq], goal[..., nq:])
     success = (d / d0 <= task.spec.success_threshold)[..., None]
-    out["next", "success"] = success
-    out["next", "reward"] = torch.where(success, 0.0, -1.0)
+    out["next", "reward"] = torch.where(success, SUCCESS_REWARD, -1.0)
     if ("next", "goal") in out.keys(include_nested=True):
         out["next", "goal"] = goal
     return out

@@ -4,30 +4,38 @@ One env step is one base action step (``task.action_time_step``, 0.4 s) with the
 first-order-hold position control, so a policy transition means what a demonstration transition
 means. Keys, batch [num_envs]:
 
-    observation  [N, nq + nv]  state s = (qpos, qvel)
-    goal         [N, nq + nv]  goal state s_g of the episode
+    observation  [N, nq + nv]  state s = (qpos, qvel)                         observation spec
+    goal         [N, nq + nv]  goal state s_g of the episode                  observation spec
     action       [N, nu]       in [-1, 1], scaled by the task's α_max to a relative position command
-    reward       [N, 1]        Eq. 1: 0 if d(s', s_g) / d(s_0, s_g) <= ε else -1
-    success      [N, 1]        the reward condition holds
-    invalid      [N, 1]        the step is no real transition: a non-finite action, or the simulation of
-                               the world became invalid (non-finite or out of bounds); ``next/observation``
-                               is then not where the action led, so such a row must never train a policy
+    reward       [N, 1]        Eq. 1: 0 if d(s', s_g) / d(s_0, s_g) <= ε else -1; success is reward == 0
+                               (``is_success``)
     done/terminated/truncated [N, 1]: truncated at the task horizon n_steps; terminated when invalid
+    invalid      [N, 1]        done spec: the step is no real transition: a non-finite action, or the simulation of
+                               the world became invalid (non-finite or out of bounds); ``next/observation``
+                               is then not where the action led, so such a row must never train a policy. It is
+                               one of the done keys (a subset of terminated, so it ends no episode of its own)
 
-An action outside [-1, 1] is clamped and the clamped action is written back into the step's input, in place (so a
-rollout of this env or of a ``SerialEnv`` of it stores what was executed; a ``ParallelEnv``'s rollout keeps the
-policy's action, as TorchRL copies inputs to its workers one way); ``out_of_range="raise"`` refuses it instead. An
-action of another real dtype (float64, an integer) is executed and stored as float32, the action spec's; a bool or
-complex one is a ``TypeError``. Resets honour TorchRL's ``"_reset"`` mask: only the masked worlds get a new start
-and goal. Starts are the task's (``Task.sample_starts``: its start distribution, or the nominal start;
-``nominal_start`` keeps the nominal one), perturbed by ``start_noise`` if given (``jacta_rl.starts``); goals are the
-task's (``Task.sample_goals``: its goal distribution, or the nominal goal), goals sampled from the state bounds
-(``goal_bias`` < 1), or those of ``goal_fn``.
+``env.observation_keys`` is therefore ``['goal', 'observation']``: a policy built from them reads the state and the
+goal only. TorchRL carries no other per-step output than observations, rewards and dones (a done key ends the
+episode, a reward key is summed and scaled by reward transforms), so success is not a key of its own: it is the
+Eq. 1 reward, ``is_success(td["next", "reward"])``.
+
+An action outside [-1, 1] is executed clamped (the first time with a warning); ``out_of_range="raise"`` refuses it
+instead. The env never writes into its input, as TorchRL envs do not: the rollout (of this env, a ``SerialEnv``, a
+``ParallelEnv`` or a ``TransformedEnv`` of it, or a collector) keeps the policy's action, and
+``jacta_rl.transforms.replay_transform`` stores the executed one in the replay buffer. An action of another real
+dtype (float64, an integer) is executed as float32, the action spec's; a bool or complex one is a ``TypeError``.
+Resets honour TorchRL's ``"_reset"`` mask: only the masked worlds get a new start and goal. Starts are the task's
+(``Task.sample_starts``: its start distribution, or the nominal start; ``nominal_start`` keeps the nominal one),
+perturbed by ``start_noise`` if given (``jacta_rl.starts``); goals are the task's (``Task.sample_goals``: its goal
+distribution, or the nominal goal), goals sampled from the state bounds (``goal_bias`` < 1), or those of
+``goal_fn``.
 """
 
 from __future__ import annotations
 
 import numbers
+import warnings
 from collections.abc import Callable
 from typing import Literal
 
@@ -45,6 +53,16 @@ from jacta_warp.task import Task, as_seed, as_task
 
 TORCH_SEED_LIMIT = 2**64
 """The env's own seeds: any that torch's generator takes as itself (train derives seed + 1, + 2, rank strides)."""
+ACTION_DTYPE = torch.float32
+"""The action spec's dtype: actions of another real dtype are executed as it."""
+SUCCESS_REWARD = 0.0
+"""Eq. 1's reward of a step whose next state meets the goal threshold; every other step's is -1."""
+
+
+def is_success(reward: torch.Tensor) -> torch.Tensor:
+    """bool, the shape of ``reward``: the steps whose Eq. 1 reward (of the env, a demonstration or a relabelled
+    goal) marks the goal reached."""
+    return reward == SUCCESS_REWARD
 
 
 class JactaEnv(EnvBase):
@@ -64,7 +82,8 @@ class JactaEnv(EnvBase):
             (its start distribution's draw, or the nominal start); None: no perturbation.
         nominal_start: every episode starts from the task's nominal start (``start``), not from draws of its
             ``start_distribution`` (a task without one: no difference).
-        out_of_range: ``clamp`` (actions outside [-1, 1] are clamped and written back) or ``raise``.
+        out_of_range: ``clamp`` (actions outside [-1, 1] are executed clamped, with a warning the first time) or
+            ``raise``.
         seed: seed of the env's random generator (goals and starts).
         backend: simulator backend, ``warp``, ``mujoco`` (CPU) or ``auto`` (``jacta_warp.backends``).
     """
@@ -114,19 +133,23 @@ class JactaEnv(EnvBase):
         self._goal = torch.zeros(num_envs, n_state, device=device)
         self._start_distance = torch.ones(num_envs, device=device)
         batch = (num_envs,)
+        self._warned_clamp = False
         self.observation_spec = Composite(
             observation=Unbounded(shape=(*batch, n_state), device=device),
             goal=Unbounded(shape=(*batch, n_state), device=device),
-            success=Categorical(2, shape=(*batch, 1), dtype=torch.bool, device=device),
-            invalid=Categorical(2, shape=(*batch, 1), dtype=torch.bool, device=device),
             shape=batch,
             device=device,
         )
-        self.action_spec = Bounded(-1.0, 1.0, shape=(*batch, task.nu), device=device)
+        self.action_spec = Bounded(-1.0, 1.0, shape=(*batch, task.nu), device=device, dtype=ACTION_DTYPE)
         self.reward_spec = Unbounded(shape=(*batch, 1), device=device)
         done = Categorical(2, shape=(*batch, 1), dtype=torch.bool, device=device)
         self.done_spec = Composite(
-            done=done.clone(), terminated=done.clone(), truncated=done.clone(), shape=batch, device=device
+            done=done.clone(),
+            terminated=done.clone(),
+            truncated=done.clone(),
+            invalid=done.clone(),
+            shape=batch,
+            device=device,
         )
 
     # ------------------------------------------------------------------------- helpers
@@ -198,7 +221,6 @@ class JactaEnv(EnvBase):
             {
                 "observation": observation,
                 "goal": self._goal.clone(),
-                "success": false.clone(),
                 "invalid": false.clone(),
                 "done": false.clone(),
                 "terminated": false.clone(),
@@ -217,13 +239,21 @@ class JactaEnv(EnvBase):
         if not isinstance(requested, torch.Tensor) or requested.dtype == torch.bool or requested.is_complex():
             what = requested.dtype if isinstance(requested, torch.Tensor) else type(requested).__name__
             raise TypeError(f"JactaEnv.step: the action must be a real-valued tensor in [-1, 1], got {what}")
-        entry, requested = requested, requested.to(self.action_spec.dtype)  # float64, integer: stored as the spec's
+        requested = requested.to(self.action_spec.dtype)  # float64, integer: executed as the spec's
         finite = requested.isfinite().all(-1)
         if self.out_of_range == "raise" and (requested[finite].abs() > 1.0).any():
             worst = float(requested[finite].abs().max())
             raise ValueError(f"JactaEnv.step: an action lies outside [-1, 1] (|a| = {worst:g}; out_of_range='raise')")
+        if not self._warned_clamp and bool((requested.abs() > 1.0).any()):  # one host sync per step until warned
+            self._warned_clamp = True
+            warnings.warn(
+                f"JactaEnv.step: an action outside [-1, 1] (|a| = {float(requested.abs().max()):g}) is executed "
+                "clamped, and the rollout keeps the policy's action (the env leaves its input as it is); "
+                "jacta_rl.transforms.replay_transform stores the executed one in a replay buffer. Keep the policy in "
+                "range (a tanh output) or pass out_of_range='raise' to refuse such actions. Warned once per env",
+                stacklevel=2,
+            )
         executed = requested.clamp(-1.0, 1.0)
-        _store_executed(tensordict, entry, executed)  # the rollout keeps what was executed
         out = self.sim.rollout(self.sim.get_state(), executed * self._alpha, 1, k_max=1)
         self.sim.set_state(out.select("qpos", "qvel", "act", "setpoint"))
         self._step_count = self._step_count + 1
@@ -237,8 +267,7 @@ class JactaEnv(EnvBase):
             {
                 "observation": observation,
                 "goal": self._goal.clone(),
-                "success": success & ~invalid,
-                "reward": torch.where(success & ~invalid, 0.0, -1.0),
+                "reward": torch.where(success & ~invalid, SUCCESS_REWARD, -1.0),
                 "invalid": invalid,
                 "done": truncated | invalid,
                 "terminated": invalid,
@@ -253,25 +282,6 @@ class JactaEnv(EnvBase):
             seed = as_seed(seed, "JactaEnv: seed", TORCH_SEED_LIMIT)
             self._generator.manual_seed(seed)
             self._seed = seed
-
-
-def _store_executed(tensordict: TensorDictBase, entry: torch.Tensor, executed: torch.Tensor) -> None:
-    """Writes the executed (clamped, spec-dtype) action over the step input's ``action`` ``entry``: in place where it
-    differs, as TorchRL envs leave their input's entries alone. ``ParallelEnv``'s workers step on a tensordict whose
-    ``action`` is the shared-memory buffer the main process writes each step's action into: an entry replaced by a
-    new tensor left the worker reading that tensor ever after, so every later step executed the first clamped action
-    again. Written in place it also reaches the rollout through ``SerialEnv`` (its workers step on views of the
-    caller's input); an entry of another dtype, or one that cannot be written (an expanded tensor), is replaced."""
-    if entry.dtype == executed.dtype:
-        if bool((entry == executed).all()):  # nothing clamped (NaN != NaN: a NaN action is rewritten, harmlessly)
-            return
-        try:
-            with torch.no_grad():  # the simulator is no differentiable function of the action
-                entry.copy_(executed)
-            return
-        except RuntimeError:  # e.g. an expanded action, whose elements share memory
-            pass
-    tensordict.set("action", executed)
 
 
 def _num_envs(num_envs: int | None, batch_size) -> int:

@@ -37,7 +37,7 @@ from torchrl.objectives import SoftUpdate
 
 from jacta_rl.buffers import DemoSchedule, her_relabel
 from jacta_rl.collectors import MixingCollector, PlannerCollector
-from jacta_rl.env import JactaEnv
+from jacta_rl.env import JactaEnv, is_success
 from jacta_rl.loss import make_ddpg_loss, sync_target_normalizer
 from jacta_rl.networks import DEFAULT_ACTIVATION, HIDDEN_ACTIVATIONS, Actor, make_actor_critic
 from jacta_rl.pretrain import BetterOfTwo, pretrain
@@ -293,7 +293,7 @@ class Trainer:
         if planner is None:
             raise ValueError("imitation_steps > 0 needs demos=<folder of planner demonstrations>")
         episodes = planner.episodes
-        episodes = episodes[episodes["next", "success"].flatten(1).any(1)]
+        episodes = episodes[is_success(episodes["next", "reward"]).flatten(1).any(1)]
         if episodes.batch_size[0] == 0:
             raise ValueError(f"no demonstration in {self.config.demos} reaches its goal")
         flat = episodes.reshape(-1)
@@ -366,7 +366,7 @@ class Trainer:
                 self.task.horizon, self.acting if policy is None else policy, break_when_any_done=False
             )
         ratio = env.distance_to_goal(rollout["next", "observation"][:, -1]) / env.start_distance
-        successes = rollout["next", "success"][:, -1]
+        successes = is_success(rollout["next", "reward"][:, -1])
         return int(successes.sum()) / successes.numel(), float(ratio.median())  # an exact fraction, 9 / 10 = 0.9
 
     def imitation_only_evaluation(self) -> dict:

@@ -4,14 +4,16 @@ TorchRL replay buffers call a transform's ``inv`` on ``extend`` and its ``forwar
 
 - ``DropInvalid`` (extend): drops rows flagged ``("next", "invalid")`` by ``JactaEnv`` (a non-finite
   action or world: no real transition);
-- ``AbsorbingSuccess`` (extend and sample): writes ``("next", "absorbing")`` = terminated | success,
-  the key to give the loss as ``terminated`` (``loss.set_keys(terminated="absorbing")``) so that no
+- ``ExecutedAction`` (extend): stores the action ``JactaEnv`` executed, clamped to [-1, 1] in float32 (the env
+  leaves the policy's action in the rollout, as TorchRL envs do);
+- ``AbsorbingSuccess`` (extend and sample): writes ``("next", "absorbing")`` = terminated | success (the Eq. 1
+  reward 0), the key to give the loss as ``terminated`` (``loss.set_keys(terminated="absorbing")``) so that no
   value is bootstrapped past a success (``docs/learning.md``: what made box_push_friction learn);
 - ``NormalizerUpdate`` (extend): adds the written observations and goals to the running statistics of
   the normaliser the actor and critic share (``jacta_rl.networks.RunningNormalizer``), so online
   episodes and demonstrations that never passed through the env are normalised alike.
 
-``replay_transform`` composes the three in that order:
+``replay_transform`` composes them in that order:
 
     buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(1_000_000), batch_size=256,
                                     transform=replay_transform(actor.module.normalizer))
@@ -23,6 +25,7 @@ import torch
 from tensordict import TensorDictBase
 from torchrl.envs.transforms import Compose, Transform
 
+from jacta_rl.env import ACTION_DTYPE, is_success
 from jacta_rl.networks import RunningNormalizer
 
 ABSORBING_KEY = "absorbing"
@@ -30,17 +33,18 @@ ABSORBING_KEY = "absorbing"
 
 
 class AbsorbingSuccess(Transform):
-    """``("next", "absorbing")`` = ``("next", "terminated")`` | ``("next", "success")`` [..., 1] (without the
-    success term when ``enabled`` is false: the paper's target, bootstrapping through success)."""
+    """``("next", "absorbing")`` = ``("next", "terminated")`` | success (``is_success`` of ``("next", "reward")``)
+    [..., 1] (without the success term when ``enabled`` is false: the paper's target, bootstrapping through
+    success)."""
 
     def __init__(self, enabled: bool = True):
-        super().__init__(in_keys=[("next", "terminated"), ("next", "success")], out_keys=[("next", ABSORBING_KEY)])
+        super().__init__(in_keys=[("next", "terminated"), ("next", "reward")], out_keys=[("next", ABSORBING_KEY)])
         self.enabled = enabled
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         absorbing = tensordict.get(("next", "terminated"))
         if self.enabled:
-            absorbing = absorbing | tensordict.get(("next", "success"))
+            absorbing = absorbing | is_success(tensordict.get(("next", "reward")))
         tensordict.set(("next", ABSORBING_KEY), absorbing)
         return tensordict
 
@@ -64,6 +68,21 @@ class DropInvalid(Transform):
         return tensordict[~invalid.reshape(tensordict.batch_size)]
 
 
+class ExecutedAction(Transform):
+    """On ``extend``: ``action`` becomes the action ``JactaEnv`` executed, clamped to [-1, 1] in float32 (a new
+    tensor: the batch's own is left as it is)."""
+
+    def __init__(self):
+        super().__init__(in_keys=["action"])
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        return tensordict
+
+    def _inv_call(self, tensordict: TensorDictBase) -> TensorDictBase:
+        action = tensordict.get("action")
+        return tensordict.set("action", action.to(ACTION_DTYPE).clamp(-1.0, 1.0))
+
+
 class NormalizerUpdate(Transform):
     """On ``extend``: ``normalizer.update`` with the rows' (observation, goal) [M, 2 x state]."""
 
@@ -80,6 +99,12 @@ class NormalizerUpdate(Transform):
 
 
 def replay_transform(normalizer: RunningNormalizer, absorbing_success: bool = True) -> Compose:
-    """Drop invalid rows, mark absorbing transitions, update ``normalizer``, on every ``extend`` (in this order)."""
+    """Drop invalid rows, store the executed action, mark absorbing transitions, update ``normalizer``, on every
+    ``extend`` (in this order)."""
     # Compose.inv runs its transforms last to first
-    return Compose(NormalizerUpdate(normalizer), AbsorbingSuccess(absorbing_success), DropInvalid())
+    return Compose(
+        NormalizerUpdate(normalizer),
+        AbsorbingSuccess(absorbing_success),
+        ExecutedAction(),
+        DropInvalid(),
+    )

@@ -179,7 +179,7 @@ def policy_solution_steps(run: Path, task: Task, episodes: int, seed: int) -> li
     from tensordict.nn import TensorDictModule
     from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-    from jacta_rl.env import JactaEnv
+    from jacta_rl.env import JactaEnv, is_success
     from jacta_rl.policy import load_policy
 
     policy = load_policy(run)
@@ -188,7 +188,7 @@ def policy_solution_steps(run: Path, task: Task, episodes: int, seed: int) -> li
     actor = TensorDictModule(policy.actor, in_keys=["observation", "goal"], out_keys=["action"])
     with set_exploration_type(ExplorationType.DETERMINISTIC):
         rollout = env.rollout(task.horizon, actor, break_when_any_done=False)
-    success = rollout["next", "success"][..., 0]
+    success = is_success(rollout["next", "reward"])[..., 0]
     reached = success.any(dim=1)
     return (success.int().argmax(dim=1) + 1)[reached].tolist()
 

@@ -1,4 +1,5 @@
-"""JactaEnv: TorchRL specs, Eq. 1 reward, truncation at the horizon, masked resets, demo-compatible keys."""
+"""JactaEnv: TorchRL specs, Eq. 1 reward, truncation at the horizon, masked resets, demo-compatible keys, inputs
+left as they are."""
 
 from __future__ import annotations
 
@@ -7,10 +8,12 @@ import functools
 import numpy as np
 import pytest
 import torch
-from torchrl.envs import ParallelEnv, SerialEnv
+from tensordict.nn import TensorDictModule
+from torchrl.envs import ParallelEnv, RewardSum, SerialEnv, StepCounter, TransformedEnv
 from torchrl.envs.utils import check_env_specs
+from torchrl.modules import MLP
 
-from jacta_rl.env import JactaEnv
+from jacta_rl.env import JactaEnv, is_success
 
 
 @pytest.fixture(scope="module")
@@ -29,8 +32,8 @@ def test_reward_is_zero_exactly_at_success(env: JactaEnv) -> None:
     state["qpos"][0, 1] = 1.5 - 0.02
     env.sim.set_state(state)
     out = env.step(td.set("action", torch.zeros(3, 1)))
-    assert out["next", "success"][:, 0].tolist() == [True, False, False]
     assert out["next", "reward"][:, 0].tolist() == [0.0, -1.0, -1.0]
+    assert is_success(out["next", "reward"])[:, 0].tolist() == [True, False, False]
 
 
 def test_truncation_at_the_task_horizon(env: JactaEnv) -> None:
@@ -70,7 +73,7 @@ def test_online_transitions_have_the_demo_layout(env: JactaEnv) -> None:
         "action": (nu,),
         ("next", "observation"): (nq + nv,),
         ("next", "reward"): (1,),
-        ("next", "success"): (1,),
+        ("next", "invalid"): (1,),
         ("next", "done"): (1,),
         ("next", "terminated"): (1,),
         ("next", "truncated"): (1,),
@@ -79,15 +82,38 @@ def test_online_transitions_have_the_demo_layout(env: JactaEnv) -> None:
         assert tuple(rollout[key].shape[2:]) == shape, key
 
 
-def test_out_of_range_actions_are_stored_as_executed(env: JactaEnv) -> None:
-    td = env.reset()
-    out = env.step(td.set("action", torch.tensor([[3.0], [-2.0], [0.5]])))
-    assert out["action"][:, 0].tolist() == [1.0, -1.0, 0.5]
+def test_out_of_range_actions_are_executed_clamped_and_the_callers_action_is_left_alone() -> None:
+    # JactaEnv wrote the clamped action into its input in place: the caller's tensor of 3.0 became 1.0
+    env, clamped_env = (JactaEnv("box_push_friction", num_envs=3, device="cpu") for _ in range(2))
+    action = torch.tensor([[3.0], [-2.0], [0.5]])
+    with pytest.warns(UserWarning, match=r"outside \[-1, 1\] \(\|a\| = 3\) is executed clamped.*replay_transform"):
+        out = env.step(env.reset().set("action", action))
+    assert action[:, 0].tolist() == [3.0, -2.0, 0.5], "the caller's tensor is untouched"
+    assert out["action"] is action, "the rollout keeps the policy's action, as TorchRL envs do"
+    reference = clamped_env.step(clamped_env.reset().set("action", action.clamp(-1.0, 1.0)))
+    torch.testing.assert_close(out["next", "observation"], reference["next", "observation"])
     strict = JactaEnv(env.task, num_envs=3, device="cpu", out_of_range="raise")
     with pytest.raises(ValueError, match=r"outside \[-1, 1\] \(\|a\| = 3; out_of_range='raise'\)"):
         strict.step(strict.reset().set("action", torch.tensor([[3.0], [0.0], [0.0]])))
     with pytest.raises(ValueError, match="out_of_range must be 'clamp' or 'raise'"):
         JactaEnv(env.task, num_envs=1, device="cpu", out_of_range="wrap")
+
+
+def test_observation_keys_are_state_and_goal_and_invalid_is_a_done_key(env: JactaEnv) -> None:
+    # success and invalid were observation keys: a policy built from env.observation_keys read the success flag
+    assert env.observation_keys == ["goal", "observation"]
+    assert sorted(env.done_keys) == ["done", "invalid", "terminated", "truncated"]
+    policy = TensorDictModule(
+        MLP(out_features=1, num_cells=[8], activate_last_layer=True), in_keys=env.observation_keys, out_keys=["action"]
+    )
+    rollout = env.rollout(3, policy)
+    assert ("next", "invalid") in rollout.keys(True)
+    assert "success" not in rollout.keys() and "success" not in rollout["next"].keys()
+    transformed = TransformedEnv(env, StepCounter())
+    transformed.append_transform(RewardSum())
+    check_env_specs(transformed)  # the reward keys are still just "reward"; done keys end no episode early
+    steps = transformed.rollout(env.task.horizon + 1, break_when_any_done=False)
+    assert steps["next", "step_count"][:, -1, 0].tolist() == [1, 1, 1], "reset at the horizon, not before"
 
 
 class _RisingAction:
@@ -101,13 +127,12 @@ class _RisingAction:
         return td.set("action", torch.full((*td.shape, 1), 0.4 * self.step - 1.0))
 
 
-def test_batched_envs_execute_every_steps_action_and_serial_env_stores_it_clamped() -> None:
+def test_batched_envs_execute_every_steps_action_and_keep_the_policys() -> None:
     # JactaEnv replaced the input's action entry: a ParallelEnv worker, which steps on the shared-memory buffer the
     # main process writes each action into, then executed its first action at every later step, silently
     make = functools.partial(JactaEnv, "box_push_friction", 1, "cpu")
     reference = make().rollout(8, _RisingAction(), break_when_any_done=False)
-    clamped = reference["action"].clamp(-1.0, 1.0)
-    assert reference["action"].max() == 1.0
+    assert reference["action"].max() > 1.0
     serial = SerialEnv(2, make)
     parallel = ParallelEnv(2, make, mp_start_method="fork")  # fork: a spawned worker imports the stack for ~40 s
     try:
@@ -115,7 +140,7 @@ def test_batched_envs_execute_every_steps_action_and_serial_env_stores_it_clampe
             rollout = batched.rollout(8, _RisingAction(), break_when_any_done=False)
             for worker in range(2):
                 torch.testing.assert_close(rollout["next", "observation"][worker], reference["next", "observation"])
-        torch.testing.assert_close(serial.rollout(8, _RisingAction(), break_when_any_done=False)["action"][0], clamped)
+                torch.testing.assert_close(rollout["action"][worker], reference["action"])  # the policy's, as given
     finally:
         serial.close()
         parallel.close()
@@ -131,7 +156,7 @@ def test_a_nan_action_flags_the_step_invalid(env: JactaEnv) -> None:
     out = env.step(td.set("action", torch.tensor([[float("nan")], [0.0], [1.0]])))["next"]
     assert out["invalid"][:, 0].tolist() == [True, False, False]
     assert out["terminated"][:, 0].tolist() == [True, False, False]
-    assert out["reward"][0, 0] == -1.0 and not out["success"][0, 0]
+    assert out["reward"][0, 0] == -1.0
     assert not env.rollout(3)["next", "invalid"].any()
 
 
@@ -231,10 +256,11 @@ def test_goal_fn_is_the_hook_for_a_task_goal_distribution() -> None:
     assert goal[:, 1].min() >= 1.5 and goal[:, 1].unique().numel() == 4
 
 
-def test_an_action_is_stored_in_the_spec_dtype_and_a_bool_one_is_refused(env: JactaEnv) -> None:
-    for dtype in (torch.float64, torch.int64):  # float64 was stored as float64 beside the float32 spec
+def test_an_action_of_another_real_dtype_is_executed_as_float32_and_a_bool_one_is_refused(env: JactaEnv) -> None:
+    reference = env.step(env.reset().set("action", torch.tensor([[1.0], [0.0], [-1.0]])))["next", "observation"]
+    for dtype in (torch.float64, torch.int64):
         out = env.step(env.reset().set("action", torch.tensor([[1], [0], [-1]], dtype=dtype)))
-        assert out["action"].dtype == torch.float32 and env.action_spec.is_in(out["action"])
+        torch.testing.assert_close(out["next", "observation"], reference)
     with pytest.raises(TypeError, match=r"JactaEnv.step: the action must be a real-valued tensor .* got torch.bool"):
         env.step(env.reset().set("action", torch.ones(3, 1, dtype=torch.bool)))  # read as 1.0, unsaid
 

@@ -56,7 +56,7 @@ def test_the_replay_transform_drops_invalid_rows_marks_success_and_normalises() 
     env = JactaEnv("box_push", num_envs=2, device="cpu")
     td = env.reset()
     batch = env.step(td.set("action", torch.tensor([[float("nan")], [0.5]])))
-    batch["next", "success"][1] = True
+    batch["next", "reward"][1] = 0.0  # Eq. 1: world 1 reached its goal
     normalizer = RunningNormalizer(env.task.nq + env.task.nv, groups=2)
     buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(10), batch_size=4, transform=replay_transform(normalizer))
     buffer.extend(batch)

@@ -10,6 +10,7 @@ import torch
 from tensordict.nn import TensorDictModule
 
 from jacta_rl.cli import main
+from jacta_rl.env import is_success
 from jacta_rl.train import TrainConfig, Trainer, run_summary
 
 TINY = dict(epochs=1, cycles=3, rollouts=2, updates=10, batch_size=64, eval_episodes=2, device="cpu")
@@ -35,11 +36,11 @@ def test_short_run_is_finite_and_lowers_the_critic_loss(tmp_path: Path) -> None:
 def test_success_stops_bootstrapping_only_when_absorbing(tmp_path: Path, absorbing: bool) -> None:
     trainer = Trainer("box_push_friction", TrainConfig(**{**TINY, "absorbing_success": absorbing}), tmp_path)
     batch = trainer.collect(0.0).reshape(-1)[:8]
-    expected = batch["next", "terminated"] | (batch["next", "success"] if absorbing else False)
+    expected = batch["next", "terminated"] | (is_success(batch["next", "reward"]) if absorbing else False)
     assert torch.equal(batch["next", "absorbing"], expected)
-    batch["next", "success"][:4] = True  # pretend the first four transitions reached the goal
-    batch["next", "absorbing"] = batch["next", "terminated"] | (batch["next", "success"] if absorbing else False)
-    batch["next", "reward"] = torch.where(batch["next", "success"], 0.0, -1.0)
+    batch["next", "reward"][:4] = 0.0  # pretend the first four transitions reached the goal (Eq. 1)
+    success = is_success(batch["next", "reward"])
+    batch["next", "absorbing"] = batch["next", "terminated"] | (success if absorbing else False)
     with torch.no_grad():
         trainer.critic.module.mlp[-1].bias.fill_(-10.0)  # a pessimistic critic: bootstrapping shows
         target = trainer.loss.value_estimator.value_estimate(batch.clone())
