@@ -26,7 +26,6 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from torchrl.modules import AdditiveGaussianModule, EGreedyModule
 from torchrl.objectives import SoftUpdate
 
-from jacta_rl.buffers import TRANSITION_KEYS
 from jacta_rl.collectors import PlannerCollector
 from jacta_rl.env import JactaEnv, is_success
 from jacta_rl.loss import make_ddpg_loss, sync_target_normalizer
@@ -114,8 +113,8 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
 
     result: dict[str, float] = {}
     for iteration, (online_batch, demo_batch) in enumerate(zip(online, demos, strict=False)):
-        buffer.extend(online_batch.select(*TRANSITION_KEYS).reshape(-1))
-        buffer.extend(demo_batch.select(*TRANSITION_KEYS).reshape(-1))
+        buffer.extend(online_batch.reshape(-1))  # the buffer's transform keeps the transition keys of each
+        buffer.extend(demo_batch.reshape(-1))
         sync_target_normalizer(loss)  # target networks read inputs with the live statistics
         for _ in range(args.updates):
             losses = loss(buffer.sample())

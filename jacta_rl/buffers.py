@@ -3,8 +3,9 @@
 ``demo_episodes`` turns the planner's demos (``jacta_warp.planner.demos``) into episodes of exactly
 the rollout horizon: long demos keep their last ``horizon`` transitions (they hold the reward
 signal), short ones are padded at the front by repeating the start state with the action that holds
-the robot where it is (relative command 0). The result has the keys and trailing shapes of a
-``JactaEnv`` rollout, so demo and online episodes go into one TorchRL replay buffer.
+the robot where it is (relative command 0). The result has the keys (``ROLLOUT_KEYS``) and trailing shapes
+of a ``JactaEnv`` rollout, so demo and online episodes go into one TorchRL replay buffer. Padding steps are
+no planner transitions: ``demo_lengths`` counts the real ones of each episode.
 
 ``demo_transitions`` (and ``load_demo_transitions`` for a saved folder) is the form for a replay buffer
 filled directly: the real steps only, flat [M], with every key of ``TRANSITION_KEYS``. The planner's own
@@ -19,6 +20,7 @@ demonstrations in the first epoch only.
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
@@ -34,10 +36,25 @@ TRANSITION_KEYS = ("observation", "goal", "action", ("next", "observation"), ("n
 TRANSITION_KEYS += (("next", "done"), ("next", "terminated"), ("next", "truncated"), ("next", "invalid"))
 """The keys every replay-buffer transition carries, from the env or from a demonstration (success is the Eq. 1
 reward: ``jacta_rl.env.is_success``)."""
+ROOT_DONE_KEYS = ("done", "terminated", "truncated", "invalid")
+"""The done flags a rollout carries at the root too (those of the step before, as TorchRL's ``step_mdp`` moves
+them; all false in a demonstration episode, which ends only at its last step)."""
+ROLLOUT_KEYS = TRANSITION_KEYS + ROOT_DONE_KEYS
+"""The keys of a ``JactaEnv`` rollout, and of TorchRL's ``Collector`` batches over it besides
+``("collector", "traj_ids")``."""
+
+
+def checked_count(value: int, what: str, low: int = 1) -> int:
+    """``value`` as an int, a ValueError naming ``what`` unless an integer >= ``low`` (a bool is none)."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < low:
+        raise ValueError(f"{what} must be an integer >= {low}, got {value!r}")
+    return int(value)
 
 
 def demo_episodes(demos: TensorDict, horizon: int) -> TensorDict:
-    """Demos [n, T] with ``mask`` -> episodes [n, horizon] (cut at the front or padded with the start state)."""
+    """Demos [n, T] with ``mask`` -> episodes [n, horizon] with ``ROLLOUT_KEYS`` (cut at the front or padded with
+    the start state)."""
+    horizon = checked_count(horizon, "demo_episodes: horizon")
     n = demos.batch_size[0]
     lengths = demos["mask"].sum(1)
     if (lengths < 1).any():
@@ -67,10 +84,18 @@ def demo_episodes(demos: TensorDict, horizon: int) -> TensorDict:
     out[("next", "truncated")] = last.clone()
     out[("next", "terminated")] = torch.zeros_like(last)
     out[("next", "invalid")] = torch.zeros_like(last)
+    for key in ROOT_DONE_KEYS:
+        out[key] = torch.zeros_like(last)
     episodes = TensorDict({}, batch_size=[n, horizon], device=demos.device)
     for key, value in out.items():
         episodes.set(key, value)
     return episodes
+
+
+def demo_lengths(demos: TensorDict, horizon: int) -> torch.Tensor:
+    """[n] int64: the real (planner) transitions of each episode ``demo_episodes(demos, horizon)`` makes, the rest
+    of its ``horizon`` steps being padding."""
+    return demos["mask"].sum(1).clamp_max(horizon)
 
 
 def demo_transitions(demos: TensorDict) -> TensorDict:

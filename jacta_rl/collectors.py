@@ -1,13 +1,19 @@
 """PlannerCollector and MixingCollector: planner demonstrations served as TorchRL collectors.
 
-Both yield batches of episodes [episodes, horizon] with the keys and shapes of ``JactaEnv`` policy
-rollouts (``jacta_rl.buffers.TRANSITION_KEYS``) plus ``("collector", "traj_ids")`` [episodes, horizon]
-(one id per episode, counted from 0 by each collector), so a training script can extend one replay
-buffer from them and from TorchRL's own ``Collector`` alike, or swap either for a collector of its
-own. As TorchRL collectors they take ``replay_buffer=`` (each batch is then written into that buffer,
-flat, and the iterator yields ``None``), expose ``requested_frames_per_batch`` (transitions per batch)
-and ``frames_per_batch`` (steps per episode row, as ``Collector`` counts them per env), seed with ``set_seed`` and take
-``update_policy_weights_()`` (the planner has no policy; the mixer passes it on to its online source).
+``PlannerCollector`` yields batches of episodes [episodes, horizon] with the keys and shapes of TorchRL's
+``Collector`` over a ``JactaEnv`` (``jacta_rl.buffers.ROLLOUT_KEYS`` plus ``("collector", "traj_ids")``
+[episodes, horizon], one id per episode, counted from 0 by each collector), so a training script can extend one
+replay buffer from both (keys an env transform adds, such as ``StepCounter``'s ``step_count``, are the
+script's to select away: ``batch.select(*TRANSITION_KEYS)``, as ``jacta_rl.transforms.replay_transform``
+asks). ``MixingCollector`` yields ``TRANSITION_KEYS`` and the trajectory ids. Either can be swapped for a
+collector of the script's own. Demonstrations shorter than the horizon are padded (``demo_episodes``): both
+count the real planner transitions beside the padded steps (``demo_transitions``).
+
+As TorchRL collectors they take ``replay_buffer=`` (each batch is then written into that buffer, flat, and the
+iterator yields ``None``), expose ``requested_frames_per_batch`` (transitions per batch) and ``frames_per_batch``
+(steps per episode row, as ``Collector`` counts them per env), seed with ``set_seed`` and take
+``update_policy_weights_()`` (the planner has no policy; the mixer passes it on to its online source). Sizes are
+integers >= 1 (``total_batches``: -1 for endless batches).
 """
 
 from __future__ import annotations
@@ -20,7 +26,7 @@ import torch
 from tensordict import TensorDict, TensorDictBase
 from torchrl.collectors import BaseCollector
 
-from jacta_rl.buffers import TRANSITION_KEYS, demo_episodes
+from jacta_rl.buffers import TRANSITION_KEYS, checked_count, demo_episodes, demo_lengths
 from jacta_warp.planner.demos import load_demos
 
 TRAJ_IDS = ("collector", "traj_ids")
@@ -31,6 +37,12 @@ class _EpisodeCollector(BaseCollector):
     """What both collectors share: frame bookkeeping, trajectory ids and the replay-buffer mode."""
 
     def _setup(self, episodes: int, horizon: int, total_batches: int, replay_buffer) -> None:
+        """Frame bookkeeping; episodes and horizon must be integers >= 1, total_batches >= 1 or -1 (endless)."""
+        name = type(self).__name__
+        episodes = checked_count(episodes, f"{name}: episodes per batch")
+        horizon = checked_count(horizon, f"{name}: horizon")
+        if checked_count(total_batches, f"{name}: total_batches", low=-1) == 0:
+            raise ValueError(f"{name}: total_batches must be >= 1, or -1 for endless batches, got 0")
         self.horizon = horizon
         self.total_batches = total_batches
         self.requested_frames_per_batch = episodes * horizon
@@ -85,17 +97,25 @@ class PlannerCollector(_EpisodeCollector):
         replay_buffer=None,
     ):
         super().__init__()
+        self._setup(episodes_per_batch, horizon, total_batches, replay_buffer)
         raw = load_demos(Path(demos)) if isinstance(demos, str | Path) else demos
         self.device = torch.device(device)
-        self.episodes = demo_episodes(raw.to(self.device), horizon).select(*TRANSITION_KEYS)
+        self.episodes = demo_episodes(raw.to(self.device), horizon)
+        self.lengths = demo_lengths(raw.to(self.device), horizon)
+        """[n] real (planner) transitions of each episode; the rest of its horizon is padding."""
         self.episodes_per_batch = episodes_per_batch
-        self._setup(episodes_per_batch, horizon, total_batches, replay_buffer)
+        self.demo_transitions = 0
+        """Real transitions of every batch yielded, padding excluded (``frames_per_batch`` counts it)."""
+        self.last_demo_transitions = torch.zeros(episodes_per_batch, dtype=torch.int64, device=self.device)
+        """[episodes_per_batch] real transitions of each episode of the last batch."""
         self._generator = torch.Generator(self.device).manual_seed(seed)
 
     def iterator(self) -> Iterator[TensorDictBase | None]:
         n = self.episodes.batch_size[0]
         while self._more():
             pick = torch.randint(0, n, (self.episodes_per_batch,), generator=self._generator, device=self.device)
+            self.last_demo_transitions = self.lengths[pick]
+            self.demo_transitions += int(self.last_demo_transitions.sum())
             yield self._emit(self.episodes[pick].clone())
 
     def update_policy_weights_(self, *args, **kwargs) -> None:
@@ -109,10 +129,13 @@ class PlannerCollector(_EpisodeCollector):
         return seed
 
     def state_dict(self) -> OrderedDict:
-        return OrderedDict(generator=self._generator.get_state(), **self._counters())
+        return OrderedDict(
+            generator=self._generator.get_state(), demo_transitions=self.demo_transitions, **self._counters()
+        )
 
     def load_state_dict(self, state_dict: OrderedDict) -> None:
         self._generator.set_state(state_dict["generator"])
+        self.demo_transitions = int(state_dict.get("demo_transitions", 0))
         self._load_counters(state_dict)
 
 
@@ -126,8 +149,9 @@ class MixingCollector(_EpisodeCollector):
     ``SerialEnv`` / ``ParallelEnv`` of them ([workers, N, horizon]), or a generator of env rollouts. No simulated
     episode is dropped: online episodes a batch does not take wait for the next one (at most k - 1 wait), and the
     source is advanced only when they do not suffice, so every batch is full. ``online_frames`` counts every env
-    step the source yielded (also those still waiting), ``demo_frames`` the demonstration transitions
-    served. The iterator ends when the online source does, or after ``total_batches`` batches.
+    step the source yielded (also those still waiting), ``demo_frames`` the demonstration steps served (horizon per
+    episode, padding included) and ``demo_transitions`` the real planner transitions among them. The iterator ends
+    when the online source does, or after ``total_batches`` batches.
     """
 
     def __init__(
@@ -154,6 +178,7 @@ class MixingCollector(_EpisodeCollector):
         self.last_demo_count = 0
         self.online_frames = 0
         self.demo_frames = 0
+        self.demo_transitions = 0
         self._cycle = 0
         self._waiting: TensorDictBase | None = None
         """Online episodes [w, horizon] simulated but not yet served."""
@@ -197,6 +222,8 @@ class MixingCollector(_EpisodeCollector):
             if demos is not None:
                 n_demo = self.schedule.demo_count(self.episodes, self.epoch, self.success_rate, self._cycle)
             parts = [next(demos)[:n_demo].select(*TRANSITION_KEYS)] if n_demo else []
+            if n_demo:
+                self.demo_transitions += int(self.planner.last_demo_transitions[:n_demo].sum())
             if n_demo < self.episodes:
                 taken = self._take_online(online, self.episodes - n_demo)
                 if taken is None:
@@ -235,6 +262,7 @@ class MixingCollector(_EpisodeCollector):
             epoch=self.epoch,
             online_frames=self.online_frames,
             demo_frames=self.demo_frames,
+            demo_transitions=self.demo_transitions,
             waiting=waiting,
             **self._counters(),
         )
@@ -246,6 +274,7 @@ class MixingCollector(_EpisodeCollector):
         self._cycle, self.epoch = state_dict["cycle"], state_dict["epoch"]
         self.online_frames = int(state_dict.get("online_frames", 0))
         self.demo_frames = int(state_dict.get("demo_frames", 0))
+        self.demo_transitions = int(state_dict.get("demo_transitions", 0))
         waiting = state_dict.get("waiting")
         self._waiting = None
         if waiting:

@@ -274,7 +274,9 @@ class Trainer:
         self.env_steps = 0
         """Every step the training envs simulated (all ranks), also of episodes still waiting in the mixer."""
         self.demo_steps = 0
-        """Demonstration transitions added to the replay buffer (horizon per demo episode, all ranks)."""
+        """Demonstration steps added to the replay buffer (horizon per demo episode, padding included; all ranks)."""
+        self.demo_transitions = 0
+        """The real planner transitions among ``demo_steps`` (padding excluded; all ranks)."""
         self.eval_env_steps = 0
         """Steps of the evaluation episodes (both evaluation sets)."""
         self.history: list[dict] = []
@@ -322,10 +324,11 @@ class Trainer:
     def collect(self, success_rate: float) -> TensorDict:
         """One cycle's episodes [rollouts, horizon] from the mixing collector (demonstrations first)."""
         self.mixer.set_progress(self.epoch, success_rate)
-        online, demo = self.mixer.online_frames, self.mixer.demo_frames
+        online, demo, real = self.mixer.online_frames, self.mixer.demo_frames, self.mixer.demo_transitions
         batch = next(self._batches)
         self.env_steps += distributed.all_sum(self.mixer.online_frames - online)
         self.demo_steps += distributed.all_sum(self.mixer.demo_frames - demo)
+        self.demo_transitions += distributed.all_sum(self.mixer.demo_transitions - real)
         if self.config.her_fraction > 0:
             batch = her_relabel(batch, self.task, self.config.her_fraction, self.generator)
         return self.absorbing(batch)
@@ -418,6 +421,7 @@ class Trainer:
                 "epoch": self.epoch,
                 "env_steps": self.env_steps,
                 "demo_steps": self.demo_steps,
+                "demo_transitions": self.demo_transitions,
                 "eval_env_steps": self.eval_env_steps,
                 "success_rate": success,
                 "eval_distance_ratio": distance,
@@ -467,9 +471,11 @@ class Trainer:
         self._writer.flush()
 
     def _write_metrics(self) -> None:
-        """``<out>/metrics.csv``: one row per epoch of the history (write then rename)."""
+        """``<out>/metrics.csv``: one row per epoch of the history (write then rename); a column added since an
+        older checkpoint's rows is empty in them."""
         out = io.StringIO()
-        writer = csv.DictWriter(out, fieldnames=list(self.history[0]), lineterminator="\n")
+        columns = list(dict.fromkeys(key for row in self.history for key in row))
+        writer = csv.DictWriter(out, fieldnames=columns, restval="", lineterminator="\n")
         writer.writeheader()
         writer.writerows(self.history)
         write_text(self.out / "metrics.csv", out.getvalue())
@@ -523,6 +529,7 @@ class Trainer:
             "epoch": self.epoch,
             "env_steps": self.env_steps,
             "demo_steps": self.demo_steps,
+            "demo_transitions": self.demo_transitions,
             "eval_env_steps": self.eval_env_steps,
             "history": self.history,
             "imitation_only": self.imitation_only,
@@ -572,6 +579,7 @@ class Trainer:
         self.critic_optim.load_state_dict(state["critic_optim"])
         self.epoch, self.env_steps, self.history = state["epoch"], state["env_steps"], state["history"]
         self.demo_steps, self.eval_env_steps = state.get("demo_steps", 0), state.get("eval_env_steps", 0)
+        self.demo_transitions = state.get("demo_transitions", 0)  # 0 for a checkpoint written before it was counted
         self.imitation_only = state.get("imitation_only")
         # checkpoints written before these were saved continue with fresh generators and an empty buffer
         if "random" in state:

@@ -2,6 +2,12 @@
 
 TorchRL replay buffers call a transform's ``inv`` on ``extend`` and its ``forward`` on ``sample``. Here:
 
+- ``SelectTransitions`` (extend): keeps ``TRANSITION_KEYS`` of every batch, so the storage holds the same keys
+  whatever the source (TorchRL's ``Collector``, ``PlannerCollector``, ``load_demo_transitions``, an env with
+  transforms that add keys): a ``LazyTensorStorage`` takes its keys from the first batch, and rows of a later
+  batch without one of them would keep uninitialised memory there, a key the first lacked garbage in the earlier
+  rows, silently. It refuses a batch without those keys, and the planner's padded demonstration layout
+  (``load_demos``: ``mask``, no ``("next", "goal")``; use ``load_demo_transitions`` or ``PlannerCollector``);
 - ``DropInvalid`` (extend): drops rows flagged ``("next", "invalid")`` by ``JactaEnv`` (a non-finite
   action or world: no real transition);
 - ``ExecutedAction`` (extend): stores the action ``JactaEnv`` executed, clamped to [-1, 1] in float32 (the env
@@ -25,11 +31,33 @@ import torch
 from tensordict import TensorDictBase
 from torchrl.envs.transforms import Compose, Transform
 
+from jacta_rl.buffers import TRANSITION_KEYS
 from jacta_rl.env import ACTION_DTYPE, is_success
 from jacta_rl.networks import RunningNormalizer
 
 ABSORBING_KEY = "absorbing"
 """Per-transition flag (under "next") that stops bootstrapping: terminated, or success when absorbing."""
+
+
+class SelectTransitions(Transform):
+    """On ``extend``: the batch's ``TRANSITION_KEYS``, whatever else it holds; a ``ValueError`` for the planner's
+    demonstration layout, a ``KeyError`` for a batch without one of those keys."""
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        return tensordict
+
+    def _inv_call(self, tensordict: TensorDictBase) -> TensorDictBase:
+        keys = set(tensordict.keys(include_nested=True, leaves_only=True))
+        if "mask" in keys:
+            raise ValueError(
+                "replay buffer: this batch is the planner's demonstration layout (load_demos: padded past 'mask', no "
+                "('next', 'goal')); extend jacta_rl.buffers.load_demo_transitions(folder) or PlannerCollector "
+                "batches instead"
+            )
+        missing = [key for key in TRANSITION_KEYS if key not in keys]
+        if missing:
+            raise KeyError(f"replay buffer: the batch lacks the transition keys {missing} (jacta_rl.buffers)")
+        return tensordict.select(*TRANSITION_KEYS)
 
 
 class AbsorbingSuccess(Transform):
@@ -99,12 +127,13 @@ class NormalizerUpdate(Transform):
 
 
 def replay_transform(normalizer: RunningNormalizer, absorbing_success: bool = True) -> Compose:
-    """Drop invalid rows, store the executed action, mark absorbing transitions, update ``normalizer``, on every
-    ``extend`` (in this order)."""
+    """Select the transition keys, drop invalid rows, store the executed action, mark absorbing transitions, update
+    ``normalizer``, on every ``extend`` (in this order)."""
     # Compose.inv runs its transforms last to first
     return Compose(
         NormalizerUpdate(normalizer),
         AbsorbingSuccess(absorbing_success),
         ExecutedAction(),
         DropInvalid(),
+        SelectTransitions(),
     )

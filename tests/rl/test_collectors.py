@@ -218,3 +218,65 @@ def test_mixing_collector_seeds_and_updates_both_sources() -> None:
     assert source.calls == [("set_seed", 3), ("update_policy_weights_", ())]
     fresh = PlannerCollector(demos, task.horizon, episodes_per_batch=2, seed=3)
     torch.testing.assert_close(next(iter(mixer))["observation"], next(iter(fresh))["observation"])
+
+
+def test_planner_and_collector_batches_extend_one_stock_storage_with_the_same_keys() -> None:
+    # PlannerCollector batches lacked the root done flags a Collector batch carries: a LazyTensorStorage extended
+    # from both left uninitialised memory in the demo rows for those keys, without a word
+    from torchrl.collectors import Collector
+    from torchrl.data import TensorDictReplayBuffer
+
+    task, demos = box_push_demos()
+    env = JactaEnv(task, num_envs=2, device="cpu")
+    online = Collector(env, None, frames_per_batch=2 * task.horizon, total_frames=-1)
+    planner = PlannerCollector(demos, task.horizon, episodes_per_batch=2)
+    online_batch, demo_batch = next(iter(online)), next(iter(planner))
+    online.shutdown()
+    assert set(demo_batch.keys(True, True)) == set(online_batch.keys(True, True))
+    buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(1000))
+    buffer.extend(online_batch.reshape(-1))
+    buffer.extend(demo_batch.reshape(-1))
+    demo_rows = buffer[2 * task.horizon :]
+    for key in ("done", "terminated", "truncated", "invalid"):
+        assert not demo_rows[key].any(), f"{key}: a demo episode ends only at its last step"
+    assert demo_rows["next", "done"].sum() == 2
+
+
+@pytest.mark.parametrize("horizon", [0, -3, 2.5])
+def test_a_planner_collector_horizon_below_one_is_refused(horizon) -> None:
+    # horizon=0 yielded [2, 0] batches; -3 failed in torch.arange ("upper bound and lower bound inconsistent")
+    _, demos = box_push_demos()
+    with pytest.raises(ValueError, match=rf"PlannerCollector: horizon must be an integer >= 1, got {horizon!r}"):
+        PlannerCollector(demos, horizon, episodes_per_batch=2)
+
+
+def test_collector_sizes_name_themselves() -> None:
+    from jacta_rl.buffers import DemoSchedule
+    from jacta_rl.collectors import MixingCollector
+
+    task, demos = box_push_demos()
+    with pytest.raises(ValueError, match="PlannerCollector: episodes per batch must be an integer >= 1, got 0"):
+        PlannerCollector(demos, task.horizon, episodes_per_batch=0)
+    with pytest.raises(ValueError, match="PlannerCollector: total_batches must be >= 1, or -1 for endless"):
+        PlannerCollector(demos, task.horizon, episodes_per_batch=2, total_batches=0)
+    with pytest.raises(ValueError, match="MixingCollector: horizon must be an integer >= 1, got 0"):
+        MixingCollector(iter([]), None, DemoSchedule("none"), 2, 0)
+
+
+def test_demo_padding_is_counted_apart_from_real_demo_transitions() -> None:
+    # demo_frames counted horizon steps per demo episode: "25 % demo episodes" of 9-20 step demos padded to 75 were
+    # about 5 % real demo transitions, unsaid
+    task, demos = box_push_demos()
+    one = demos[:1]  # every episode served is this demo
+    length = int(one["mask"].sum())
+    assert length < task.horizon, "the fixture's demo is shorter than the horizon: padded"
+    planner = PlannerCollector(one, task.horizon, episodes_per_batch=2, total_batches=2)
+    list(planner)
+    assert planner.demo_transitions == 4 * length
+    mixer = mixer_of(task, one, RecordingSource(task, episodes_per_batch=4), 0.5, 4, total_batches=3)
+    list(mixer)
+    assert mixer.demo_frames == 6 * task.horizon, "2 demo episodes in each of 3 batches, padding included"
+    assert mixer.demo_transitions == 6 * length, "the real planner transitions among them"
+    restored = mixer_of(task, one, RecordingSource(task, episodes_per_batch=4), 0.5, 4)
+    restored.load_state_dict(mixer.state_dict())
+    assert restored.demo_transitions == 6 * length

@@ -62,6 +62,7 @@ def test_checkpoint_round_trip_and_resume(tmp_path: Path) -> None:
     torch.testing.assert_close(restored.actor(batch.clone())["action"], trainer.actor(batch.clone())["action"])
     torch.testing.assert_close(restored.normalizer.mean, trainer.normalizer.mean)
     assert restored.epoch == 1 and restored.env_steps == trainer.env_steps
+    assert trainer.history[-1]["demo_transitions"] == 0, "reported in every metrics row (no demos here)"
     state = torch.load(tmp_path / "a" / "checkpoint.pt", weights_only=True)
     assert state["task"]["robot_joints"] == ["pusher_x"] and state["task"]["action_time_step"] == pytest.approx(0.4)
 
@@ -168,6 +169,29 @@ def test_demo_episodes_enter_the_buffer_at_the_scheduled_ratio(tmp_path: Path) -
     assert trainer.mixer.waiting_episodes == 1
     trainer.collect(success_rate=0.0)  # the waiting episode serves the next cycle: nothing more is simulated
     assert (trainer.env_steps, trainer.demo_steps) == (2 * horizon, 2 * horizon)
+
+
+def test_real_demo_transitions_are_counted_beside_the_padded_demo_steps(tmp_path: Path) -> None:
+    # demo_steps counts horizon steps per demo episode, padding included: a 25 % demo share of short demos was
+    # about 5 % real demo transitions, and no count said so
+    from conftest import box_push_demos
+
+    from jacta_warp.planner.demos import save_demos
+
+    task, demos = box_push_demos()
+    one = demos[:1]  # every demo episode is this demo
+    save_demos(one, tmp_path / "demos", task)
+    length = int(one["mask"].sum())
+    config = TrainConfig(**{**TINY, "demos": str(tmp_path / "demos"), "demo_ratio": 0.5})
+    trainer = Trainer("box_push_friction", config, tmp_path / "run")
+    trainer.collect(success_rate=0.0)
+    trainer.collect(success_rate=0.0)
+    assert (trainer.demo_steps, trainer.demo_transitions) == (2 * task.horizon, 2 * length)
+    assert length < task.horizon
+    trainer.save(tmp_path / "saved.pt")
+    restored = Trainer("box_push_friction", config, tmp_path / "restored")
+    restored.load(tmp_path / "saved.pt")
+    assert restored.demo_transitions == 2 * length
 
 
 @pytest.mark.filterwarnings("error::UserWarning")  # no library warning about re-initialised targets
