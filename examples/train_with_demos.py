@@ -35,6 +35,7 @@ from jacta_rl.threads import set_torch_threads
 from jacta_rl.transforms import ABSORBING_KEY, replay_transform
 from jacta_warp import Task, load_task
 from jacta_warp.planner.demos import load_demos
+from jacta_warp.simulator import resolve_device
 
 
 def make_online_collector(env: JactaEnv, policy, episodes_per_batch: int) -> Collector:
@@ -80,9 +81,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 def main(argv: list[str] | None = None) -> dict[str, float]:
     """Trains; returns the last iteration's losses and evaluation (``success``, ``success_nominal``)."""
     args = parse_args(argv)
-    env = JactaEnv(args.task, num_envs=args.online_episodes, device=args.device, seed=args.seed)
-    device, task = env.device, load_task(args.task)
-    set_torch_threads(args.torch_threads, device)
+    device, task = resolve_device(args.device), load_task(args.task)
+    set_torch_threads(args.torch_threads, device)  # before the env and the loss, which warn about many CPU threads
+    env = JactaEnv(task, num_envs=args.online_episodes, device=device, seed=args.seed)
     torch.manual_seed(args.seed)
     noise = evaluation_noise(task, 0.02, 0.02)  # the task's start distribution if it has one
     eval_env = JactaEnv(task, args.eval_episodes, device, start_noise=noise, seed=args.seed + 1)

@@ -45,6 +45,7 @@ from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
 from jacta_rl.starts import StartNoise, perturb_start
+from jacta_rl.threads import warn_many_cpu_threads
 from jacta_warp.backends import make_sim
 from jacta_warp.planner.goals import GoalSampler
 from jacta_warp.planner.rewards import weighted_distance
@@ -112,6 +113,7 @@ class JactaEnv(EnvBase):
         if start_noise is not None and not isinstance(start_noise, StartNoise):
             raise TypeError(f"JactaEnv: start_noise must be a StartNoise (jacta_rl.starts), got {start_noise!r}")
         device = torch.device("cpu") if device is None else resolve_device(device)
+        warn_many_cpu_threads("a JactaEnv", device, stacklevel=4)  # past TorchRL's EnvBase metaclass
         super().__init__(device=device, batch_size=torch.Size([num_envs]))
         task = as_task(task)
         self.start_noise = start_noise if start_noise is not None else StartNoise()

@@ -31,6 +31,7 @@ from torchrl.objectives import DDPGLoss
 from torchrl.objectives.utils import ValueEstimators, default_value_kwargs
 from torchrl.objectives.value import TD0Estimator
 
+from jacta_rl.threads import warn_many_cpu_threads
 from jacta_rl.transforms import ABSORBING_KEY
 
 
@@ -152,6 +153,8 @@ def make_ddpg_loss(
 ) -> DDPGLoss:
     """DDPGLoss with target networks, the clipped TD(0) target and the action penalty ``action_l2``;
     ``terminated_key`` (e.g. ``"absorbing"``) replaces the ``terminated`` key that stops bootstrapping."""
+    parameter = next(actor.parameters(), None)
+    warn_many_cpu_threads("a DDPG loss", parameter.device if parameter is not None else "cpu")
     loss = PenalisedDDPGLoss(actor, critic, delay_actor=True, delay_value=True, action_l2=action_l2, horizon=horizon)
     loss.make_value_estimator(gamma=gamma)
     if terminated_key is not None:

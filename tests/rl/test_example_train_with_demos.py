@@ -5,12 +5,14 @@ from __future__ import annotations
 
 import importlib.util
 import math
+import warnings
 from pathlib import Path
 
 import torch
 from conftest import box_push_demos
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
+from jacta_rl import threads
 from jacta_rl.env import JactaEnv
 from jacta_rl.networks import RunningNormalizer
 from jacta_rl.transforms import replay_transform
@@ -26,9 +28,10 @@ def load_example():
     return module
 
 
-def test_the_stock_torchrl_example_runs_with_finite_losses(tmp_path: Path) -> None:
+def test_the_stock_torchrl_example_runs_with_finite_losses(tmp_path: Path, monkeypatch) -> None:
     task, demos = box_push_demos()
     save_demos(demos, tmp_path / "demos", task)
+    monkeypatch.setattr(threads, "_state", {"chosen": False, "warned": False})  # as in a fresh process
     before = torch.get_num_threads()
     try:
         torch.set_num_threads(2)
@@ -44,8 +47,11 @@ def test_the_stock_torchrl_example_runs_with_finite_losses(tmp_path: Path) -> No
             "--batch-size",
             "32",
         ]
-        result = load_example().main([*args, "--eval-every", "1", "--eval-episodes", "2"])
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            result = load_example().main([*args, "--eval-every", "1", "--eval-episodes", "2"])
         assert torch.get_num_threads() == 1, "one torch thread on the CPU by default"
+        assert not [w for w in caught if "intra-op threads" in str(w.message)], "threads set before env and loss"
     finally:
         torch.set_num_threads(before)
     assert set(result) == {"loss_actor", "loss_value", "success", "success_nominal"}

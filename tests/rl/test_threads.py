@@ -1,12 +1,15 @@
-"""Torch threads: one on the CPU by default (the fast setting next to the simulator), recorded in every metrics row."""
+"""Torch threads: one on the CPU by default (the fast setting next to the simulator), recorded in every metrics row;
+a stock script on a multi-threaded CPU torch is told once."""
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import pytest
 import torch
 
+from jacta_rl import threads
 from jacta_rl.threads import resolve_torch_threads, set_torch_threads
 
 
@@ -38,3 +41,44 @@ def test_the_trainer_sets_and_records_its_threads(tmp_path: Path, restore_thread
     assert trainer.history[-1]["torch_threads"] == 1 and run_summary(trainer)["torch_threads"] == 1
     Trainer("box_push", TrainConfig(**{**config.__dict__, "torch_threads": 2}), tmp_path / "b")
     assert torch.get_num_threads() == 2
+
+
+@pytest.fixture
+def fresh_thread_state(monkeypatch, restore_threads):
+    """Torch at 2 CPU threads in a process where no count was set through set_torch_threads and none warned."""
+    monkeypatch.setattr(threads, "_state", {"chosen": False, "warned": False})
+    torch.set_num_threads(2)
+
+
+def many_threads_warnings(build) -> list[str]:
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        build()
+    return [str(w.message) for w in caught if "intra-op threads" in str(w.message)]
+
+
+def test_a_stock_script_on_a_multithreaded_cpu_torch_is_told_once(fresh_thread_state) -> None:
+    # a stock script's DDPG update ran 7-9x slower at torch's default threads on 2 cores, and nothing said so
+    from jacta_rl.env import JactaEnv
+    from jacta_rl.loss import make_ddpg_loss
+    from jacta_rl.networks import make_actor_critic
+
+    (message,) = many_threads_warnings(lambda: JactaEnv("box_push", 1))
+    assert "torch runs 2 intra-op threads" in message and "jacta_rl.threads.set_torch_threads(0, 'cpu')" in message
+    actor, critic = make_actor_critic(4, 1, hidden=8, depth=1)
+    assert many_threads_warnings(lambda: make_ddpg_loss(actor, critic, 0.98, 10)) == [], "once per process"
+    threads._state["warned"] = False
+    assert len(many_threads_warnings(lambda: make_ddpg_loss(actor, critic, 0.98, 10))) == 1, "the loss warns too"
+    threads._state["warned"] = False
+    torch.set_num_threads(1)
+    assert many_threads_warnings(lambda: JactaEnv("box_push", 1)) == [], "one thread: nothing to say"
+
+
+def test_the_entry_points_set_their_threads_and_do_not_warn(fresh_thread_state, tmp_path: Path) -> None:
+    from jacta_rl.train import TrainConfig, Trainer
+
+    config = TrainConfig(epochs=1, cycles=1, rollouts=1, updates=1, batch_size=8, eval_episodes=1, device="cpu")
+    assert many_threads_warnings(lambda: Trainer("box_push", config, tmp_path)) == []
+    torch.set_num_threads(2)
+    chosen = TrainConfig(**{**config.__dict__, "torch_threads": 2})  # two threads, chosen: no warning either
+    assert many_threads_warnings(lambda: Trainer("box_push", chosen, tmp_path / "b")) == []
