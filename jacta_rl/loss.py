@@ -93,7 +93,8 @@ class PenalisedDDPGLoss(DDPGLoss):
         """The clipped TD(0) target (``ClippedTD0Estimator``) with ``gamma`` (default: the current one) and
         TorchRL's other TD(0) keyword arguments; the bounds follow the new gamma. Without ``horizon``:
         TorchRL's ``DDPGLoss.make_value_estimator``."""
-        if self.horizon is None:
+        horizon = getattr(self, "horizon", None)  # None also while DDPGLoss.__init__ runs
+        if horizon is None:
             return super().make_value_estimator(value_type, **hyperparams)
         if value_type not in (None, ValueEstimators.TD0):
             raise ValueError(
@@ -105,7 +106,7 @@ class PenalisedDDPGLoss(DDPGLoss):
         gamma = hyperparams.pop("gamma", None)
         if gamma is None:
             gamma = float(current.gamma) if current is not None else default_value_kwargs(ValueEstimators.TD0)["gamma"]
-        low, high = value_bounds(float(gamma), self.horizon)
+        low, high = value_bounds(float(gamma), horizon)
         estimator = ClippedTD0Estimator(low=low, high=high, gamma=gamma, value_network=self.actor_critic, **hyperparams)
         estimator.set_keys(
             value=self.tensor_keys.state_action_value,
