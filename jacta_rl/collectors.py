@@ -3,11 +3,11 @@
 ``PlannerCollector`` yields batches of episodes [episodes, horizon] with the keys and shapes of TorchRL's
 ``Collector`` over a ``JactaEnv`` (``jacta_rl.buffers.ROLLOUT_KEYS`` plus ``("collector", "traj_ids")``
 [episodes, horizon], one id per episode, counted from 0 by each collector), so a training script can extend one
-replay buffer from both (keys an env transform adds, such as ``StepCounter``'s ``step_count``, are the
-script's to select away: ``batch.select(*TRANSITION_KEYS)``, as ``jacta_rl.transforms.replay_transform``
-asks). ``MixingCollector`` yields ``TRANSITION_KEYS`` and the trajectory ids. Either can be swapped for a
-collector of the script's own. Demonstrations shorter than the horizon are padded (``demo_episodes``): both
-count the real planner transitions beside the padded steps (``demo_transitions``).
+replay buffer from both. Keys an env transform adds (``StepCounter``'s ``step_count``) are not in demo batches:
+``jacta_rl.transforms.replay_transform`` keeps ``TRANSITION_KEYS`` of every batch, a buffer without it needs
+``batch.select(*TRANSITION_KEYS)``. ``MixingCollector`` yields ``TRANSITION_KEYS`` and the trajectory ids.
+Either can be swapped for a collector of the script's own. Demonstrations shorter than the horizon are padded
+(``demo_episodes``): both count the real planner transitions beside the padded steps (``demo_transitions``).
 
 As TorchRL collectors they take ``replay_buffer=`` (each batch is then written into that buffer, flat, and the
 iterator yields ``None``), expose ``requested_frames_per_batch`` (transitions per batch) and ``frames_per_batch``
@@ -105,7 +105,7 @@ class PlannerCollector(_EpisodeCollector):
         """[n] real (planner) transitions of each episode; the rest of its horizon is padding."""
         self.episodes_per_batch = episodes_per_batch
         self.demo_transitions = 0
-        """Real transitions of every batch yielded, padding excluded (``frames_per_batch`` counts it)."""
+        """Real (planner) transitions of every batch yielded, padding excluded."""
         self.last_demo_transitions = torch.zeros(episodes_per_batch, dtype=torch.int64, device=self.device)
         """[episodes_per_batch] real transitions of each episode of the last batch."""
         self._generator = torch.Generator(self.device).manual_seed(seed)

@@ -4,16 +4,16 @@ One env step is one base action step (``task.action_time_step``, 0.4 s) with the
 first-order-hold position control, so a policy transition means what a demonstration transition
 means. Keys, batch [num_envs]:
 
-    observation  [N, nq + nv]  state s = (qpos, qvel)                         observation spec
-    goal         [N, nq + nv]  goal state s_g of the episode                  observation spec
+    observation  [N, nq + nv]  state s = (qpos, qvel); an observation key
+    goal         [N, nq + nv]  goal state s_g of the episode; an observation key
     action       [N, nu]       in [-1, 1], scaled by the task's α_max to a relative position command
     reward       [N, 1]        Eq. 1: 0 if d(s', s_g) / d(s_0, s_g) <= ε else -1; success is reward == 0
                                (``is_success``)
     done/terminated/truncated [N, 1]: truncated at the task horizon n_steps; terminated when invalid
-    invalid      [N, 1]        done spec: the step is no real transition: a non-finite action, or the simulation of
-                               the world became invalid (non-finite or out of bounds); ``next/observation``
-                               is then not where the action led, so such a row must never train a policy. It is
-                               one of the done keys (a subset of terminated, so it ends no episode of its own)
+    invalid      [N, 1]        a done key: the step is no real transition: a non-finite action, or the simulation
+                               of the world became invalid (non-finite or out of bounds); ``next/observation``
+                               is then not where the action led, so such a row must never train a policy (a
+                               subset of terminated, so it ends no episode of its own)
 
 ``env.observation_keys`` is therefore ``['goal', 'observation']``: a policy built from them reads the state and the
 goal only. TorchRL carries no other per-step output than observations, rewards and dones (a done key ends the
