@@ -26,9 +26,8 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from torchrl.modules import AdditiveGaussianModule, EGreedyModule
 from torchrl.objectives import SoftUpdate
 
-from jacta_rl.buffers import TRANSITION_KEYS
 from jacta_rl.collectors import PlannerCollector
-from jacta_rl.env import JactaEnv
+from jacta_rl.env import JactaEnv, is_success
 from jacta_rl.loss import make_ddpg_loss, sync_target_normalizer
 from jacta_rl.networks import make_actor_critic
 from jacta_rl.starts import evaluation_noise
@@ -36,6 +35,7 @@ from jacta_rl.threads import set_torch_threads
 from jacta_rl.transforms import ABSORBING_KEY, replay_transform
 from jacta_warp import Task, load_task
 from jacta_warp.planner.demos import load_demos
+from jacta_warp.simulator import resolve_device
 
 
 def make_online_collector(env: JactaEnv, policy, episodes_per_batch: int) -> Collector:
@@ -55,7 +55,7 @@ def success_rate(env: JactaEnv, policy) -> float:
     env.rewind()
     with set_exploration_type(ExplorationType.DETERMINISTIC):
         rollout = env.rollout(env.task.horizon, policy, break_when_any_done=False)
-    return rollout["next", "success"][:, -1].float().mean().item()
+    return is_success(rollout["next", "reward"][:, -1]).float().mean().item()
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -81,9 +81,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 def main(argv: list[str] | None = None) -> dict[str, float]:
     """Trains; returns the last iteration's losses and evaluation (``success``, ``success_nominal``)."""
     args = parse_args(argv)
-    env = JactaEnv(args.task, num_envs=args.online_episodes, device=args.device, seed=args.seed)
-    device, task = env.device, load_task(args.task)
-    set_torch_threads(args.torch_threads, device)
+    device, task = resolve_device(args.device), load_task(args.task)
+    set_torch_threads(args.torch_threads, device)  # before the env and the loss, which warn about many CPU threads
+    env = JactaEnv(task, num_envs=args.online_episodes, device=device, seed=args.seed)
     torch.manual_seed(args.seed)
     noise = evaluation_noise(task, 0.02, 0.02)  # the task's start distribution if it has one
     eval_env = JactaEnv(task, args.eval_episodes, device, start_noise=noise, seed=args.seed + 1)
@@ -114,8 +114,8 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
 
     result: dict[str, float] = {}
     for iteration, (online_batch, demo_batch) in enumerate(zip(online, demos, strict=False)):
-        buffer.extend(online_batch.select(*TRANSITION_KEYS).reshape(-1))
-        buffer.extend(demo_batch.select(*TRANSITION_KEYS).reshape(-1))
+        buffer.extend(online_batch.reshape(-1))  # the buffer's transform keeps the transition keys of each
+        buffer.extend(demo_batch.reshape(-1))
         sync_target_normalizer(loss)  # target networks read inputs with the live statistics
         for _ in range(args.updates):
             losses = loss(buffer.sample())

@@ -37,7 +37,7 @@ from torchrl.objectives import SoftUpdate
 
 from jacta_rl.buffers import DemoSchedule, her_relabel
 from jacta_rl.collectors import MixingCollector, PlannerCollector
-from jacta_rl.env import JactaEnv
+from jacta_rl.env import JactaEnv, is_success
 from jacta_rl.exploration import GaussianEpsilonNoise
 from jacta_rl.loss import make_ddpg_loss, sync_target_normalizer
 from jacta_rl.networks import DEFAULT_ACTIVATION, HIDDEN_ACTIVATIONS, Actor, make_actor_critic
@@ -323,7 +323,9 @@ class Trainer:
         self.env_steps = 0
         """Every step the training envs simulated (all ranks), also of episodes still waiting in the mixer."""
         self.demo_steps = 0
-        """Demonstration transitions added to the replay buffer (horizon per demo episode, all ranks)."""
+        """Demonstration steps added to the replay buffer (horizon per demo episode, padding included; all ranks)."""
+        self.demo_transitions = 0
+        """The real planner transitions among ``demo_steps`` (padding excluded; all ranks)."""
         self.eval_env_steps = 0
         """Steps of the evaluation episodes (both evaluation sets)."""
         self.history: list[dict] = []
@@ -342,7 +344,7 @@ class Trainer:
         if planner is None:
             raise ValueError("imitation_steps > 0 needs demos=<folder of planner demonstrations>")
         episodes = planner.episodes
-        episodes = episodes[episodes["next", "success"].flatten(1).any(1)]
+        episodes = episodes[is_success(episodes["next", "reward"]).flatten(1).any(1)]
         if episodes.batch_size[0] == 0:
             raise ValueError(f"no demonstration in {self.config.demos} reaches its goal")
         flat = episodes.reshape(-1)
@@ -383,10 +385,11 @@ class Trainer:
     def collect(self, success_rate: float) -> TensorDict:
         """One cycle's episodes [rollouts, horizon] from the mixing collector (demonstrations first)."""
         self.mixer.set_progress(self.epoch, success_rate)
-        online, demo = self.mixer.online_frames, self.mixer.demo_frames
+        online, demo, real = self.mixer.online_frames, self.mixer.demo_frames, self.mixer.demo_transitions
         batch = next(self._batches)
         self.env_steps += distributed.all_sum(self.mixer.online_frames - online)
         self.demo_steps += distributed.all_sum(self.mixer.demo_frames - demo)
+        self.demo_transitions += distributed.all_sum(self.mixer.demo_transitions - real)
         if self.config.her_fraction > 0:
             batch = her_relabel(batch, self.task, self.config.her_fraction, self.generator)
         return self.absorbing(batch)
@@ -421,7 +424,7 @@ class Trainer:
         with set_exploration_type(ExplorationType.DETERMINISTIC):
             rollout = env.rollout(self.task.horizon, policy, break_when_any_done=False)
         ratio = env.distance_to_goal(rollout["next", "observation"][:, -1]) / env.start_distance
-        successes = rollout["next", "success"][:, -1]
+        successes = is_success(rollout["next", "reward"][:, -1])
         return int(successes.sum()) / successes.numel(), float(ratio.median())  # an exact fraction, 9 / 10 = 0.9
 
     def imitation_only_evaluation(self) -> dict:
@@ -473,6 +476,7 @@ class Trainer:
                 "epoch": self.epoch,
                 "env_steps": self.env_steps,
                 "demo_steps": self.demo_steps,
+                "demo_transitions": self.demo_transitions,
                 "eval_env_steps": self.eval_env_steps,
                 "success_rate": success,
                 "eval_distance_ratio": distance,
@@ -522,9 +526,11 @@ class Trainer:
         self._writer.flush()
 
     def _write_metrics(self) -> None:
-        """``<out>/metrics.csv``: one row per epoch of the history (write then rename)."""
+        """``<out>/metrics.csv``: one row per epoch of the history (write then rename); a column added since an
+        older checkpoint's rows is empty in them."""
         out = io.StringIO()
-        writer = csv.DictWriter(out, fieldnames=list(self.history[0]), lineterminator="\n")
+        columns = list(dict.fromkeys(key for row in self.history for key in row))
+        writer = csv.DictWriter(out, fieldnames=columns, restval="", lineterminator="\n")
         writer.writeheader()
         writer.writerows(self.history)
         write_text(self.out / "metrics.csv", out.getvalue())
@@ -578,6 +584,7 @@ class Trainer:
             "epoch": self.epoch,
             "env_steps": self.env_steps,
             "demo_steps": self.demo_steps,
+            "demo_transitions": self.demo_transitions,
             "eval_env_steps": self.eval_env_steps,
             "history": self.history,
             "imitation_only": self.imitation_only,
@@ -630,6 +637,7 @@ class Trainer:
         self.ddpg.reset()
         self.epoch, self.env_steps, self.history = state["epoch"], state["env_steps"], state["history"]
         self.demo_steps, self.eval_env_steps = state.get("demo_steps", 0), state.get("eval_env_steps", 0)
+        self.demo_transitions = state.get("demo_transitions", 0)  # 0 for a checkpoint written before it was counted
         self.imitation_only = state.get("imitation_only")
         # checkpoints written before these were saved continue with fresh generators and an empty buffer
         if "random" in state:
