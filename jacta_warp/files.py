@@ -16,7 +16,7 @@ import json
 import math
 import os
 import shutil
-from collections.abc import Iterator
+from collections.abc import Collection, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -131,15 +131,22 @@ def current_folder(path: Path) -> Path | None:
     return None
 
 
-def recover_folder(folder: Path) -> None:
-    """``recover`` every entry of ``folder`` left mid-write or mid-swap (``*.tmp``, ``*.old``)."""
+def leftover_of(name: str) -> str | None:
+    """The entry that ``name`` is a leftover of (``<entry>.tmp`` or ``<entry>.old``), else None."""
+    for suffix in (OLD_SUFFIX, TMP_SUFFIX):
+        if name.endswith(suffix) and len(name) > len(suffix):
+            return name.removesuffix(suffix)
+    return None
+
+
+def recover_folder(folder: Path, names: Collection[str]) -> None:
+    """``recover`` the entries ``names`` of ``folder`` (their ``*.tmp`` and ``*.old`` left mid-write or mid-swap);
+    leftovers of other entries are not touched."""
     folder = Path(folder)
     if not folder.is_dir():
         return
-    for entry in sorted(folder.iterdir()):
-        for suffix in (OLD_SUFFIX, TMP_SUFFIX):
-            if entry.name.endswith(suffix) and len(entry.name) > len(suffix):
-                recover(entry.with_name(entry.name.removesuffix(suffix)))
+    for name in sorted({leftover_of(entry.name) for entry in folder.iterdir()} & set(names)):
+        recover(folder / name)
 
 
 @contextlib.contextmanager

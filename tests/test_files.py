@@ -88,20 +88,23 @@ def test_a_kill_during_a_folder_swap_leaves_one_complete_folder(tmp_path, point:
     assert set(load_tensordict(path).keys()) == {"x"}
 
 
-def test_recover_folder_cleans_every_leftover_of_a_run_folder(tmp_path) -> None:
+def test_recover_folder_cleans_every_leftover_of_the_named_entries_only(tmp_path) -> None:
     for name, files in {
         "a.old": ["old"],
         "a.tmp": ["new"],
         "b": ["kept"],
         "b.old": ["stale"],
         "c.tmp": ["half"],
+        "notes.old": ["the user's"],
     }.items():
         (tmp_path / name).mkdir()
         for f in files:
             (tmp_path / name / f).write_text(f)
     (tmp_path / "summary.json.tmp").write_text("{")
-    recover_folder(tmp_path)
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["a", "b"]
+    (tmp_path / "draft.tmp").write_text("the user's")
+    recover_folder(tmp_path, {"a", "b", "c", "summary.json"})
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a", "b", "draft.tmp", "notes.old"]
     assert [p.name for p in (tmp_path / "a").iterdir()] == ["new"] and [p.name for p in (tmp_path / "b").iterdir()] == [
         "kept"
     ]
+    assert [p.name for p in (tmp_path / "notes.old").iterdir()] == ["the user's"], "not renamed to notes"

@@ -52,7 +52,12 @@ def test_a_second_run_into_a_running_folder_is_refused(tmp_path: Path, capsys) -
 def test_a_finished_run_is_replaced_only_with_overwrite_and_wholly(tmp_path: Path, capsys) -> None:
     out = tmp_path / "run"
     assert main([*TINY, f"out={out}"]) == 0
+    run = json.loads((out / "run.json").read_text())
+    assert run["outputs"] == ["search", "demos", "progress.png"], "the manifest: what the run wrote (render=false)"
+    del run["outputs"]  # a run folder from before manifests: every output name is the old run's
+    (out / "run.json").write_text(json.dumps(run))
     (out / "best_path.gif").write_text("rendered by the first run")  # an output the second run does not write
+    (out / "user_notes.txt").write_text("mine")
     first = (out / "summary.json").read_text()
     assert main([*TINY, "seed=1", f"out={out}"]) == 2
     assert "holds a finished run: continue it with resume=" in capsys.readouterr().err
@@ -60,9 +65,37 @@ def test_a_finished_run_is_replaced_only_with_overwrite_and_wholly(tmp_path: Pat
     assert main([*TINY, "seed=1", f"out={out}", "overwrite=true"]) == 0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["config"]["seed"] == 1 and summary["run_id"] != json.loads(first)["run_id"]
-    assert sorted(p.name for p in out.iterdir()) == ["demos", "progress.png", "run.json", "search", "summary.json"]
+    names = ["demos", "progress.png", "run.json", "search", "summary.json", "user_notes.txt"]
+    assert sorted(p.name for p in out.iterdir()) == names and (out / "user_notes.txt").read_text() == "mine"
     assert json.loads((out / "search" / "search.json").read_text())["config"]["seed"] == 1
     assert load_tensordict(out / "demos").batch_size[0] == summary["demos"]["count"]
+
+
+def test_a_run_folder_keeps_the_users_files_and_refuses_one_in_place_of_an_output(tmp_path: Path, capsys) -> None:
+    """overwrite=true and resume= in place remove only what runs of jacta-plan wrote (run.json's manifest); a file
+    of the user's named as an output the run writes is refused, naming it, and nothing is changed."""
+    out = tmp_path / "run"
+    assert main([*TINY, f"out={out}"]) == 0  # render=false: no best_path.gif
+    (out / "user_notes.txt").write_text("mine")
+    (out / "demos.old").mkdir()  # a leftover of ours (a demos/ swap killed midway): recovered
+    (out / "draft.tmp").write_text("mine too")  # a leftover of no entry of ours
+    assert main([*TINY, "seed=1", f"out={out}", "overwrite=true"]) == 0
+    assert main([*TINY, "max_nodes=60", "capacity=60", f"resume={out}"]) == 2  # the capacity is fixed
+    assert main([*TINY, "max_nodes=40", f"resume={out}"]) == 0
+    assert (out / "user_notes.txt").read_text() == "mine" and (out / "draft.tmp").read_text() == "mine too"
+    assert not (out / "demos.old").exists()
+    capsys.readouterr()
+    (out / "best_path.gif").write_text("the user's own rendering")
+    before = {p.relative_to(out): p.stat().st_mtime_ns for p in out.rglob("*")}
+    for args in (["overwrite=true", f"out={out}"], [f"resume={out}"], [f"resume={out}", "render=true"]):
+        assert main([*TINY, *args]) == 2
+        err = capsys.readouterr().err.strip()
+        assert err == (
+            f"jacta-plan: error: out={out}: best_path.gif was not written by jacta-plan (the manifest in "
+            f"{out / 'run.json'} does not list it), and jacta-plan writes best_path.gif there; nothing was changed: "
+            "move it out of the folder, or choose another out="
+        )
+    assert {p.relative_to(out): p.stat().st_mtime_ns for p in out.rglob("*")} == before
 
 
 def test_resume_into_a_new_folder_leaves_the_source_as_it_was(tmp_path: Path) -> None:

@@ -106,3 +106,35 @@ def test_a_folder_named_by_digits_is_a_folder(tmp_path: Path, monkeypatch) -> No
     assert (tmp_path / "007" / "summary.json").is_file()
     assert main([*ARGS, "epochs=2", "resume=007"]) == 0
     assert json.loads((tmp_path / "007" / "summary.json").read_text())["history"][-1]["epoch"] == 2
+
+
+def test_resuming_in_place_or_overwriting_keeps_the_users_files_and_deploy_reports(tmp_path: Path, capsys) -> None:
+    """Only what runs of jacta-train wrote may go (the manifest in run.json): a user's notes and jacta-deploy-spot's
+    reports under <run>/deploy/ stay, and a file of the user's in place of an output is refused, naming it."""
+    from jacta_rl.deploy.cli import main as deploy_main
+
+    out = tmp_path / "run"
+    spot = ["task=spot_box_grasp", "device=cpu", "cycles=1", "rollouts=1", "updates=1", "batch_size=8"]
+    spot += ["eval_episodes=1", "quiet=true"]
+    assert main([*spot, "epochs=1", f"out={out}"]) == 0
+    assert deploy_main(["--checkpoint", str(out), "--actions", "1", "--gain-ramp-s", "0.2"]) == 0  # a dry run
+    (report,) = (out / "deploy").iterdir()
+    reported = (report / "summary.json").read_text()
+    (out / "user_notes.txt").write_text("mine")
+    assert main([*spot, "epochs=2", f"resume={out}"]) == 0  # in place
+    assert (out / "user_notes.txt").read_text() == "mine" and (report / "summary.json").read_text() == reported
+    assert main([*spot, "epochs=1", f"out={out}", "overwrite=true"]) == 0
+    assert (out / "user_notes.txt").read_text() == "mine" and (report / "summary.json").read_text() == reported
+    assert json.loads((out / "summary.json").read_text())["history"][-1]["epoch"] == 1
+    capsys.readouterr()
+    # a run stopped before its learning curve leaves a manifest of what is on disk; the user then saves a plot there
+    (out / "learning_curve.png").unlink()
+    run = json.loads((out / "run.json").read_text())
+    (out / "run.json").write_text(
+        json.dumps({**run, "outputs": [n for n in run["outputs"] if n != "learning_curve.png"]})
+    )
+    (out / "learning_curve.png").write_text("the user's plot")
+    assert main([*spot, "epochs=2", f"resume={out}"]) == 2
+    err = capsys.readouterr().err
+    assert "learning_curve.png was not written by jacta-train" in err and len(err.strip().splitlines()) == 1
+    assert (out / "learning_curve.png").read_text() == "the user's plot"
