@@ -81,14 +81,16 @@ def run(argv: list[str]) -> Trainer:
     in_place = checkpoint is not None and same_folder(out_dir, checkpoint.parent)
     main = distributed.is_main
     with distributed.process_group(config.device):
-        folder = open_on_main(lambda: RunFolder.open(out_dir, TRAIN_RUN, overwrite=overwrite, resuming=in_place))
+        folder = open_on_main(
+            lambda: RunFolder.open(out_dir, TRAIN_RUN, overwrite=overwrite, resuming=in_place, task=str(task))
+        )
         trainer = None
         try:
             trainer = Trainer(str(task), config, out_dir)
             if checkpoint:
                 trainer.load(checkpoint)
             if folder is not None:
-                folder.begin(argv, keep=CONTINUED if in_place else ())
+                folder.begin(argv, keep=CONTINUED if in_place else (), task=str(task))
             trainer.train(progress_bar=not quiet and main())
             if folder is None:
                 return trainer

@@ -190,10 +190,12 @@ class RunFolder(contextlib.AbstractContextManager):
         *,
         overwrite: bool = False,
         resuming: bool = False,
+        task: str | None = None,
     ) -> RunFolder:
         """Create (if needed) and lock ``out=path`` and apply the rules of the module docstring;
-        ``resuming``: the run continues the run in this folder. Leftovers of an interrupted write or folder
-        swap of the command's own entries are recovered first."""
+        ``resuming``: the run continues the run in this folder; ``task``: the task it runs (a folder of
+        another task's run is not offered for ``resume=``). Leftovers of an interrupted write or folder swap
+        of the command's own entries are recovered first."""
         path = Path(path)
         if path.exists() and not path.is_dir():
             raise RunFolderError(f"out={path} is a file, not a folder: choose a folder")
@@ -207,7 +209,7 @@ class RunFolder(contextlib.AbstractContextManager):
         folder = cls(path, kind, cls._lock(path, kind, "out"), created)
         try:
             folder.state = folder_state(path, kind)
-            folder._check(overwrite, resuming)
+            folder._check(overwrite, resuming, task)
             recover_folder(path, folder._owned)  # only the command's own entries
         except BaseException:
             folder.close()
@@ -228,7 +230,7 @@ class RunFolder(contextlib.AbstractContextManager):
             raise
         return folder
 
-    def _check(self, overwrite: bool, resuming: bool) -> None:
+    def _check(self, overwrite: bool, resuming: bool, task: str | None) -> None:
         program, path, state = self.kind.program, self.path, self.state
         if state == "foreign":
             run = path / RUN
@@ -250,6 +252,12 @@ class RunFolder(contextlib.AbstractContextManager):
         if state == "new" or overwrite or resuming:
             return
         what = "a finished run" if state == "finished" else "an unfinished (interrupted) run"
+        other = self.recorded_task()
+        if task is not None and other is not None and other != task:
+            raise RunFolderError(
+                f"out={path} holds {what} of task {other}, not {task}: replace it with overwrite=true, "
+                "or choose another out="
+            )
         raise RunFolderError(
             f"out={path} holds {what}: continue it with resume={path}, replace it with overwrite=true, "
             "or choose another out="
@@ -268,8 +276,16 @@ class RunFolder(contextlib.AbstractContextManager):
                     "folder, or choose another out="
                 )
 
+    def recorded_task(self) -> str | None:
+        """The task of the run in the folder, as its ``run.json`` (or an older folder's summary) records it."""
+        for name in (RUN, SUMMARY):
+            recorded = (_read_json(self.path / name) or {}).get("task")
+            if isinstance(recorded, str):
+                return recorded
+        return None
+
     # ------------------------------------------------------------------------- the run
-    def begin(self, argv: list[str], keep: tuple[str, ...] = ()) -> str:
+    def begin(self, argv: list[str], keep: tuple[str, ...] = (), task: str | None = None) -> str:
         """The run's work starts: remove the summary, then the command's other entries but ``keep`` (what a
         continued run reads on), and write ``run.json`` with the manifest of the outputs this run may write
         (``RunKind.outputs``); returns the new run id. Entries that are not the command's stay."""
@@ -281,6 +297,7 @@ class RunFolder(contextlib.AbstractContextManager):
         self._run = {
             "program": self.kind.program,
             "run_id": self.run_id,
+            "task": task,
             "command": shlex.join([self.kind.program, *argv]),
             "started": dt.datetime.now(dt.UTC).isoformat(timespec="seconds"),
             "pid": os.getpid(),

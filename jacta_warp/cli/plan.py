@@ -263,7 +263,9 @@ def plan(
     in_place = resume is not None and same_folder(run_dir, resume)
     if resume:
         resume_folder(Path(resume))  # refuse a wrong process count before touching out=
-    folder = open_on_main(lambda: RunFolder.open(run_dir, PLAN_RUN, overwrite=overwrite, resuming=in_place))
+    folder = open_on_main(
+        lambda: RunFolder.open(run_dir, PLAN_RUN, overwrite=overwrite, resuming=in_place, task=task.name)
+    )
     snapshots: Snapshots | None = None
     try:
         if main:
@@ -280,7 +282,7 @@ def plan(
             search = Search(task, local)
         setup_seconds = time.perf_counter() - setup_start
         keep = ("search",) if in_place else ()  # a continued run reads on from its search; all else is redone
-        run_id = distributed.broadcast_object(folder.begin(argv, keep) if folder is not None else None)
+        run_id = distributed.broadcast_object(folder.begin(argv, keep, task.name) if folder is not None else None)
         snapshots = Snapshots(run_dir if main else None, config, run_id)
         with StopRequest() as stop:  # all shards stop together, also on a stop request
             status = search.run(

@@ -61,6 +61,11 @@ def test_a_finished_run_is_replaced_only_with_overwrite_and_wholly(tmp_path: Pat
     first = (out / "summary.json").read_text()
     assert main([*TINY, "seed=1", f"out={out}"]) == 2
     assert "holds a finished run: continue it with resume=" in capsys.readouterr().err
+    assert main([*TINY, "task=box_push", f"out={out}"]) == 2  # resume= would be refused: not offered
+    assert capsys.readouterr().err.strip() == (
+        f"jacta-plan: error: out={out} holds a finished run of task box_push_friction, not box_push: replace it "
+        "with overwrite=true, or choose another out="
+    )
     assert (out / "summary.json").read_text() == first
     assert main([*TINY, "seed=1", f"out={out}", "overwrite=true"]) == 0
     summary = json.loads((out / "summary.json").read_text())

@@ -27,7 +27,12 @@ def test_a_finished_run_is_replaced_only_with_overwrite_and_wholly(tmp_path: Pat
     assert main([*ARGS, f"out={out}"]) == 0
     first = json.loads((out / "summary.json").read_text())
     assert main([*ARGS, "seed=1", f"out={out}"]) == 2
-    assert "holds a finished run" in capsys.readouterr().err
+    assert "holds a finished run: continue it with resume=" in capsys.readouterr().err
+    assert main([*ARGS, "task=box_push_2d", f"out={out}"]) == 2  # resume= would be refused: not offered
+    assert capsys.readouterr().err.strip() == (
+        f"jacta-train: error: out={out} holds a finished run of task box_push, not box_push_2d: replace it with "
+        "overwrite=true, or choose another out="
+    )
     (out / "tensorboard" / "events.out.tfevents.0.stale").write_text("")  # the old run's scalars
     assert main([*ARGS, "seed=1", f"out={out}", "overwrite=true"]) == 0
     summary = json.loads((out / "summary.json").read_text())
