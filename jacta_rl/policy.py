@@ -20,6 +20,7 @@ from pathlib import Path
 import torch
 from tensordict.nn import TensorDictModule
 
+from jacta_rl.checkpoint_checks import check_weights
 from jacta_rl.networks import Actor
 from jacta_rl.train import (
     CHECKPOINT_VERSION,
@@ -131,8 +132,6 @@ def load_policy(run_dir: str | Path) -> Policy:
     nu, state_dim = len(metadata["robot_joints"]), metadata["nq"] + metadata["nv"]
     actor = Actor(state_dim, nu, activation=activation)
     weights = {str(k).removeprefix("module."): v for k, v in weights.items()}
-    try:
-        actor.load_state_dict(weights)
-    except RuntimeError as err:
-        raise ValueError(f"{path}: actor weights do not fit nq + nv = {state_dim}, nu = {nu}: {err}") from err
+    check_weights(actor, weights, path, "actor", f"nq + nv = {state_dim}, nu = {nu}")
+    actor.load_state_dict(weights)
     return Policy(actor.eval(), dict(metadata), path)

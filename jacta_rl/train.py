@@ -36,6 +36,16 @@ from torchrl.modules import AdditiveGaussianModule, EGreedyModule
 from torchrl.objectives import SoftUpdate
 
 from jacta_rl.buffers import DemoSchedule, her_relabel
+from jacta_rl.checkpoint_checks import (
+    COLLECTOR_COUNTERS,
+    check_buffer,
+    check_counts,
+    check_history,
+    check_imitation_only,
+    check_optimizer,
+    check_random_states,
+    check_weights,
+)
 from jacta_rl.collectors import MixingCollector, PlannerCollector
 from jacta_rl.env import JactaEnv
 from jacta_rl.loss import make_ddpg_loss, sync_target_normalizer
@@ -45,7 +55,7 @@ from jacta_rl.starts import evaluation_noise
 from jacta_rl.threads import set_torch_threads
 from jacta_rl.transforms import ABSORBING_KEY, AbsorbingSuccess, DropInvalid
 from jacta_warp import distributed
-from jacta_warp.config import Validated, bounded
+from jacta_warp.config import Validated, bounded, parse
 from jacta_warp.errors import RunFailed
 from jacta_warp.files import read_json, temporary, write_text
 from jacta_warp.planner.demos import load_demos
@@ -543,8 +553,11 @@ class Trainer:
 
     def load(self, path: Path) -> None:
         """Resume from ``save`` where it stopped (exactly, for checkpoints with replay buffer, collector and
-        random states); refuses a checkpoint of another task or format."""
-        state = read_checkpoint(Path(path), self.device)
+        random states). The whole file is checked before anything is restored (``jacta_rl.checkpoint_checks``): a
+        checkpoint of another task, format or network size, or holding a value no run writes, is a ``ValueError``
+        naming the file."""
+        path = Path(path)
+        state = read_checkpoint(path, self.device)
         if not isinstance(state, dict) or state.get("version") not in READABLE_VERSIONS:
             raise ValueError(f"{path} is not a jacta-train checkpoint (version {CHECKPOINT_VERSION})")
         trained = checkpoint_activation(state, path)
@@ -559,10 +572,8 @@ class Trainer:
                 f"{str(saved.get('task_digest'))[:12]}, now {self.task.digest[:12]}): resume it with the files it was "
                 "trained with, or train again"
             )
-        weights = {name: state.get(name) for name in ("actor", "critic", "target", "actor_il")}
-        bad = first_non_finite({name: part for name, part in weights.items() if isinstance(part, dict)})
-        if bad is not None:  # training never saves these: the file was edited or damaged
-            raise ValueError(f"{path}: non-finite {bad}; training never writes them, so the file is not as saved")
+        parse(TrainConfig, _saved_config(state, path), f"{path}'s config")
+        self._check_checkpoint(state, path)
         self.actor.load_state_dict(state["actor"])
         self.critic.load_state_dict(state["critic"])
         if self.actor_il is not None and state.get("actor_il") is not None:
@@ -580,8 +591,40 @@ class Trainer:
             self.mixer.load_state_dict(state["collector"])
         if "replay_buffer" in state:
             self._set_buffer_state(state["replay_buffer"])
-        if Path(path).resolve() == (self.out / "checkpoint.pt").resolve():
+        if path.resolve() == (self.out / "checkpoint.pt").resolve():
             self.saved_epoch = self.epoch
+
+    def _check_checkpoint(self, state: dict, path: Path) -> None:
+        """Every part ``load`` restores fits this trainer (``jacta_rl.checkpoint_checks``), so a bad file is one
+        line naming it and nothing of this trainer has changed."""
+        task = self.task
+        sizes = f"the networks of task {task.name} (nq + nv = {task.nq + task.nv}, nu = {task.nu})"
+        modules = {"actor": self.actor, "critic": self.critic, "target": self.loss}
+        if self.actor_il is not None and state.get("actor_il") is not None:
+            modules["actor_il"] = self.actor_il
+        for name, module in modules.items():
+            check_weights(module, state.get(name), path, name, sizes)
+        bad = first_non_finite({name: state[name] for name in modules})
+        if bad is not None:  # training never saves these: the file was edited or damaged
+            raise ValueError(f"{path}: non-finite {bad}; training never writes them, so the file is not as saved")
+        check_optimizer(self.actor_optim, state.get("actor_optim"), path, "actor_optim")
+        check_optimizer(self.critic_optim, state.get("critic_optim"), path, "critic_optim")
+        check_history(state, path)
+        check_imitation_only(state.get("imitation_only"), path)
+        if "random" in state:
+            generators = {"torch": torch.default_generator, **self._generators()}
+            check_random_states(state["random"], generators, path)
+        if "collector" in state:
+            collector = state["collector"]
+            if not isinstance(collector, dict):
+                raise ValueError(f"{path}: collector is not a collector's state")
+            check_counts(collector, COLLECTOR_COUNTERS, f"{path}: collector", required=("cycle", "epoch", "batches"))
+            if isinstance(collector.get("planner"), dict):
+                check_counts(collector["planner"], ("batches", "traj"), f"{path}: collector.planner", ("batches",))
+        if "replay_buffer" in state:
+            state_dim = (task.nq + task.nv,)
+            layout = {key: state_dim for key in ("observation", "goal", "next.observation", "next.goal")}
+            check_buffer(state["replay_buffer"], {**layout, "action": (task.nu,)}, path)
 
 
 def first_non_finite(parts: dict[str, dict]) -> str | None:
@@ -635,10 +678,16 @@ def checkpoint_config(path: Path) -> dict:
         state = torch.load(Path(path), map_location="cpu", mmap=True, weights_only=True)
     except Exception:
         state = read_checkpoint(Path(path))  # raises its one-line error
+    return _saved_config(state, path)
+
+
+def _saved_config(state: object, path: Path) -> dict:
+    """The config of checkpoint ``state`` (read from ``path``) with its networks' activation, unchecked:
+    TrainConfig's validation judges the whole config."""
     config = state.get("config") if isinstance(state, dict) else None
     if not isinstance(config, dict):
         raise ValueError(f"{path} is not a jacta-train checkpoint (no config)")
-    return {**config, "activation": _stored_activation(state)}  # TrainConfig's validation judges the whole config
+    return {**config, "activation": _stored_activation(state)}
 
 
 def _stored_activation(state: dict) -> object:
