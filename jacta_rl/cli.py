@@ -3,7 +3,8 @@
 Defaults come from ``configs/train.yaml``; keys are those of ``TrainConfig`` (jacta_rl/train.py)
 plus ``out=<dir>`` (default: the folder of resume=, else runs/train/<task>_<UTC time>),
 ``resume=<run folder or its checkpoint.pt>`` (continues exactly, with the checkpoint's configuration;
-keys given here override it), ``overwrite=<bool>`` (replace a run already in out=; default false
+keys given here override it; refused when it leaves no epoch to train, unless it completes an unfinished
+run in place), ``overwrite=<bool>`` (replace a run already in out=; default false
 refuses such a folder) and ``quiet=<bool>``. The run folder (``jacta_warp.run_folder``: lock,
 overwrite rule, commit marker) gets checkpoint.pt, metrics.csv, tensorboard/, learning_curve.png,
 run.json and, written last, summary.json. SIGINT or SIGTERM stops training at once with the last
@@ -48,6 +49,14 @@ def checkpoint_file(resume: Path) -> Path:
     return path
 
 
+def check_something_to_train(trainer: Trainer, checkpoint: Path, completes: bool) -> None:
+    """A resume whose checkpoint leaves no epoch to train is refused (``ValueError``), unless it ``completes`` an
+    unfinished run in place (one killed after its last checkpoint: the resume writes the rest)."""
+    idle = trainer.nothing_to_train()
+    if idle is not None and not completes:
+        raise ValueError(f"resume={checkpoint}: nothing to train: {idle}")
+
+
 def interrupted_message(task: str, trainer: Trainer | None, out: Path) -> str:
     """The one line printed when training is stopped: which checkpoint is in place and how to go on."""
     checkpoint = out / "checkpoint.pt"
@@ -89,6 +98,8 @@ def run(argv: list[str]) -> Trainer:
             trainer = Trainer(str(task), config, out_dir)
             if checkpoint:
                 trainer.load(checkpoint)
+                state = distributed.broadcast_object(folder.state if folder is not None else None)
+                check_something_to_train(trainer, checkpoint, completes=in_place and state == "unfinished")
             if folder is not None:
                 folder.begin(argv, keep=CONTINUED if in_place else (), task=str(task))
             trainer.train(progress_bar=not quiet and main())

@@ -393,12 +393,26 @@ class Trainer:
         }
 
     # ------------------------------------------------------------------------- loop
+    @property
+    def planned_epochs(self) -> int:
+        """The epoch budget: the config's ``epochs``, else the task's (Table 4)."""
+        return self.task.spec.learning.epochs if self.config.epochs is None else self.config.epochs
+
+    def nothing_to_train(self) -> str | None:
+        """Why ``train`` would run no epoch (the budget is spent, or the last epoch's evaluation reached success
+        rate 1.0, where training stops), else None."""
+        if self.epoch >= self.planned_epochs:
+            return f"it has trained {self.epoch} epoch(s) and epochs={self.planned_epochs}: raise epochs= to train on"
+        if self.history and self.history[-1]["success_rate"] >= 1.0:
+            return f"its epoch {self.epoch} reached success rate 1.0, where training stops"
+        return None
+
     def train(self, progress_bar: bool = True) -> list[dict]:
         from tqdm import tqdm
 
         if self.actor_il is not None and self.imitation_only is None and distributed.is_main():
             self.imitation_only = self.imitation_only_evaluation()  # a resumed run keeps its checkpoint's
-        epochs = self.task.spec.learning.epochs if self.config.epochs is None else self.config.epochs
+        epochs = self.planned_epochs
         success = self.history[-1]["success_rate"] if self.history else 0.0
         if self.history and distributed.is_main():
             self._write_metrics()  # a resumed run: the checkpoint's rows (a kill may have cut the last one)

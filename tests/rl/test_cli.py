@@ -143,3 +143,36 @@ def test_resuming_in_place_or_overwriting_keeps_the_users_files_and_deploy_repor
     err = capsys.readouterr().err
     assert "learning_curve.png was not written by jacta-train" in err and len(err.strip().splitlines()) == 1
     assert (out / "learning_curve.png").read_text() == "the user's plot"
+
+
+def test_a_resume_with_nothing_to_train_is_refused_unless_it_completes_its_run(tmp_path: Path, capsys) -> None:
+    """epochs=2 resume=<a checkpoint of epoch 6> out=<new> exited 0, trained nothing and wrote a summary of a run
+    that never happened (no checkpoint.pt). A resume left with no epoch to train is refused, in one line and
+    creating nothing, except in place in an unfinished run (one killed after its last checkpoint), which it
+    completes."""
+    out, new = tmp_path / "run", tmp_path / "new"
+    assert main([*ARGS, "epochs=2", f"out={out}"]) == 0
+    checkpoint = out / "checkpoint.pt"
+    solved = tmp_path / "solved.pt"
+    state = torch.load(checkpoint, weights_only=True)
+    state["history"][-1]["success_rate"] = 1.0
+    torch.save(state, solved)
+    capsys.readouterr()
+    for args, why in (
+        (
+            ["epochs=1", f"resume={out}", f"out={new}"],
+            "it has trained 2 epoch(s) and epochs=1: raise epochs= to train on",
+        ),
+        ([f"resume={out}"], "it has trained 2 epoch(s) and epochs=2: raise epochs= to train on"),  # in place, finished
+        (["epochs=5", f"resume={solved}", f"out={new}"], "its epoch 2 reached success rate 1.0, where training stops"),
+    ):
+        assert main([*ARGS[:1], "quiet=true", *args]) == 2
+        resumed = solved if f"resume={solved}" in args else checkpoint
+        assert capsys.readouterr().err.strip() == f"jacta-train: error: resume={resumed}: nothing to train: {why}"
+        assert not new.exists()
+    (out / "summary.json").unlink()  # as after a kill between the last checkpoint and the summary
+    (out / "learning_curve.png").unlink()
+    assert main([*ARGS[:1], "quiet=true", f"resume={out}"]) == 0
+    assert (out / "learning_curve.png").is_file() and len(
+        json.loads((out / "summary.json").read_text())["history"]
+    ) == 2
