@@ -569,7 +569,8 @@ class Trainer:
         """Resume from ``save`` where it stopped (exactly, for checkpoints with replay buffer, collector and
         random states). The whole file is checked before anything is restored (``jacta_rl.checkpoint_checks``): a
         checkpoint of another task, format or network size, or holding a value no run writes, is a ``ValueError``
-        naming the file."""
+        naming the file. This trainer's config is kept where the file also holds it (optimiser learning rates,
+        the loss's ``gamma``)."""
         path = Path(path)
         state = read_checkpoint(path, self.device)
         if not isinstance(state, dict) or state.get("version") not in READABLE_VERSIONS:
@@ -592,9 +593,12 @@ class Trainer:
         self.critic.load_state_dict(state["critic"])
         if self.actor_il is not None and state.get("actor_il") is not None:
             self.actor_il.load_state_dict(state["actor_il"])
-        self.loss.load_state_dict(state["target"])
-        self.actor_optim.load_state_dict(state["actor_optim"])
-        self.critic_optim.load_state_dict(state["critic_optim"])
+        self.loss.load_state_dict({**state["target"], **self._loss_settings()})
+        for optimizer, name in ((self.actor_optim, "actor_optim"), (self.critic_optim, "critic_optim")):
+            ours = [{k: v for k, v in group.items() if k != "params"} for group in optimizer.param_groups]
+            optimizer.load_state_dict(state[name])
+            for group, settings in zip(optimizer.param_groups, ours, strict=True):
+                group.update(settings)
         self.epoch, self.env_steps, self.history = state["epoch"], state["env_steps"], state["history"]
         self.demo_steps, self.eval_env_steps = state.get("demo_steps", 0), state.get("eval_env_steps", 0)
         self.imitation_only = state.get("imitation_only")
@@ -608,6 +612,11 @@ class Trainer:
         if path.resolve() == (self.out / "checkpoint.pt").resolve():
             self.saved_epoch = self.epoch
 
+    def _loss_settings(self) -> dict[str, torch.Tensor]:
+        """Entries of the loss's state dict that this trainer's config sets (its value estimator's ``gamma``),
+        not weights: a resume keeps them, so ``gamma=`` given on resuming is the one used."""
+        return {key: value for key, value in self.loss.state_dict().items() if key.startswith("_value_estimator.")}
+
     def _check_checkpoint(self, state: dict, path: Path) -> None:
         """Every part ``load`` restores fits this trainer (``jacta_rl.checkpoint_checks``), so a bad file is one
         line naming it and nothing of this trainer has changed."""
@@ -617,7 +626,10 @@ class Trainer:
         if self.actor_il is not None and state.get("actor_il") is not None:
             modules["actor_il"] = self.actor_il
         for name, module in modules.items():
-            check_weights(module, state.get(name), path, name, sizes)
+            weights = state.get(name)
+            if name == "target" and isinstance(weights, dict):
+                weights = {**weights, **self._loss_settings()}
+            check_weights(module, weights, path, name, sizes)
         bad = first_non_finite({name: state[name] for name in modules})
         if bad is not None:  # training never saves these: the file was edited or damaged
             raise ValueError(f"{path}: non-finite {bad}; training never writes them, so the file is not as saved")

@@ -176,3 +176,18 @@ def test_a_resume_with_nothing_to_train_is_refused_unless_it_completes_its_run(t
     assert (out / "learning_curve.png").is_file() and len(
         json.loads((out / "summary.json").read_text())["history"]
     ) == 2
+
+
+def test_keys_given_on_resuming_are_the_ones_trained_with(tmp_path: Path) -> None:
+    """The optimisers' learning rates and the loss's gamma live in the checkpoint too; restoring them silently
+    undid actor_lr= / critic_lr= / gamma= given with resume= while the summary claimed the new values."""
+    first, second = tmp_path / "first", tmp_path / "second"
+    assert main([*ARGS, f"out={first}"]) == 0
+    override = ["actor_lr=0.0003", "critic_lr=0.0002", "gamma=0.5"]
+    assert main([*ARGS, "epochs=2", *override, f"resume={first}", f"out={second}"]) == 0
+    state = torch.load(second / "checkpoint.pt", weights_only=True)
+    assert [g["lr"] for g in state["actor_optim"]["param_groups"]] == [0.0003]
+    assert [g["lr"] for g in state["critic_optim"]["param_groups"]] == [0.0002]
+    assert float(state["target"]["_value_estimator.gamma"]) == 0.5
+    config = json.loads((second / "summary.json").read_text())["config"]
+    assert (config["actor_lr"], config["critic_lr"], config["gamma"]) == (0.0003, 0.0002, 0.5)
