@@ -21,6 +21,7 @@ import dataclasses
 import io
 import math
 import pickle
+import re
 import time
 import warnings
 from dataclasses import dataclass
@@ -168,6 +169,8 @@ def read_checkpoint(path: Path, device: torch.device | str = "cpu") -> object:
     try:
         return torch.load(path, map_location=device, weights_only=True)
     except pickle.UnpicklingError as err:
+        if _NO_PICKLE in str(err):  # bytes that are no pickle at all (random, damaged): unreadable, not refused
+            raise ValueError(f"cannot read checkpoint {path}: {_unreadable(path, err)}") from err
         lines = [line.strip() for line in str(err).splitlines()[1:]]
         detail = [line for line in lines if line and not line.startswith(("Please file", "Check the documentation"))]
         raise ValueError(
@@ -176,6 +179,10 @@ def read_checkpoint(path: Path, device: torch.device | str = "cpu") -> object:
         ) from err
     except Exception as err:
         raise ValueError(f"cannot read checkpoint {path}: {_unreadable(path, err)}") from err
+
+
+_NO_PICKLE = "Unsupported operand"
+"""How torch's weights-only unpickler names a byte that is no pickle operation at all."""
 
 
 def _unreadable(path: Path, err: Exception) -> str:
@@ -190,6 +197,9 @@ def _unreadable(path: Path, err: Exception) -> str:
         return "the file is empty"
     if not head.startswith((b"PK\x03\x04", b"\x80")):
         return "not a file torch.save wrote (neither a zip archive nor a pickle)"
+    operand = re.search(rf"{_NO_PICKLE} (\d+)", str(err))
+    if operand:
+        return f"truncated or corrupt (byte 0x{int(operand[1]):02x} is no pickle operation)"
     text = str(err).strip().strip("'")
     first = text.splitlines()[0].split(". ")[0] if text else repr(err)
     return f"truncated or corrupt ({first})" if head.startswith(b"PK") else first

@@ -53,7 +53,13 @@ def bad_input(tmp_path: Path, case: str) -> tuple[list[str], str]:
     if case == "resume a corrupt checkpoint":
         (tmp_path / "bad.pt").write_bytes(b"not a checkpoint")
         return [f"resume={tmp_path / 'bad.pt'}", f"out={tmp_path / 'new'}"], f"cannot read checkpoint {tmp_path}"
-    if case in ("resume an empty file", "resume a text file", "resume a truncated checkpoint"):
+    if case in (
+        "resume an empty file",
+        "resume a text file",
+        "resume random bytes",
+        "resume a damaged pickle",
+        "resume a truncated checkpoint",
+    ):
         checkpoint = tmp_path / "bad.pt"
         if case == "resume an empty file":  # torch said EOFError(), and of text only a byte value ('101')
             checkpoint.write_bytes(b"")
@@ -61,6 +67,12 @@ def bad_input(tmp_path: Path, case: str) -> tuple[list[str], str]:
         elif case == "resume a text file":
             checkpoint.write_text("hello\n")
             said = "not a file torch.save wrote"
+        elif case == "resume random bytes":  # both were "holds more than tensors and plain data"
+            checkpoint.write_bytes(bytes(range(231, 256)) * 40)
+            said = "not a file torch.save wrote"
+        elif case == "resume a damaged pickle":
+            checkpoint.write_bytes(b"\x80\x02garbage")
+            said = "truncated or corrupt (byte 0x67 is no pickle operation)"
         else:
             torch.save({"version": 2}, checkpoint)
             checkpoint.write_bytes(checkpoint.read_bytes()[:200])
@@ -90,6 +102,8 @@ def bad_input(tmp_path: Path, case: str) -> tuple[list[str], str]:
         "resume a corrupt checkpoint",
         "resume an empty file",
         "resume a text file",
+        "resume random bytes",
+        "resume a damaged pickle",
         "resume a truncated checkpoint",
         "resume a checkpoint with a foreign config",
         "demos missing",
