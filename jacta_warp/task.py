@@ -371,17 +371,28 @@ def as_task(task: Task | str) -> Task:
     raise TypeError(f"expected a Task or a task name, got {type(task).__name__} {task!r}")
 
 
+def _unknown_task(name: str, why: str) -> ValueError:
+    shown = name if len(name) <= 80 else f"{name[:60]}... ({len(name)} characters)"
+    return ValueError(f"unknown task {shown!r}: {why} (available tasks: {', '.join(available_tasks()) or 'none'})")
+
+
 def load_task(name: str) -> Task:
-    """Load and validate ``envs/<name>/task.yaml`` and its MJCF model."""
+    """Load and validate ``envs/<name>/task.yaml`` and its MJCF model. ``name`` is the name of the task's folder
+    (``envs_dir()``): a path (``../envs/box_push``), or a name the file system cannot hold, is an unknown task."""
     if not isinstance(name, str):
         raise TypeError(f"a task name is a string, got {type(name).__name__} {name!r}")
+    if name in ("", ".", "..") or Path(name).name != name or "\0" in name:  # the same task under another name
+        raise _unknown_task(name, f"a task is named by its folder in {envs_dir()}, not by a path")
     folder = envs_dir() / name
     yaml_path = folder / "task.yaml"
-    if yaml_path.exists() and not yaml_path.is_file():  # was "unknown task: no .../task.yaml", which is there
+    try:
+        exists, is_file = yaml_path.exists(), yaml_path.is_file()
+    except OSError as err:  # a name too long for the file system was exit 1, "File name too long"
+        raise _unknown_task(name, f"no folder of that name can exist in {envs_dir()} ({err.strerror})") from err
+    if exists and not is_file:  # was "unknown task: no .../task.yaml", which is there
         raise ConfigError(str(yaml_path), "", "is a directory (or other non-file), not the task's YAML file")
-    if not yaml_path.is_file():
-        known = ", ".join(available_tasks()) or "none"
-        raise ValueError(f"unknown task {name!r}: no {yaml_path} (available tasks: {known})")
+    if not is_file:
+        raise _unknown_task(name, f"no {yaml_path}")
     source = str(yaml_path)
     mapping = read_yaml_mapping(yaml_path)
     spec = parse(TaskSpec, mapping, source)

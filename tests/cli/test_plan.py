@@ -59,11 +59,19 @@ def test_plan_writes_a_complete_run_folder(tmp_path, capsys) -> None:
     assert max(json.loads((resumed / "summary.json").read_text())["nodes"]) > max(summary["nodes"])
 
 
-def test_plan_reports_bad_input(capsys) -> None:
+def test_plan_reports_bad_input(capsys, tmp_path) -> None:
     assert main(["device=cpu"]) == 2
     assert "task" in capsys.readouterr().err
     assert main(["task=nope"]) == 2
     assert "unknown task 'nope'" in capsys.readouterr().err
+    # a name too long for a file name was exit 1, "File name too long"; a path ran the task under that name
+    assert main(["task=" + "x" * 5000]) == 2
+    assert f"unknown task '{'x' * 60}... (5000 characters)': no folder of that name can" in capsys.readouterr().err
+    for path in ("../envs/box_push_friction", "box_push_friction/", "./box_push_friction", "."):
+        out = f"out={tmp_path / 'run'}"
+        assert main([f"task={path}", "device=cpu", "max_nodes=10", "capacity=10", "render=false", out]) == 2
+        err = capsys.readouterr().err
+        assert f"unknown task {path!r}: a task is named by its folder in " in err and len(err.splitlines()) == 1
     assert main(["task=box_push_friction", "n_tres=3"]) == 2
     assert "n_tres: unknown key" in capsys.readouterr().err
 
