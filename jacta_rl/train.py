@@ -58,7 +58,7 @@ from jacta_rl.transforms import ABSORBING_KEY, AbsorbingSuccess, DropInvalid
 from jacta_warp import distributed
 from jacta_warp.config import Validated, bounded, parse
 from jacta_warp.errors import RunFailed
-from jacta_warp.files import read_json, temporary, write_text
+from jacta_warp.files import read_json, write_file, write_text
 from jacta_warp.planner.demos import load_demos
 from jacta_warp.simulator import resolve_device
 from jacta_warp.task import SEED_LIMIT, Task, as_task
@@ -565,13 +565,7 @@ class Trainer:
             "replay_buffer": self._buffer_state(),
         }
         path = Path(path)
-        tmp = temporary(path)
-        try:
-            torch.save(state, tmp)
-            tmp.replace(path)
-        except BaseException:
-            tmp.unlink(missing_ok=True)
-            raise
+        write_file(path, lambda tmp: torch.save(state, tmp))
         if path.resolve() == (self.out / "checkpoint.pt").resolve():
             self.saved_epoch = self.epoch
 

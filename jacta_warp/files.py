@@ -16,7 +16,7 @@ import json
 import math
 import os
 import shutil
-from collections.abc import Collection, Iterator
+from collections.abc import Callable, Collection, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -69,16 +69,24 @@ def _remove(path: Path) -> None:
         path.unlink()
 
 
-def write_text(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file in the same folder."""
+def write_file(path: Path, write: Callable[[Path], object]) -> None:
+    """``write(tmp)`` writes the file's content to ``tmp`` (``<path>.tmp``), which is then renamed over ``path``.
+    If anything fails, the temporary file is removed where the folder still allows it (a folder turned read-only
+    keeps it for the next run's ``recover``) and the error that failed the write is the one raised."""
     path = Path(path)
     tmp = temporary(path)
     try:
-        tmp.write_text(text)
+        write(tmp)
         os.replace(tmp, path)
     except BaseException:
-        tmp.unlink(missing_ok=True)
+        with contextlib.suppress(OSError):
+            tmp.unlink(missing_ok=True)
         raise
+
+
+def write_text(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file in the same folder."""
+    write_file(path, lambda tmp: tmp.write_text(text))
 
 
 def write_json(path: Path, data: Any) -> None:
@@ -89,14 +97,8 @@ def save_figure(fig, path: Path, dpi: int = 120) -> None:
     """Save a matplotlib figure (format from the suffix) through a temporary file and close it."""
     import matplotlib.pyplot as plt
 
-    path = Path(path)
-    tmp = temporary(path)
     try:
-        fig.savefig(tmp, dpi=dpi, format=path.suffix.lstrip(".") or None)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+        write_file(path, lambda tmp: fig.savefig(tmp, dpi=dpi, format=Path(path).suffix.lstrip(".") or None))
     finally:
         plt.close(fig)
 
@@ -166,8 +168,9 @@ def replace_folder(path: Path) -> Iterator[Path]:
         if path.exists():
             os.replace(path, old)
         os.replace(tmp, path)
-    except BaseException:  # an exception (not a kill) between the renames: finish the swap now
-        recover(path)
+    except BaseException:  # an exception (not a kill) between the renames: finish the swap now, if the folder lets
+        with contextlib.suppress(OSError):  # us (else the next writer's recover does), and raise what failed
+            recover(path)
         raise
     shutil.rmtree(old, ignore_errors=True)
 

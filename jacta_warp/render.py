@@ -19,6 +19,7 @@ import mujoco
 import numpy as np
 from PIL import Image
 
+from jacta_warp.files import write_file
 from jacta_warp.task import Task
 
 
@@ -46,10 +47,12 @@ def render_gif(
             frames.append(Image.fromarray(renderer.render()))
     finally:
         renderer.close()
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    frames[0].save(tmp, format="GIF", save_all=True, append_images=frames[1:], duration=int(1000 / fps), loop=0)
-    tmp.replace(path)
+    write_file(
+        path,
+        lambda tmp: frames[0].save(
+            tmp, format="GIF", save_all=True, append_images=frames[1:], duration=int(1000 / fps), loop=0
+        ),
+    )
 
 
 def render_gif_subprocess(task: Task, qpos: np.ndarray, path: Path, fps: float = 10.0, timeout: float = 300.0) -> str:

@@ -328,7 +328,9 @@ class RunFolder(contextlib.AbstractContextManager):
 
     def close(self) -> None:
         """Release the lock. A folder this process wrote no work into is left as it found it: removed if this
-        process created it, else without the lock and ``run.json``."""
+        process created it, else without the lock and ``run.json``. Cleaning up is best effort: a folder that
+        became read-only keeps its ``.lock`` (released all the same: the next run takes it) and the manifest
+        of every output, and the error that ended the run is the one reported."""
         if self._fd is None:
             return
         try:
@@ -340,6 +342,8 @@ class RunFolder(contextlib.AbstractContextManager):
             elif self.run_id is not None and not self._committed:
                 self._record_outputs()
             (self.path / LOCK).unlink(missing_ok=True)
+        except OSError:
+            pass
         finally:
             os.close(self._fd)
             self._fd = None
