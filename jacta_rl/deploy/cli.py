@@ -102,7 +102,12 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         default=[],
         help="robot address [PREFIX=]HOST[:PORT]; one per robot prefix of a multi-robot task (needed with --execute)",
     )
-    p.add_argument("--rate-hz", type=float, default=100.0, help="command stream rate, Hz (at most 333)")
+    p.add_argument(
+        "--rate-hz",
+        type=float,
+        default=100.0,
+        help="command stream rate, Hz (at most 333; the twin: 1 / its physics step)",
+    )
     p.add_argument(
         "--object-source", default="sim", help="udp://HOST:PORT (motion-capture JSON packets) or sim (the twin)"
     )

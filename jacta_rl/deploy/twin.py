@@ -50,6 +50,14 @@ class Link(Protocol):
     def failure(self) -> str | None: ...
 
 
+def twin_rates(timestep: float, action_time_step: float) -> list[float]:
+    """Command rates, Hz, fastest first, whose tick is a whole number k of physics steps ``timestep`` (s) and that
+    give a whole number of ticks per action of ``action_time_step`` s: 1 / (k timestep) for k dividing the
+    physics steps of an action."""
+    steps = round(action_time_step / timestep)
+    return [1.0 / (k * timestep) for k in range(1, steps + 1) if steps % k == 0]
+
+
 class Twin:
     """The task's MuJoCo model driven by the loop's setpoints: the dry run's robot, or the object source
     ``sim``. Each tick holds the setpoint as the actuators' ctrl for ``1 / rate_hz`` s of physics."""
@@ -58,7 +66,11 @@ class Twin:
         task = dep.task
         substeps = 1.0 / (rate_hz * task.timestep)
         if abs(substeps - round(substeps)) > 1e-6 or round(substeps) < 1:
-            raise DeployError(f"the twin needs 1 / rate_hz to be a multiple of the physics step {task.timestep} s")
+            raise DeployError(
+                f"--rate-hz {rate_hz:g}: the twin (the dry run, --object-source sim) steps whole physics steps of "
+                f"{task.timestep:g} s, so each tick must last a whole number of them: give one of "
+                f"{', '.join(f'{r:g}' for r in twin_rates(task.timestep, task.action_time_step)[:5])}, ... Hz"
+            )
         self.dep, self.rate, self.substeps = dep, rate_hz, round(substeps)
         self.model = task.mj_model
         self.data = mujoco.MjData(self.model)

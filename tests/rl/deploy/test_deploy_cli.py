@@ -53,6 +53,33 @@ def test_dry_run_drives_the_twin_and_reports_the_stream(run_dir: Path, tmp_path:
     assert sorted(p.name for p in out.iterdir()) == ["stream.json", "summary.json"]  # no temporary files left
 
 
+@pytest.mark.parametrize(
+    ("rate", "message"),
+    [
+        (
+            "250",
+            "--rate-hz 250: the twin (the dry run, --object-source sim) steps whole physics steps of 0.005 s, so "
+            "each tick must last a whole number of them: give one of 200, 100, 50, 40, 25, ... Hz",
+        ),
+        ("125", "--rate-hz 125: the twin"),
+        ("333", "rate 333.0 Hz is not a whole number of ticks per 0.4 s action"),
+    ],
+)
+def test_a_rate_the_twin_cannot_step_is_refused_before_anything_runs(
+    run_dir: Path, tmp_path: Path, capsys, rate, message
+):
+    """The joint-control API allows up to 333 Hz; the twin steps its 5 ms physics whole, so a dry run goes to 200 Hz."""
+    out = tmp_path / "report"
+    assert main(["--checkpoint", str(run_dir), "--out", str(out), "--rate-hz", rate]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and message in err and not out.exists(), err
+
+
+def test_a_dry_run_at_the_twins_fastest_rate_runs(run_dir: Path, tmp_path: Path):
+    summary = deploy(["--checkpoint", str(run_dir), "--out", str(tmp_path / "report"), "--rate-hz", "200", *FAST])
+    assert summary["completed"] and summary["ticks_sent"] == summary["planned_ticks"]
+
+
 def test_the_console_script_is_the_command():
     scripts = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]["scripts"]
     assert scripts["jacta-deploy-spot"] == "jacta_rl.deploy.cli:main"
