@@ -7,12 +7,15 @@ than ``SECOND_CTRL_C_AFTER`` seconds after the first signal, raises ``KeyboardIn
 Nothing else does: ``torchrun`` forwards a terminal's Ctrl-C to its workers (which got it from the
 terminal too) and sends SIGTERM after it, ``timeout`` sends SIGTERM, and the run should still save
 its work. A command reports an interruption by raising ``Interrupted`` with the one line the user sees.
+``SafeStop`` serves a run whose stop must not itself be stopped (jacta-deploy-spot's safe stop of a robot), and
+``ignore_stop_signals`` keeps a command's exit code once it has said its last line.
 """
 
 from __future__ import annotations
 
 import contextlib
 import signal
+import sys
 import threading
 import time
 from collections.abc import Iterator
@@ -72,6 +75,53 @@ class StopRequest(contextlib.AbstractContextManager):
         if _in_main_thread():  # a signal the process was started to ignore (a background job's SIGINT) stays so
             caught = [sig for sig in _SIGNALS if signal.getsignal(sig) is not signal.SIG_IGN]
             self._previous = {sig: signal.signal(sig, self._handle) for sig in caught}
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
+        self._previous = {}
+
+
+def ignore_stop_signals() -> None:
+    """SIGINT and SIGTERM are ignored from now on (main thread only): for a command that has its exit code and
+    has printed its last line, so a Ctrl-C while the interpreter shuts down (seconds under load) does not end it by
+    the signal instead (a shell shows 130 either way; its parent saw -2 in place of 0, 1 or 130)."""
+    if _in_main_thread():
+        for sig in _SIGNALS:
+            signal.signal(sig, signal.SIG_IGN)
+
+
+class SafeStop(contextlib.AbstractContextManager):
+    """``with SafeStop(notice) as stop:``: the first SIGINT or SIGTERM raises ``KeyboardInterrupt`` (it stops what
+    runs: a take-over, a control loop) unless ``stop.shield()`` came first; every later one, and every one after
+    ``shield()``, is ignored (``notice`` printed once to stderr), so the stop the first one started runs to its end
+    and says what happened. Main thread only (elsewhere signals cannot be caught: a no-op); the previous handlers
+    come back on exit. Also a signal the process was started to ignore is caught: the robot must be stoppable."""
+
+    def __init__(self, notice: str = "") -> None:
+        self.notice = notice
+        self.signals = 0
+        """Stop signals received."""
+        self._raised = self._noticed = False
+        self._previous: dict[int, object] = {}
+
+    def shield(self) -> None:
+        """From now on no signal raises: the safe stop has begun."""
+        self._raised = True
+
+    def _handle(self, signum: int, frame) -> None:
+        self.signals += 1
+        if not self._raised:
+            self._raised = True
+            raise KeyboardInterrupt(signal.Signals(signum).name)
+        if self.notice and not self._noticed:
+            self._noticed = True
+            print(self.notice, file=sys.stderr, flush=True)
+
+    def __enter__(self) -> SafeStop:
+        if _in_main_thread():
+            self._previous = {sig: signal.signal(sig, self._handle) for sig in _SIGNALS}
         return self
 
     def __exit__(self, *exc) -> None:

@@ -8,7 +8,7 @@ import signal
 import pytest
 
 from jacta_warp import interrupt
-from jacta_warp.interrupt import StopRequest, sigterm_raises
+from jacta_warp.interrupt import SafeStop, StopRequest, sigterm_raises
 
 
 def test_a_stop_request_is_a_flag_until_ctrl_c_comes_again(ctrl_c, monkeypatch) -> None:
@@ -44,3 +44,35 @@ def test_a_signal_the_process_ignores_stays_ignored() -> None:
         assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
     finally:
         signal.signal(signal.SIGINT, previous)
+
+
+def test_a_safe_stop_is_stopped_by_one_signal_and_not_by_the_next(capsys) -> None:
+    before = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)  # as in a job started in the background
+    try:
+        with SafeStop(notice="stopping safely") as stop:
+            with pytest.raises(KeyboardInterrupt):  # the first stops what runs (a take-over, a control loop)
+                os.kill(os.getpid(), signal.SIGINT)
+            os.kill(os.getpid(), signal.SIGINT)  # Ctrl-C again, during the safe stop: noted, not obeyed
+            os.kill(os.getpid(), signal.SIGTERM)
+            assert stop.signals == 3
+        assert capsys.readouterr().err == "stopping safely\n", "said once"
+        with SafeStop() as stop:
+            stop.shield()  # the run ended by itself; its safe stop has begun
+            os.kill(os.getpid(), signal.SIGTERM)
+            assert stop.signals == 1
+        assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    assert (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)) == before
+
+
+def test_stop_signals_are_ignored_once_a_command_has_its_exit_code() -> None:
+    before = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
+    try:
+        interrupt.ignore_stop_signals()
+        os.kill(os.getpid(), signal.SIGINT)
+        os.kill(os.getpid(), signal.SIGTERM)
+    finally:
+        signal.signal(signal.SIGINT, before[0])
+        signal.signal(signal.SIGTERM, before[1])

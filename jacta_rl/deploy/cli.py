@@ -52,9 +52,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import os
-import signal
 import sys
-import threading
 import time
 from pathlib import Path
 from typing import Literal
@@ -69,10 +67,16 @@ from jacta_rl.deploy.schedule import Schedule
 from jacta_rl.deploy.settings import Safety, check_safety
 from jacta_rl.deploy.spot_link import Connection, SpotLink, credentials
 from jacta_rl.deploy.twin import Twin, TwinLink
-from jacta_rl.policy import load_policy
+from jacta_rl.policy import Policy, load_policy
 from jacta_warp.files import write_json
+from jacta_warp.interrupt import EXIT_INTERRUPTED, SafeStop, ignore_stop_signals
 
 PROGRAM = "jacta-deploy-spot"
+SAFE_STOP_NOTICE = (
+    f"{PROGRAM}: stopping safely (command stream, sit, power off, lease) and writing the report; Ctrl-C and SIGTERM "
+    "are ignored until it is written (the robot also stops by itself at its last command's end_time)"
+)
+"""Printed once when a stop signal comes while the robot is being stopped (``jacta_warp.interrupt.SafeStop``)."""
 
 
 def auto_posture(dep: Deployment) -> Literal["stand", "sit"]:
@@ -174,16 +178,29 @@ def deploy(argv: list[str] | None = None) -> dict:
     twin = Twin(dep, args.rate_hz) if args.object_source == "sim" or not args.execute else None
     label = "execute" if args.execute else "dry_run"
     out = report_folder(args, label)
+    links: list = []
+    objects = twin
+    # Ctrl-C or SIGTERM stops the take-over or the loop (also where the parent ignored SIGINT); from the safe stop on
+    # none stops anything, so the robot is stopped safely and the report written whatever is pressed
+    with SafeStop(notice=SAFE_STOP_NOTICE) as stop_signals:
+        summary = _run(args, dep, schedule, safety, twin, objects, links, stop_signals)
+        return _report(args, dep, policy, safety, summary, links, out)
+
+
+def _run(
+    args: argparse.Namespace,
+    dep: Deployment,
+    schedule: Schedule,
+    safety: Safety,
+    twin: Twin | None,
+    objects: Twin | None,
+    links: list,
+    stop_signals: SafeStop,
+) -> dict:
+    """Connect, take over, run the loop and stop safely (``links`` fill in as they connect); the loop's summary."""
     if args.execute:
         user, password = credentials()
         connection = Connection(port=args.port, cert=args.robot_cert, username=user, password=password)
-    links: list = []
-    objects = twin
-    stop_signals = (signal.SIGINT, signal.SIGTERM)
-    previous = {sig: signal.getsignal(sig) for sig in stop_signals}
-    if threading.current_thread() is threading.main_thread():
-        for sig in stop_signals:  # Ctrl-C and SIGTERM stop the loop even where the parent ignored SIGINT
-            signal.signal(sig, signal.default_int_handler)
     try:
         if args.object_source != "sim":
             try:
@@ -209,14 +226,21 @@ def deploy(argv: list[str] | None = None) -> dict:
             links += [TwinLink(twin, dep, safety, i) for i in range(len(dep.robots))]
             summary = run(dep, schedule, links, objects, safety, twin, twin_is_robot=True)
     finally:
+        stop_signals.shield()
         for link in links:
             if isinstance(link, SpotLink):
                 link.close()
         if isinstance(objects, UdpObjects):
             objects.close()
-        if threading.current_thread() is threading.main_thread():
-            for sig, handler in previous.items():
-                signal.signal(sig, handler)
+    return summary
+
+
+def _report(
+    args: argparse.Namespace, dep: Deployment, policy: Policy, safety: Safety, summary: dict, links: list, out: Path
+) -> dict:
+    """Complete the loop's summary with what each robot confirmed, write the report folder (summary.json last)
+    and print the status line; returns the summary."""
+    label = "execute" if args.execute else "dry_run"
     robot_links = [link for link in links if isinstance(link, SpotLink)]
     undelivered = [link.address for link in robot_links if not link.delivered]
     if summary["completed"] and undelivered:
@@ -268,13 +292,16 @@ def main(argv: list[str] | None = None) -> int:
     os.environ.setdefault("GRPC_VERBOSITY", "ERROR")  # gRPC's core logs a failed TLS handshake at INFO otherwise
     try:
         summary = deploy(argv)
+        code, line = (0 if summary["completed"] and summary["safe_stop_confirmed"] else 1), ""
     except DeployError as err:
-        print(f"{PROGRAM}: {' '.join(str(err).split())}", file=sys.stderr)  # one line, whatever the cause said
-        return 2
+        code, line = 2, f"{PROGRAM}: {' '.join(str(err).split())}"  # one line, whatever the cause said
     except KeyboardInterrupt:
-        print(f"{PROGRAM}: interrupted before the control loop; nothing was written", file=sys.stderr)
-        return 130
-    return 0 if summary["completed"] and summary["safe_stop_confirmed"] else 1
+        code, line = EXIT_INTERRUPTED, f"{PROGRAM}: interrupted before the control loop; nothing was written"
+    if argv is None:  # the command: a Ctrl-C while the interpreter shuts down does not replace the exit code
+        ignore_stop_signals()
+    if line:
+        print(line, file=sys.stderr)
+    return code
 
 
 if __name__ == "__main__":

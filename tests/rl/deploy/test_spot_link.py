@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import _thread
 import json
+import os
+import signal
 import threading
 import time
 from pathlib import Path
@@ -19,11 +21,11 @@ import numpy as np
 import pytest
 from bosdyn.api.spot import spot_constants_pb2
 
-from jacta_rl.deploy.cli import deploy, main
+from jacta_rl.deploy.cli import SAFE_STOP_NOTICE, deploy, main
 from jacta_rl.deploy.deployment import SPOT_JOINTS, prepare
 from jacta_rl.deploy.schedule import Schedule, Setpoint
 from jacta_rl.deploy.settings import Safety
-from jacta_rl.deploy.spot_link import ARM_POINTS, LEASE_CHECK_S
+from jacta_rl.deploy.spot_link import ARM_POINTS, LEASE_CHECK_S, SpotLink
 from jacta_rl.policy import load_policy
 from jacta_rl.train import TrainConfig, Trainer
 from jacta_warp.task import load_task
@@ -154,6 +156,32 @@ def test_ctrl_c_stops_and_returns_the_lease(fake: fake_spot.FakeSpot, execute, t
     summary = execute(fake, tmp_path / "out", "--actions", "20", *UNHURRIED)
     assert summary["stop_reason"] == "interrupted (Ctrl-C)"
     assert fake.events()[-2:] == ["safe power off", "lease returned"]
+
+
+def test_ctrl_c_again_during_the_safe_stop_is_ignored_and_the_run_ends_with_its_report(
+    fake: fake_spot.FakeSpot, run_dir: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys
+):
+    """A second Ctrl-C as the safe stop began raised inside it: the robot was left powered with its lease, and the
+    tool exited 130 saying "interrupted before the control loop; nothing was written" (docs: exit 1 once a lease
+    is held, with a report)."""
+    close = SpotLink.close
+
+    def close_and_ctrl_c_again(link: SpotLink) -> None:
+        os.kill(os.getpid(), signal.SIGINT)  # Ctrl-C again, as the safe stop begins
+        close(link)
+
+    def first_ctrl_c() -> None:
+        wait_for_messages(fake, 40)
+        os.kill(os.getpid(), signal.SIGINT)  # a real signal: the main thread's handler takes it
+
+    monkeypatch.setattr(SpotLink, "close", close_and_ctrl_c_again)
+    threading.Thread(target=first_ctrl_c, daemon=True).start()
+    out = tmp_path / "out"
+    assert main(robot_args(run_dir, fake, out, "--actions", "20", *UNHURRIED)) == 1
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["stop_reason"] == "interrupted (Ctrl-C)" and summary["safe_stop_confirmed"]
+    assert fake.events()[-2:] == ["safe power off", "lease returned"]
+    assert capsys.readouterr().err.strip().splitlines() == [SAFE_STOP_NOTICE]
 
 
 def test_arm_trajectory_mode_without_joint_control(fake: fake_spot.FakeSpot, execute, tmp_path: Path):
