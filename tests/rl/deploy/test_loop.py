@@ -119,3 +119,43 @@ def test_a_stop_before_the_first_tick_is_reported(run_dir: Path):
     summary = run(dep, schedule, [Failed(twin, dep, SAFETY, 0)], twin, SAFETY, twin, twin_is_robot=True)
     assert summary["stop_reason"] == "robot state stream ended"
     assert summary["ticks_sent"] == 0 and summary["planned_ticks"] is None and summary["goal_distance_ratio"] is None
+
+
+class LoopClock:
+    """The loop's and the twin's clock (``time``), advanced only by the loop's sleeps: every tick runs exactly at
+    its deadline, whatever else the machine runs, so the tick a watchdog stops at is what was scheduled."""
+
+    def __init__(self) -> None:
+        self.now = 1000.0
+
+    def perf_counter(self) -> float:
+        return self.now
+
+    def time(self) -> float:
+        return self.now
+
+    def sleep(self, seconds: float) -> None:
+        self.now += seconds
+
+
+def test_joint_state_that_stops_arriving_stops_the_loop_within_the_timeout_and_a_tick(run_dir: Path, monkeypatch):
+    """A lost server whose streams go silent, no failure notice: the watchdog of --state-timeout-s bounds the stop
+    (issue 34 measured 102 ms after a server loss, against 11-59 ms when the stream's failure is seen first)."""
+    from jacta_rl.deploy import loop, twin
+
+    clock, last = LoopClock(), 30
+    monkeypatch.setattr(loop, "time", clock)
+    monkeypatch.setattr(twin, "time", clock)
+
+    class Silent(TwinLink):
+        def state(self):
+            if len(self.record) < last:  # after tick `last`, the same old state
+                self.frozen = super().state()
+            return self.frozen
+
+    safety = Safety(gain_ramp_s=0.05, state_timeout_s=0.105)
+    dep = prepare(load_policy(run_dir), None, safety)
+    schedule, sim = Schedule(dep, 100.0, safety, n_actions=2), Twin(dep, 100.0)
+    summary = run(dep, schedule, [Silent(sim, dep, safety, 0)], sim, safety, sim, twin_is_robot=True)
+    assert summary["stop_reason"] == "joint state of robot 0 is 110 ms old"
+    assert summary["ticks_sent"] == last + 10  # the last state came with tick `last - 1`: 10 more ticks of 10 ms
