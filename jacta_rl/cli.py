@@ -7,7 +7,7 @@ keys given here override it; refused when it leaves no epoch to train, unless it
 run in place), ``overwrite=<bool>`` (replace a run already in out=; default false
 refuses such a folder) and ``quiet=<bool>``. The run folder (``jacta_warp.run_folder``: lock,
 overwrite rule, commit marker) gets checkpoint.pt, metrics.csv, tensorboard/, learning_curve.png,
-run.json and, written last, summary.json. SIGINT or SIGTERM stops training at once with the last
+run.json and, written last, summary.json. SIGINT or SIGTERM stops training where it is, with the last
 epoch's checkpoint in place (exit code 130).
 
 Under ``torchrun --nproc-per-node N`` (one host) the N processes are data-parallel learners on
