@@ -1,7 +1,8 @@
 """``jacta-train task=<name> [key=value ...]``: DDPG with planner demonstrations.
 
 Defaults come from ``configs/train.yaml``; keys are those of ``TrainConfig`` (jacta_rl/train.py)
-plus ``out=<dir>`` (default: the folder of resume=, else runs/train/<task>_<UTC time>),
+plus ``recipe=<name>`` (``configs/train_<name>.yaml`` laid over the defaults, e.g. ``recipe=wide``),
+``out=<dir>`` (default: the folder of resume=, else runs/train/<task>_<UTC time>),
 ``resume=<run folder or its checkpoint.pt>`` (continues exactly, with the checkpoint's configuration;
 keys given here override it; refused when it leaves no epoch to train, unless it completes an unfinished
 run in place), ``overwrite=<bool>`` (replace a run already in out=; default false
@@ -20,6 +21,7 @@ episodes; ``env_steps`` counts all ranks.
 
 from __future__ import annotations
 
+import dataclasses
 import datetime as dt
 import shlex
 import sys
@@ -38,6 +40,22 @@ from jacta_warp.sim import warp_quietly
 TRAIN_RUN = RunKind("jacta-train", outputs=("checkpoint.pt", "metrics.csv", "tensorboard", "learning_curve.png"))
 CONTINUED = ("checkpoint.pt", "metrics.csv", "tensorboard")
 """What a run continued in place keeps (metrics.csv is rewritten from the checkpoint's history)."""
+
+
+def recipes() -> list[str]:
+    """The recipe names ``recipe=`` takes: ``configs/train_<name>.yaml``."""
+    return sorted(p.stem.removeprefix("train_") for p in CONFIGS_DIR.glob("train_*.yaml"))
+
+
+def recipe_keys(name: object) -> tuple[dict, Path | None]:
+    """``recipe=<name>``: the keys of ``configs/train_<name>.yaml``, laid over configs/train.yaml (keys on the command
+    line, and a resumed checkpoint's, override them); None: no recipe."""
+    if name is None:
+        return {}, None
+    if not isinstance(name, str) or name not in recipes():
+        raise ConfigError("command line", "recipe", f"unknown recipe {name!r}; known: {', '.join(recipes())}")
+    path = CONFIGS_DIR / f"train_{name}.yaml"
+    return read_yaml_mapping(path), path
 
 
 def checkpoint_file(resume: Path) -> Path:
@@ -69,7 +87,22 @@ def interrupted_message(task: str, trainer: Trainer | None, out: Path) -> str:
     return f"jacta-train: interrupted{during}; {where} in {checkpoint}; continue with: {command}"
 
 
-def run(argv: list[str]) -> Trainer:
+@dataclasses.dataclass(frozen=True)
+class TrainCommand:
+    """A checked ``jacta-train`` command line: the configuration validated, the run folder and flags resolved."""
+
+    task: str
+    config: TrainConfig
+    out_dir: Path
+    checkpoint: Path | None
+    """The ``resume=`` checkpoint file, or None."""
+    overwrite: bool
+    quiet: bool
+
+
+def parse_command(argv: list[str]) -> TrainCommand:
+    """What ``jacta-train argv`` asks for, without running it (a ``resume=`` checkpoint's configuration is read,
+    nothing is written); ``ConfigError`` or ``ValueError`` names a bad argument."""
     overrides = parse_overrides(argv, PATH_KEYS)
     task = overrides.pop("task", None)
     if not task:
@@ -83,10 +116,19 @@ def run(argv: list[str]) -> Trainer:
     warp_quietly()
     path = CONFIGS_DIR / "train.yaml"
     defaults = read_yaml_mapping(path) if path.is_file() else {}
-    source = f"{path} + {checkpoint}'s config + command line" if checkpoint else f"{path} + command line"
-    config = parse(TrainConfig, {**defaults, **saved, **overrides}, source)
+    recipe, recipe_path = recipe_keys(overrides.pop("recipe", None))
+    files = " + ".join(str(p) for p in (path, recipe_path) if p is not None)
+    source = f"{files} + {checkpoint}'s config + command line" if checkpoint else f"{files} + command line"
+    config = parse(TrainConfig, {**defaults, **recipe, **saved, **overrides}, source)
     stamp = dt.datetime.now(dt.UTC).strftime("%Y%m%d_%H%M%S")
     out_dir = Path(out) if out else checkpoint.parent if checkpoint else Path(f"runs/train/{task}_{stamp}")
+    return TrainCommand(str(task), config, out_dir, checkpoint, overwrite, quiet)
+
+
+def run(argv: list[str]) -> Trainer:
+    command = parse_command(argv)
+    task, config, out_dir, checkpoint = command.task, command.config, command.out_dir, command.checkpoint
+    overwrite, quiet = command.overwrite, command.quiet
     in_place = checkpoint is not None and same_folder(out_dir, checkpoint.parent)
     main = distributed.is_main
     with distributed.process_group(config.device):
@@ -95,7 +137,7 @@ def run(argv: list[str]) -> Trainer:
         )
         trainer = None
         try:
-            trainer = Trainer(str(task), config, out_dir)
+            trainer = Trainer(task, config, out_dir)
             if checkpoint:
                 trainer.load(checkpoint)
                 state = distributed.broadcast_object(folder.state if folder is not None else None)
@@ -108,7 +150,7 @@ def run(argv: list[str]) -> Trainer:
             plot_learning_curve(trainer.history, out_dir / "learning_curve.png", title=f"{task} ({trainer.device})")
             folder.commit(run_summary(trainer))
         except KeyboardInterrupt:
-            raise Interrupted(interrupted_message(str(task), trainer, out_dir) if main() else "") from None
+            raise Interrupted(interrupted_message(task, trainer, out_dir) if main() else "") from None
         finally:
             if folder is not None:
                 folder.close()

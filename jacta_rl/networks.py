@@ -68,7 +68,40 @@ class RunningNormalizer(nn.Module):
         return ((self._blocks(x) - self.mean) / self.std).clamp(-self.clip, self.clip).flatten(-2)
 
 
-HIDDEN_ACTIVATIONS: dict[str, type[nn.Module]] = {"relu": nn.ReLU, "tanh": nn.Tanh}
+class _LogisticTanh(torch.autograd.Function):
+    """tanh(x) = 2 sigmoid(2x) - 1 with tanh's own backward, grad (1 - y^2)."""
+
+    @staticmethod
+    def forward(ctx, x: torch.Tensor) -> torch.Tensor:
+        y = torch.sigmoid(x * 2.0).mul_(2.0).sub_(1.0)
+        ctx.save_for_backward(y)
+        return y
+
+    @staticmethod
+    def backward(ctx, grad: torch.Tensor) -> torch.Tensor:
+        (y,) = ctx.saved_tensors
+        return torch.ops.aten.tanh_backward(grad, y)
+
+
+LOGISTIC_TANH_MIN_ELEMENTS = 8192
+"""Below this many elements the logistic form's fixed cost (a Python autograd function, three kernels) outweighs
+its per-element gain: [2, 256] took 28 us that way against torch.tanh's 3 us."""
+
+
+class Tanh(nn.Module):
+    """The hidden tanh: ``torch.tanh``, but for large CPU tensors through the logistic function, 2 sigmoid(2x) - 1.
+
+    torch's CPU tanh kernel took 205 us on a [256, 256] float32 tensor on one thread of the development machine,
+    its sigmoid 30 us (a fifth of a DDPG update was tanh); the two agree within 2e-7 (absolute, float32), so a
+    network computes the same function on either device and at any batch size."""
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if x.device.type != "cpu" or x.numel() < LOGISTIC_TANH_MIN_ELEMENTS:
+            return torch.tanh(x)
+        return _LogisticTanh.apply(x)
+
+
+HIDDEN_ACTIVATIONS: dict[str, type[nn.Module]] = {"relu": nn.ReLU, "tanh": Tanh}
 """Activation of every hidden layer of actor and critic, by name (see the module docstring)."""
 DEFAULT_ACTIVATION = "tanh"
 """The networks' and ``TrainConfig.activation``'s default."""

@@ -16,6 +16,7 @@ state and every random generator), so ``load`` continues exactly as the uninterr
 
 from __future__ import annotations
 
+import copy
 import csv
 import dataclasses
 import io
@@ -33,7 +34,6 @@ from tensordict import TensorDict
 from tensordict.nn import TensorDictModule, TensorDictSequential
 from torchrl.data import LazyTensorStorage, ReplayBuffer
 from torchrl.envs.utils import ExplorationType, set_exploration_type
-from torchrl.modules import AdditiveGaussianModule, EGreedyModule
 from torchrl.objectives import SoftUpdate
 
 from jacta_rl.buffers import DemoSchedule, her_relabel
@@ -49,12 +49,21 @@ from jacta_rl.checkpoint_checks import (
 )
 from jacta_rl.collectors import MixingCollector, PlannerCollector
 from jacta_rl.env import JactaEnv
+from jacta_rl.exploration import GaussianEpsilonNoise
 from jacta_rl.loss import make_ddpg_loss, sync_target_normalizer
 from jacta_rl.networks import DEFAULT_ACTIVATION, HIDDEN_ACTIVATIONS, Actor, make_actor_critic
 from jacta_rl.pretrain import BetterOfTwo, pretrain
 from jacta_rl.starts import evaluation_noise
 from jacta_rl.threads import set_torch_threads
 from jacta_rl.transforms import ABSORBING_KEY, AbsorbingSuccess, DropInvalid
+from jacta_rl.update import (
+    LOSS_KEYS,
+    DDPGUpdater,
+    UpdateMode,
+    configure_optimizer,
+    make_optimizers,
+    resolve_update_mode,
+)
 from jacta_warp import distributed
 from jacta_warp.config import Validated, bounded, parse
 from jacta_warp.errors import RunFailed
@@ -62,6 +71,12 @@ from jacta_warp.files import read_json, write_file, write_text
 from jacta_warp.planner.demos import load_demos
 from jacta_warp.simulator import resolve_device
 from jacta_warp.task import SEED_LIMIT, Task, as_task
+
+CPU_ENV_LIMIT = 64
+"""``env_device=auto`` keeps envs of at most this many worlds on the CPU beside a CUDA learner. Measured on one
+H100 machine (2026-12-21): a cycle of 2 envs x 75 steps took 680 ms on CUDA and 135 ms with the CPU's mujoco
+backend; a CUDA step costs about the same up to thousands of worlds, the CPU's grows with them (the crossover is
+estimated from those per-step costs, not yet measured directly)."""
 
 CHECKPOINT_VERSION = 3
 """3: the networks' hidden activation is the config's ``activation``; 2: one set of normaliser statistics
@@ -132,6 +147,15 @@ class TrainConfig(Validated):
     """Hidden-layer activation of actor, critic and π_IL: tanh (TorchRL MLP's default, every result here) or
     relu (the paper's Appendix B, which learned slower on the CPU tasks measured: docs/learning.md)."""
     device: str = "auto"
+    update_mode: UpdateMode = "auto"
+    """How a cycle's DDPG updates run (``jacta_rl.update``): ``eager`` (TorchRL's DDPGLoss), ``fused`` (the same
+    losses as plain tensor code, fused Adam), ``graph`` (the fused cycle as one CUDA graph), or auto: graph on CUDA
+    in one process, fused otherwise. Every mode draws the same minibatches and computes the same losses."""
+    env_device: str = "auto"
+    """Device of the training and evaluation envs and of the policy copy acting in them (synchronised with the
+    learner's before every rollout): ``cpu``, ``cuda[:N]``, or auto: the CPU when the learner is on CUDA with at
+    most ``CPU_ENV_LIMIT`` worlds per env (a handful of worlds is no work for a GPU, and each step costs it
+    launches and host round trips), else the learner's device."""
     backend: Literal["warp", "mujoco", "auto"] = "auto"
     """Simulator of the envs: MuJoCo Warp, MuJoCo's threaded C rollout (CPU only), or auto (warp on CUDA,
     mujoco on the CPU: jacta_warp/backends.py)."""
@@ -142,6 +166,17 @@ class TrainConfig(Validated):
     seed: int = bounded(0, ge=0, lt=SEED_LIMIT)
     """As the planner's and the task's seeds: below 2**63 (the envs and ranks draw from seed + 1, seed + 2 and
     seed + rank * ``distributed.SEED_STRIDE``, each inside a torch generator's [0, 2**64))."""
+
+
+def resolve_env_device(requested: str, learner: torch.device, worlds: int) -> torch.device:
+    """The envs' device for ``env_device=requested`` beside a learner on ``learner``, for envs of at most ``worlds``
+    worlds (``TrainConfig.env_device``)."""
+    if requested != "auto":
+        try:
+            return resolve_device(requested)
+        except ValueError as err:
+            raise ValueError(f"env_device: {err}") from err
+    return torch.device("cpu") if learner.type == "cuda" and worlds <= CPU_ENV_LIMIT else learner
 
 
 def task_metadata(task: Task) -> dict:
@@ -215,19 +250,20 @@ class Trainer:
         if distributed.is_main():  # under torchrun only rank 0 writes
             self.out.mkdir(parents=True, exist_ok=True)
         self.device = resolve_device(distributed.local_device(config.device))
-        self.torch_threads = set_torch_threads(config.torch_threads, self.device)
         seed = distributed.rank_seed(config.seed)  # each rank its own episodes; rank 0: config.seed
         torch.manual_seed(seed)
         self.generator = torch.Generator(self.device).manual_seed(seed)
         task = self.task
+        self.env_device = resolve_env_device(config.env_device, self.device, max(config.rollouts, config.eval_episodes))
+        self.torch_threads = set_torch_threads(config.torch_threads, self.env_device)  # the CPU work is the envs'
         self.env = JactaEnv(
-            task, config.rollouts, self.device, goal_bias=config.goal_bias, seed=seed, backend=config.backend
+            task, config.rollouts, self.env_device, goal_bias=config.goal_bias, seed=seed, backend=config.backend
         )
         noise = evaluation_noise(task, config.eval_robot_noise, config.eval_object_noise)
         self.eval_env = JactaEnv(
             task,
             config.eval_episodes,
-            self.device,
+            self.env_device,
             goal_bias=config.goal_bias,
             start_noise=noise,
             seed=config.seed + 1,
@@ -240,7 +276,7 @@ class Trainer:
         self.eval_env_nominal = JactaEnv(
             task,
             1 if fixed_goal else config.eval_episodes,
-            self.device,
+            self.env_device,
             goal_bias=config.goal_bias,
             nominal_start=True,
             seed=config.seed + 2,
@@ -256,8 +292,21 @@ class Trainer:
         self.absorbing = AbsorbingSuccess(config.absorbing_success)
         self.drop_invalid = DropInvalid()
         self.updater = SoftUpdate(self.loss, tau=config.tau)
-        self.actor_optim = torch.optim.Adam(self.loss.actor_network_params.values(True, True), lr=config.actor_lr)
-        self.critic_optim = torch.optim.Adam(self.loss.value_network_params.values(True, True), lr=config.critic_lr)
+        self.update_mode = resolve_update_mode(config.update_mode, self.device, distributed.active())
+        self.actor_optim, self.critic_optim = make_optimizers(
+            self.loss, self.update_mode, config.actor_lr, config.critic_lr
+        )
+        self.ddpg = DDPGUpdater(
+            self.loss,
+            self.actor_optim,
+            self.critic_optim,
+            gamma=config.gamma,
+            horizon=task.horizon,
+            mode=self.update_mode,
+            generator=self.generator,
+            after_backward=distributed.average_gradients if distributed.active() else None,
+        )
+        """The cycle's DDPG updates; minibatch indices come from ``generator``."""
         schedule = DemoSchedule(config.demo_strategy if config.demos else "none", config.demo_ratio)
         demos = load_demos(config.demos, task) if config.demos else None  # checked before training starts
         planner = (
@@ -277,11 +326,11 @@ class Trainer:
                 in_keys=["observation", "goal"],
                 out_keys=["action"],
             )
-        spec = self.env.action_spec
+        on_learner = self.env_device == self.device
+        self._acting_copy = None if on_learner else copy.deepcopy(self.acting).to(self.env_device)
+        """The acting policy on the envs' device when that is not the learner's (``sync_env_policy`` fills it)."""
         self.explore = TensorDictSequential(
-            self.acting,
-            AdditiveGaussianModule(spec, sigma_init=config.noise_std, sigma_end=config.noise_std, device=self.device),
-            EGreedyModule(spec, config.random_action_probability, config.random_action_probability, device=self.device),
+            self.env_acting, GaussianEpsilonNoise(config.noise_std, config.random_action_probability)
         )
         self.buffer = ReplayBuffer(
             storage=LazyTensorStorage(config.buffer_size, device=self.device), batch_size=config.batch_size
@@ -332,12 +381,24 @@ class Trainer:
         )
         return actor_il, losses
 
+    @property
+    def env_acting(self) -> TensorDictModule:
+        """The acting policy where the envs run: ``acting`` itself, or its copy on the envs' device."""
+        return self.acting if self._acting_copy is None else self._acting_copy
+
+    def sync_env_policy(self) -> None:
+        """Copy the learner's acting weights (and normaliser statistics) into the envs' policy, where that is a copy
+        on another device: one transfer per rollout, none per step."""
+        if self._acting_copy is not None:
+            self._acting_copy.load_state_dict(self.acting.state_dict())
+
     def _online_episodes(self):
-        """Endless exploring-policy episodes [rollouts, horizon] of the env."""
+        """Endless exploring-policy episodes [rollouts, horizon] of the env, on the learner's device."""
         while True:
+            self.sync_env_policy()
             with set_exploration_type(ExplorationType.RANDOM), torch.no_grad():
                 episodes = self.env.rollout(self.task.horizon, self.explore, break_when_any_done=False, auto_reset=True)
-            yield episodes  # outside the with: a suspended generator must not keep grad mode off
+            yield episodes.to(self.device)  # outside the with: a suspended generator must not keep grad mode off
 
     def collect(self, success_rate: float) -> TensorDict:
         """One cycle's episodes [rollouts, horizon] from the mixing collector (demonstrations first)."""
@@ -351,40 +412,34 @@ class Trainer:
         return self.absorbing(batch)
 
     def update(self) -> dict[str, float]:
-        """``updates`` DDPG steps on minibatches from the whole buffer, then one Polyak step of the
-        target networks (Alg. 3); mean losses."""
-        totals = {"loss_actor": 0.0, "loss_value": 0.0}
+        """``updates`` DDPG steps on minibatches from the whole buffer (``self.ddpg``, ``update_mode``), then one
+        Polyak step of the target networks (Alg. 3); mean losses. The loss sums are read here, once per cycle: a
+        non-finite one stops training on every rank at the same cycle."""
         sync_target_normalizer(self.loss)
-        for _ in range(self.config.updates):
-            sample = self.buffer.sample().to(self.device)
-            losses = self.loss(sample)  # the actor loss sees detached critic parameters
-            self.actor_optim.zero_grad()
-            self.critic_optim.zero_grad()
-            (losses["loss_actor"] + losses["loss_value"]).backward()
-            distributed.average_gradients(self.loss.parameters())  # data-parallel under torchrun
-            values = {key: float(losses[key].detach()) for key in totals}
-            here = not all(math.isfinite(v) for v in values.values())
-            if distributed.all_sum(int(here)):  # every rank stops at the same update
-                found = ", ".join(f"{key} {value:g}" for key, value in values.items()) if here else "on another rank"
-                raise RunFailed(self._diverged(f"a non-finite loss ({found})"))
-            self.actor_optim.step()
-            self.critic_optim.step()
-            for key, value in values.items():
-                totals[key] += value
+        updates = self.config.updates
+        sums = self.ddpg.run(self.buffer.storage, len(self.buffer), updates, self.config.batch_size)
+        means = dict(zip(LOSS_KEYS, (sums / updates).tolist(), strict=True))  # the cycle's one read of the device
+        here = not all(math.isfinite(v) for v in means.values())
+        if distributed.all_sum(int(here)):  # every rank stops at the same cycle
+            found = ", ".join(f"mean {key} {value:g}" for key, value in means.items()) if here else "on another rank"
+            raise RunFailed(self._diverged(f"a non-finite loss in the cycle's updates ({found})"))
         self.updater.step()
-        return {k: v / self.config.updates for k, v in totals.items()}
+        return means
 
     @torch.no_grad()
     def evaluate(self, env: JactaEnv | None = None, policy: TensorDictModule | None = None) -> tuple[float, float]:
         """Noiseless episodes of ``policy`` (default: the acting policy) in ``env`` (default ``eval_env``) from its
         first random draws: success rate at the last step, and the median final d(s, s_g) / d(s_0, s_g)."""
         env = self.eval_env if env is None else env
+        if policy is None:
+            self.sync_env_policy()
+            policy = self.env_acting
+        elif self.env_device != self.device:
+            policy = copy.deepcopy(policy).to(self.env_device)
         env.rewind()
         self.eval_env_steps += env.num_envs * self.task.horizon
         with set_exploration_type(ExplorationType.DETERMINISTIC):
-            rollout = env.rollout(
-                self.task.horizon, self.acting if policy is None else policy, break_when_any_done=False
-            )
+            rollout = env.rollout(self.task.horizon, policy, break_when_any_done=False)
         ratio = env.distance_to_goal(rollout["next", "observation"][:, -1]) / env.start_distance
         successes = rollout["next", "success"][:, -1]
         return int(successes.sum()) / successes.numel(), float(ratio.median())  # an exact fraction, 9 / 10 = 0.9
@@ -602,7 +657,9 @@ class Trainer:
             ours = [{k: v for k, v in group.items() if k != "params"} for group in optimizer.param_groups]
             optimizer.load_state_dict(state[name])
             for group, settings in zip(optimizer.param_groups, ours, strict=True):
-                group.update(settings)
+                group.update(settings)  # this run's learning rates and kernel flags, not the saved run's
+            configure_optimizer(optimizer, self.update_mode)  # step counts where this mode's kernel reads them
+        self.ddpg.reset()
         self.epoch, self.env_steps, self.history = state["epoch"], state["env_steps"], state["history"]
         self.demo_steps, self.eval_env_steps = state.get("demo_steps", 0), state.get("eval_env_steps", 0)
         self.imitation_only = state.get("imitation_only")

@@ -1,4 +1,4 @@
-"""The command against a fake Spot served over real gRPC (TLS) on 127.0.0.1 (tools/fake_spot.py).
+"""The command against a fake Spot served over real gRPC (TLS) on 127.0.0.1 (jacta_rl.deploy.testing).
 
 Stop-latency bounds checked here: after an E-stop the tool has stopped streaming and begun the safe
 stop within ``STOP_BOUND_S``; after the robot's server disappears it has stopped within
@@ -16,10 +16,8 @@ import threading
 import time
 from pathlib import Path
 
-import fake_spot
 import numpy as np
 import pytest
-from bosdyn.api.spot import spot_constants_pb2
 
 from jacta_rl.deploy.cli import SAFE_STOP_NOTICE, deploy, main
 from jacta_rl.deploy.deployment import SPOT_JOINTS, prepare
@@ -30,7 +28,12 @@ from jacta_rl.policy import load_policy
 from jacta_rl.train import TrainConfig, Trainer
 from jacta_warp.task import load_task
 
-from .fake_robot import FAST, UNHURRIED, execute_in_thread, robot_args, start_fake, wait_for_messages
+from .fake_robot import FAST, SPOT_EXTRA, UNHURRIED, execute_in_thread, robot_args, start_fake, wait_for_messages
+
+pytest.importorskip("bosdyn.client", reason=SPOT_EXTRA)
+from bosdyn.api.spot import spot_constants_pb2
+
+from jacta_rl.deploy.testing import JOINTS, STAND, FakeSpot
 
 STOP_BOUND_S = 0.3
 """Largest time from an E-stop or a lost server to the tool's stop (E-stop poll 50 ms + one RPC + ticks)."""
@@ -45,12 +48,28 @@ SAFE_STOP = {
 def test_joint_order_is_the_sdk_order():
     by_index = sorted(spot_constants_pb2.JointIndex.items(), key=lambda kv: kv[1])
     sdk = [n.removeprefix("JOINT_INDEX_").lower().replace("a0_", "arm0.").replace("_", ".") for n, _ in by_index]
-    assert list(SPOT_JOINTS) == sdk == list(fake_spot.JOINTS)
+    assert list(SPOT_JOINTS) == sdk == list(JOINTS)
 
 
-def test_stream_rate_gains_limits_and_end_time(run_dir: Path, fake: fake_spot.FakeSpot, execute, tmp_path: Path):
-    # The stale-state watchdog waits 1 s (a CI scheduling hiccup must not stop it); the horizon stays 0.1 s.
-    summary = execute(fake, tmp_path / "out", "--state-timeout-s", "1.0")
+def built_at(message) -> float:
+    """Host time at which the tool built a stream message (its header's request_timestamp), s: unlike the
+    arrival time, gRPC's delivery under load does not move it."""
+    return message.request.header.request_timestamp.ToNanoseconds() * 1e-9
+
+
+@pytest.mark.parametrize("hiccup", [(0, 0.0), (10, 0.06)], ids=["steady", "bursty arrivals"])
+def test_stream_rate_gains_limits_and_end_time(
+    run_dir: Path, execute, tmp_path: Path, credentials: None, hiccup: tuple[int, float]
+):
+    """The stream's timing is read from the messages themselves, not from when they arrived. ``bursty arrivals``:
+    the fake reads nothing for 60 ms after every 10th message, so most arrive in bunches, as on a busy machine
+    (the median arrival period fell to 8.5 ms there). The watchdogs wait 1 s (state age, command horizon): on a
+    loaded 2-core machine a 0.1 s horizon lets the robot stop itself mid-run, which test_loop.py checks."""
+    fake = start_fake(tmp_path / "certs", stream_hiccup=hiccup)
+    try:
+        summary = execute(fake, tmp_path / "out", *UNHURRIED)
+    finally:
+        fake.shutdown()
     assert summary["completed"], summary["stop_reason"]
     assert fake.events() == [
         "login",
@@ -61,15 +80,19 @@ def test_stream_rate_gains_limits_and_end_time(run_dir: Path, fake: fake_spot.Fa
         "stream ended",
         "safe power off",
         "lease returned",
+        "shutdown",
     ]
     messages = fake.state.messages
     assert len(messages) == summary["planned_ticks"] == summary["ticks_sent"]
     assert summary["safe_stop"]["spot"] == {"commands_sent": len(messages), **SAFE_STOP}
     assert summary["safe_stop_confirmed"] and summary["completed"]
-    arrivals = np.array([m.received for m in messages])
-    period = np.median(np.diff(arrivals))
-    assert 0.009 < period < 0.011  # 100 Hz
-    assert (arrivals[-1] - arrivals[0]) == pytest.approx((len(messages) - 1) / 100.0, rel=0.1)
+    assert [m.request.joint_command.user_command_key for m in messages] == list(range(1, len(messages) + 1))
+    # 100 Hz: tick k is built at its slot k / 100 s after the start, or late by the loop's scheduling delay, which
+    # does not add up (test_loop.py); the typical offset from the grid is the same in both halves of the run, where
+    # a 97 Hz stream's would grow by 20 ms
+    offsets = np.array([built_at(m) for m in messages]) - np.arange(len(messages)) / 100.0
+    half = len(offsets) // 2
+    assert abs(np.median(offsets[half:]) - np.median(offsets[:half])) < 0.02
     dep = prepare(load_policy(run_dir), None, Safety())
     arm = slice(12, 19)
     first = messages[0].request.joint_command
@@ -89,15 +112,15 @@ def test_stream_rate_gains_limits_and_end_time(run_dir: Path, fake: fake_spot.Fa
     np.testing.assert_allclose(legs, np.broadcast_to(legs[0], legs.shape))  # held at their activation pose
     for m in messages:
         cmd = m.request.joint_command
-        ahead = cmd.end_time.ToNanoseconds() * 1e-9 - (m.received + fake.skew)
-        assert 0.0 < ahead <= 0.1 + 1e-3  # end_time in robot time, one horizon ahead
+        end = cmd.end_time.ToNanoseconds() * 1e-9 - fake.skew  # robot time -> host time
+        assert 1.0 - 1e-6 <= end - built_at(m) <= 1.0 + 0.02  # one horizon after it was built, in robot time
+        assert end - m.received <= 1.0 + 1e-3  # (the fake refuses one that arrives after its end_time)
         assert cmd.velocity_safety_limit.value == 3.0 and list(cmd.velocity) == [0.0] * 19
-    assert [m.request.joint_command.user_command_key for m in messages] == list(range(1, len(messages) + 1))
     q, _ = fake.joint_arrays()
     np.testing.assert_allclose(q[arm], positions[-1, arm], atol=0.05)  # the fake's joints followed
 
 
-def test_estop_mid_run_stops_within_bound(run_dir: Path, fake: fake_spot.FakeSpot, tmp_path: Path):
+def test_estop_mid_run_stops_within_bound(run_dir: Path, fake: FakeSpot, tmp_path: Path):
     thread, result = execute_in_thread(run_dir, fake, tmp_path / "out", *UNHURRIED)
     wait_for_messages(fake, 60)
     fake.estop()
@@ -106,15 +129,14 @@ def test_estop_mid_run_stops_within_bound(run_dir: Path, fake: fake_spot.FakeSpo
     estop = fake.event_time("estop")
     assert not summary["completed"] and ("E-stop" in summary["stop_reason"] or "closed" in summary["stop_reason"])
     assert summary["stopped_at"] - estop < STOP_BOUND_S
-    late = [m for m in fake.state.messages if m.received > estop + STOP_BOUND_S]
-    assert not late
+    assert not [m for m in fake.state.messages if built_at(m) > estop + STOP_BOUND_S]
     assert fake.events()[-1] == "lease returned"
     outcome = summary["safe_stop"]["spot"]
     assert outcome["stream"].startswith("ended: ") and outcome["power"] == "off (robot reports motors off)"
     assert outcome["lease"] == "returned" and summary["safe_stop_confirmed"]
 
 
-def test_server_disconnect_mid_run_stops_within_bound(run_dir: Path, fake: fake_spot.FakeSpot, tmp_path: Path):
+def test_server_disconnect_mid_run_stops_within_bound(run_dir: Path, fake: FakeSpot, tmp_path: Path):
     thread, result = execute_in_thread(run_dir, fake, tmp_path / "out")
     wait_for_messages(fake, 60)
     fake.shutdown()
@@ -130,7 +152,7 @@ def test_server_disconnect_mid_run_stops_within_bound(run_dir: Path, fake: fake_
     assert not summary["safe_stop_confirmed"]
 
 
-def test_a_lease_taken_by_another_client_stops_the_run(run_dir: Path, fake: fake_spot.FakeSpot, tmp_path: Path):
+def test_a_lease_taken_by_another_client_stops_the_run(run_dir: Path, fake: FakeSpot, tmp_path: Path):
     """bosdyn's keep-alive only logs a failed RetainLease: the tool streamed to the end of the run (8 s more here)
     under a lease another client held, and reported it completed with the lease returned."""
     thread, result = execute_in_thread(run_dir, fake, tmp_path / "out", *UNHURRIED)
@@ -141,13 +163,13 @@ def test_a_lease_taken_by_another_client_stops_the_run(run_dir: Path, fake: fake
     summary = result["summary"]
     assert not summary["completed"] and summary["stop_reason"].startswith("lease lost: RetainLease failed")
     assert summary["stopped_at"] - taken < LEASE_CHECK_S + STOP_BOUND_S
-    assert not [m for m in fake.state.messages if m.received > taken + LEASE_CHECK_S + STOP_BOUND_S]
+    assert not [m for m in fake.state.messages if built_at(m) > taken + LEASE_CHECK_S + STOP_BOUND_S]
     outcome = summary["safe_stop"]["spot"]
     assert outcome["lease"].startswith("not returned") and not summary["safe_stop_confirmed"]
     assert "lease return refused" in fake.events() and "lease returned" not in fake.events()
 
 
-def test_ctrl_c_stops_and_returns_the_lease(fake: fake_spot.FakeSpot, execute, tmp_path: Path):
+def test_ctrl_c_stops_and_returns_the_lease(fake: FakeSpot, execute, tmp_path: Path):
     def interrupt() -> None:
         wait_for_messages(fake, 40)
         _thread.interrupt_main()
@@ -159,7 +181,7 @@ def test_ctrl_c_stops_and_returns_the_lease(fake: fake_spot.FakeSpot, execute, t
 
 
 def test_ctrl_c_again_during_the_safe_stop_is_ignored_and_the_run_ends_with_its_report(
-    fake: fake_spot.FakeSpot, run_dir: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys
+    fake: FakeSpot, run_dir: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys
 ):
     """A second Ctrl-C as the safe stop began raised inside it: the robot was left powered with its lease, and the
     tool exited 130 saying "interrupted before the control loop; nothing was written" (docs: exit 1 once a lease
@@ -184,7 +206,7 @@ def test_ctrl_c_again_during_the_safe_stop_is_ignored_and_the_run_ends_with_its_
     assert capsys.readouterr().err.strip().splitlines() == [SAFE_STOP_NOTICE]
 
 
-def test_arm_trajectory_mode_without_joint_control(fake: fake_spot.FakeSpot, execute, tmp_path: Path):
+def test_arm_trajectory_mode_without_joint_control(fake: FakeSpot, execute, tmp_path: Path):
     summary = execute(fake, tmp_path / "out", "--mode", "arm-trajectory", *UNHURRIED)
     assert summary["completed"], summary["stop_reason"]
     assert not fake.state.messages and "joint control" not in fake.events()
@@ -212,9 +234,9 @@ def test_two_robots_one_policy_and_an_estop_of_one_stops_both(tmp_path: Path, cr
     stream = json.loads((tmp_path / "dry" / "stream.json").read_text())
     assert sorted(stream) == ["spot1/", "spot2/"] and all(len(v["joints"]) == 7 for v in stream.values())
     assert dry["planned_ticks"] == 20 + 1 + 2 * 40 + 40  # ramp, (empty) move, two actions, hold
-    robots = [fake_spot.FakeSpot(tmp_path / "certs").start() for _ in range(2)]  # one CA signs both
+    robots = [FakeSpot(tmp_path / "certs").start() for _ in range(2)]  # one CA signs both
     for i, robot in enumerate(robots):
-        pose = fake_spot.STAND.copy()
+        pose = STAND.copy()
         pose[12:19] = task.start_qpos.numpy()[7 * i : 7 * i + 7]
         robot.set_pose(pose)
     result: dict = {}
@@ -241,34 +263,35 @@ def test_two_robots_one_policy_and_an_estop_of_one_stops_both(tmp_path: Path, cr
 
 
 def test_a_stalled_loop_lets_the_robot_stop_and_is_not_resumed(
-    fake: fake_spot.FakeSpot, execute, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+    fake: FakeSpot, execute, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ):
+    """A 1 s stall against a 0.5 s command horizon (margins a busy machine's scheduling delays do not reach; the
+    loop's own timing, at the default 0.1 s, is checked on a simulated clock in test_loop.py)."""
     start_action = Schedule.start_action
     calls = []
 
     def stalling(self, q, action):
         calls.append(time.time())
         if len(calls) == 2:
-            time.sleep(0.3)  # the loop stalls at the second action
+            time.sleep(1.0)  # the loop stalls at the second action
         start_action(self, q, action)
 
     monkeypatch.setattr(Schedule, "start_action", stalling)
-    summary = execute(fake, tmp_path / "out")
+    summary = execute(fake, tmp_path / "out", "--state-timeout-s", "1.0", "--command-horizon-s", "0.5")
     assert summary["stop_reason"].startswith("control loop stalled")
     messages = fake.state.messages
     assert len(messages) == summary["ticks_sent"] and summary["actions"] == 1  # the stalled tick is not sent
-    # nothing is sent after the stall: a message queued before it may reach the fake a little after the
-    # stall began (gRPC streams it from its own thread), one sent after it would arrive >= 0.3 s later
-    assert all(m.received < calls[1] + 0.2 for m in messages)
-    expired = fake.event_time("expired")
+    # nothing is built after the stall began (the messages' own timestamps: gRPC may deliver one queued before it
+    # later)
+    assert all(built_at(m) < calls[1] for m in messages)
     last = messages[-1].request.joint_command.end_time.ToNanoseconds() * 1e-9 - fake.skew
-    assert last < expired < last + 0.02  # the robot froze its joints at the last end_time
+    assert fake.event_time("expired") > last  # the robot froze its joints after the last end_time, not before
     assert fake.events()[-1] == "lease returned"
 
 
 # ----------------------------------------------------------------------------- outgoing-command check, truthful summary
 def test_an_unsafe_command_never_reaches_the_robot(
-    fake: fake_spot.FakeSpot, execute, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+    fake: FakeSpot, execute, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ):
     """A NaN setpoint injected at tick 30 (mid move) is withheld; the robot gets 30 good messages, then the safe
     stop (on main the NaN went out: a NaN --max-joint-speed sent NaN joint commands)."""
@@ -288,7 +311,7 @@ def test_an_unsafe_command_never_reaches_the_robot(
     assert summary["safe_stop"]["spot"] == {"commands_sent": 30, **SAFE_STOP} and summary["safe_stop_confirmed"]
 
 
-def test_an_unsafe_arm_command_is_withheld(fake: fake_spot.FakeSpot, execute, tmp_path: Path, monkeypatch):
+def test_an_unsafe_arm_command_is_withheld(fake: FakeSpot, execute, tmp_path: Path, monkeypatch):
     """Arm-trajectory mode: a segment whose knot jumps beyond the rate limit is not sent."""
     preview = Schedule.preview
 
