@@ -4,10 +4,11 @@ Defaults come from ``configs/train.yaml``; keys are those of ``TrainConfig`` (ja
 plus ``recipe=<name>`` (``configs/train_<name>.yaml`` laid over the defaults, e.g. ``recipe=wide``),
 ``out=<dir>`` (default: the folder of resume=, else runs/train/<task>_<UTC time>),
 ``resume=<run folder or its checkpoint.pt>`` (continues exactly, with the checkpoint's configuration;
-keys given here override it), ``overwrite=<bool>`` (replace a run already in out=; default false
+keys given here override it; refused when it leaves no epoch to train, unless it completes an unfinished
+run in place), ``overwrite=<bool>`` (replace a run already in out=; default false
 refuses such a folder) and ``quiet=<bool>``. The run folder (``jacta_warp.run_folder``: lock,
 overwrite rule, commit marker) gets checkpoint.pt, metrics.csv, tensorboard/, learning_curve.png,
-run.json and, written last, summary.json. SIGINT or SIGTERM stops training at once with the last
+run.json and, written last, summary.json. SIGINT or SIGTERM stops training where it is, with the last
 epoch's checkpoint in place (exit code 130).
 
 Under ``torchrun --nproc-per-node N`` (one host) the N processes are data-parallel learners on
@@ -64,6 +65,14 @@ def checkpoint_file(resume: Path) -> Path:
         where = f"{path} is missing" if resume.is_dir() else "no such file or folder"
         raise RunFolderError(f"resume={resume}: no checkpoint ({where})")
     return path
+
+
+def check_something_to_train(trainer: Trainer, checkpoint: Path, completes: bool) -> None:
+    """A resume whose checkpoint leaves no epoch to train is refused (``ValueError``), unless it ``completes`` an
+    unfinished run in place (one killed after its last checkpoint: the resume writes the rest)."""
+    idle = trainer.nothing_to_train()
+    if idle is not None and not completes:
+        raise ValueError(f"resume={checkpoint}: nothing to train: {idle}")
 
 
 def interrupted_message(task: str, trainer: Trainer | None, out: Path) -> str:
@@ -123,14 +132,18 @@ def run(argv: list[str]) -> Trainer:
     in_place = checkpoint is not None and same_folder(out_dir, checkpoint.parent)
     main = distributed.is_main
     with distributed.process_group(config.device):
-        folder = open_on_main(lambda: RunFolder.open(out_dir, TRAIN_RUN, overwrite=overwrite, resuming=in_place))
+        folder = open_on_main(
+            lambda: RunFolder.open(out_dir, TRAIN_RUN, overwrite=overwrite, resuming=in_place, task=str(task))
+        )
         trainer = None
         try:
             trainer = Trainer(task, config, out_dir)
             if checkpoint:
                 trainer.load(checkpoint)
+                state = distributed.broadcast_object(folder.state if folder is not None else None)
+                check_something_to_train(trainer, checkpoint, completes=in_place and state == "unfinished")
             if folder is not None:
-                folder.begin(argv, keep=CONTINUED if in_place else ())
+                folder.begin(argv, keep=CONTINUED if in_place else (), task=str(task))
             trainer.train(progress_bar=not quiet and main())
             if folder is None:
                 return trainer

@@ -22,6 +22,7 @@ import dataclasses
 import io
 import math
 import pickle
+import re
 import time
 import warnings
 from dataclasses import dataclass
@@ -36,6 +37,16 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from torchrl.objectives import SoftUpdate
 
 from jacta_rl.buffers import DemoSchedule, her_relabel
+from jacta_rl.checkpoint_checks import (
+    COLLECTOR_COUNTERS,
+    check_buffer,
+    check_counts,
+    check_history,
+    check_imitation_only,
+    check_optimizer,
+    check_random_states,
+    check_weights,
+)
 from jacta_rl.collectors import MixingCollector, PlannerCollector
 from jacta_rl.env import JactaEnv, is_success
 from jacta_rl.exploration import GaussianEpsilonNoise
@@ -54,9 +65,9 @@ from jacta_rl.update import (
     resolve_update_mode,
 )
 from jacta_warp import distributed
-from jacta_warp.config import Validated, bounded
+from jacta_warp.config import Validated, bounded, parse
 from jacta_warp.errors import RunFailed
-from jacta_warp.files import read_json, temporary, write_text
+from jacta_warp.files import read_json, write_file, write_text
 from jacta_warp.planner.demos import load_demos
 from jacta_warp.simulator import resolve_device
 from jacta_warp.task import SEED_LIMIT, Task, as_task
@@ -193,6 +204,8 @@ def read_checkpoint(path: Path, device: torch.device | str = "cpu") -> object:
     try:
         return torch.load(path, map_location=device, weights_only=True)
     except pickle.UnpicklingError as err:
+        if _NO_PICKLE in str(err):  # bytes that are no pickle at all (random, damaged): unreadable, not refused
+            raise ValueError(f"cannot read checkpoint {path}: {_unreadable(path, err)}") from err
         lines = [line.strip() for line in str(err).splitlines()[1:]]
         detail = [line for line in lines if line and not line.startswith(("Please file", "Check the documentation"))]
         raise ValueError(
@@ -201,6 +214,10 @@ def read_checkpoint(path: Path, device: torch.device | str = "cpu") -> object:
         ) from err
     except Exception as err:
         raise ValueError(f"cannot read checkpoint {path}: {_unreadable(path, err)}") from err
+
+
+_NO_PICKLE = "Unsupported operand"
+"""How torch's weights-only unpickler names a byte that is no pickle operation at all."""
 
 
 def _unreadable(path: Path, err: Exception) -> str:
@@ -215,6 +232,9 @@ def _unreadable(path: Path, err: Exception) -> str:
         return "the file is empty"
     if not head.startswith((b"PK\x03\x04", b"\x80")):
         return "not a file torch.save wrote (neither a zip archive nor a pickle)"
+    operand = re.search(rf"{_NO_PICKLE} (\d+)", str(err))
+    if operand:
+        return f"truncated or corrupt (byte 0x{int(operand[1]):02x} is no pickle operation)"
     text = str(err).strip().strip("'")
     first = text.splitlines()[0].split(". ")[0] if text else repr(err)
     return f"truncated or corrupt ({first})" if head.startswith(b"PK") else first
@@ -441,12 +461,26 @@ class Trainer:
         }
 
     # ------------------------------------------------------------------------- loop
+    @property
+    def planned_epochs(self) -> int:
+        """The epoch budget: the config's ``epochs``, else the task's (Table 4)."""
+        return self.task.spec.learning.epochs if self.config.epochs is None else self.config.epochs
+
+    def nothing_to_train(self) -> str | None:
+        """Why ``train`` would run no epoch (the budget is spent, or the last epoch's evaluation reached success
+        rate 1.0, where training stops), else None."""
+        if self.epoch >= self.planned_epochs:
+            return f"it has trained {self.epoch} epoch(s) and epochs={self.planned_epochs}: raise epochs= to train on"
+        if self.history and self.history[-1]["success_rate"] >= 1.0:
+            return f"its epoch {self.epoch} reached success rate 1.0, where training stops"
+        return None
+
     def train(self, progress_bar: bool = True) -> list[dict]:
         from tqdm import tqdm
 
         if self.actor_il is not None and self.imitation_only is None and distributed.is_main():
             self.imitation_only = self.imitation_only_evaluation()  # a resumed run keeps its checkpoint's
-        epochs = self.task.spec.learning.epochs if self.config.epochs is None else self.config.epochs
+        epochs = self.planned_epochs
         success = self.history[-1]["success_rate"] if self.history else 0.0
         if self.history and distributed.is_main():
             self._write_metrics()  # a resumed run: the checkpoint's rows (a kill may have cut the last one)
@@ -593,20 +627,18 @@ class Trainer:
             "replay_buffer": self._buffer_state(),
         }
         path = Path(path)
-        tmp = temporary(path)
-        try:
-            torch.save(state, tmp)
-            tmp.replace(path)
-        except BaseException:
-            tmp.unlink(missing_ok=True)
-            raise
+        write_file(path, lambda tmp: torch.save(state, tmp))
         if path.resolve() == (self.out / "checkpoint.pt").resolve():
             self.saved_epoch = self.epoch
 
     def load(self, path: Path) -> None:
         """Resume from ``save`` where it stopped (exactly, for checkpoints with replay buffer, collector and
-        random states); refuses a checkpoint of another task or format."""
-        state = read_checkpoint(Path(path), self.device)
+        random states). The whole file is checked before anything is restored (``jacta_rl.checkpoint_checks``): a
+        checkpoint of another task, format or network size, or holding a value no run writes, is a ``ValueError``
+        naming the file. This trainer's config is kept where the file also holds it (optimiser learning rates,
+        the loss's ``gamma``)."""
+        path = Path(path)
+        state = read_checkpoint(path, self.device)
         if not isinstance(state, dict) or state.get("version") not in READABLE_VERSIONS:
             raise ValueError(f"{path} is not a jacta-train checkpoint (version {CHECKPOINT_VERSION})")
         trained = checkpoint_activation(state, path)
@@ -621,19 +653,19 @@ class Trainer:
                 f"{str(saved.get('task_digest'))[:12]}, now {self.task.digest[:12]}): resume it with the files it was "
                 "trained with, or train again"
             )
-        weights = {name: state.get(name) for name in ("actor", "critic", "target", "actor_il")}
-        bad = first_non_finite({name: part for name, part in weights.items() if isinstance(part, dict)})
-        if bad is not None:  # training never saves these: the file was edited or damaged
-            raise ValueError(f"{path}: non-finite {bad}; training never writes them, so the file is not as saved")
+        parse(TrainConfig, _saved_config(state, path), f"{path}'s config")
+        self._check_checkpoint(state, path)
         self.actor.load_state_dict(state["actor"])
         self.critic.load_state_dict(state["critic"])
         if self.actor_il is not None and state.get("actor_il") is not None:
             self.actor_il.load_state_dict(state["actor_il"])
-        self.loss.load_state_dict(state["target"])
-        self.actor_optim.load_state_dict(state["actor_optim"])
-        self.critic_optim.load_state_dict(state["critic_optim"])
-        for optim in (self.actor_optim, self.critic_optim):
-            configure_optimizer(optim, self.update_mode)  # the saved run may have used another mode
+        self.loss.load_state_dict({**state["target"], **self._loss_settings()})
+        for optimizer, name in ((self.actor_optim, "actor_optim"), (self.critic_optim, "critic_optim")):
+            ours = [{k: v for k, v in group.items() if k != "params"} for group in optimizer.param_groups]
+            optimizer.load_state_dict(state[name])
+            for group, settings in zip(optimizer.param_groups, ours, strict=True):
+                group.update(settings)  # this run's learning rates and kernel flags, not the saved run's
+            configure_optimizer(optimizer, self.update_mode)  # step counts where this mode's kernel reads them
         self.ddpg.reset()
         self.epoch, self.env_steps, self.history = state["epoch"], state["env_steps"], state["history"]
         self.demo_steps, self.eval_env_steps = state.get("demo_steps", 0), state.get("eval_env_steps", 0)
@@ -646,8 +678,48 @@ class Trainer:
             self.mixer.load_state_dict(state["collector"])
         if "replay_buffer" in state:
             self._set_buffer_state(state["replay_buffer"])
-        if Path(path).resolve() == (self.out / "checkpoint.pt").resolve():
+        if path.resolve() == (self.out / "checkpoint.pt").resolve():
             self.saved_epoch = self.epoch
+
+    def _loss_settings(self) -> dict[str, torch.Tensor]:
+        """Entries of the loss's state dict that this trainer's config sets (its value estimator's ``gamma``),
+        not weights: a resume keeps them, so ``gamma=`` given on resuming is the one used."""
+        return {key: value for key, value in self.loss.state_dict().items() if key.startswith("_value_estimator.")}
+
+    def _check_checkpoint(self, state: dict, path: Path) -> None:
+        """Every part ``load`` restores fits this trainer (``jacta_rl.checkpoint_checks``), so a bad file is one
+        line naming it and nothing of this trainer has changed."""
+        task = self.task
+        sizes = f"the networks of task {task.name} (nq + nv = {task.nq + task.nv}, nu = {task.nu})"
+        modules = {"actor": self.actor, "critic": self.critic, "target": self.loss}
+        if self.actor_il is not None and state.get("actor_il") is not None:
+            modules["actor_il"] = self.actor_il
+        for name, module in modules.items():
+            weights = state.get(name)
+            if name == "target" and isinstance(weights, dict):
+                weights = {**weights, **self._loss_settings()}
+            check_weights(module, weights, path, name, sizes)
+        bad = first_non_finite({name: state[name] for name in modules})
+        if bad is not None:  # training never saves these: the file was edited or damaged
+            raise ValueError(f"{path}: non-finite {bad}; training never writes them, so the file is not as saved")
+        check_optimizer(self.actor_optim, state.get("actor_optim"), path, "actor_optim")
+        check_optimizer(self.critic_optim, state.get("critic_optim"), path, "critic_optim")
+        check_history(state, path)
+        check_imitation_only(state.get("imitation_only"), path)
+        if "random" in state:
+            generators = {"torch": torch.default_generator, **self._generators()}
+            check_random_states(state["random"], generators, path)
+        if "collector" in state:
+            collector = state["collector"]
+            if not isinstance(collector, dict):
+                raise ValueError(f"{path}: collector is not a collector's state")
+            check_counts(collector, COLLECTOR_COUNTERS, f"{path}: collector", required=("cycle", "epoch", "batches"))
+            if isinstance(collector.get("planner"), dict):
+                check_counts(collector["planner"], ("batches", "traj"), f"{path}: collector.planner", ("batches",))
+        if "replay_buffer" in state:
+            state_dim = (task.nq + task.nv,)
+            layout = {key: state_dim for key in ("observation", "goal", "next.observation", "next.goal")}
+            check_buffer(state["replay_buffer"], {**layout, "action": (task.nu,)}, path)
 
 
 def first_non_finite(parts: dict[str, dict]) -> str | None:
@@ -701,10 +773,16 @@ def checkpoint_config(path: Path) -> dict:
         state = torch.load(Path(path), map_location="cpu", mmap=True, weights_only=True)
     except Exception:
         state = read_checkpoint(Path(path))  # raises its one-line error
+    return _saved_config(state, path)
+
+
+def _saved_config(state: object, path: Path) -> dict:
+    """The config of checkpoint ``state`` (read from ``path``) with its networks' activation, unchecked:
+    TrainConfig's validation judges the whole config."""
     config = state.get("config") if isinstance(state, dict) else None
     if not isinstance(config, dict):
         raise ValueError(f"{path} is not a jacta-train checkpoint (no config)")
-    return {**config, "activation": _stored_activation(state)}  # TrainConfig's validation judges the whole config
+    return {**config, "activation": _stored_activation(state)}
 
 
 def _stored_activation(state: dict) -> object:

@@ -195,3 +195,26 @@ def test_a_stall_longer_than_the_horizon_stops_and_is_not_resumed(run_dir: Path,
     assert summary["stop_reason"] == "control loop stalled for 300 ms"
     assert summary["ticks_sent"] == len(sent) == 30
     np.testing.assert_allclose(sent, np.arange(30) / 100.0, rtol=0, atol=1e-9)
+
+
+def test_joint_state_that_stops_arriving_stops_the_loop_within_the_timeout_and_a_tick(
+    run_dir: Path, monkeypatch: pytest.MonkeyPatch
+):
+    """A lost server whose streams go silent, no failure notice: the watchdog of --state-timeout-s bounds the stop
+    (issue 34 measured 102 ms after a server loss, against 11-59 ms when the stream's failure is seen first)."""
+    clock, last = Clock(), 30
+    monkeypatch.setattr(loop, "time", clock)
+    monkeypatch.setattr(twin_module, "time", clock)
+
+    class Silent(TwinLink):
+        def state(self):
+            if len(self.record) < last:  # after tick `last`, the same old state
+                self.frozen = super().state()
+            return self.frozen
+
+    safety = Safety(gain_ramp_s=0.05, state_timeout_s=0.105)
+    dep = prepare(load_policy(run_dir), None, safety)
+    schedule, twin = Schedule(dep, 100.0, safety, n_actions=2), Twin(dep, 100.0)
+    summary = run(dep, schedule, [Silent(twin, dep, safety, 0)], twin, safety, twin, twin_is_robot=True)
+    assert summary["stop_reason"] == "joint state of robot 0 is 110 ms old"
+    assert summary["ticks_sent"] == last + 10  # the last state came with tick `last - 1`: 10 more ticks of 10 ms
