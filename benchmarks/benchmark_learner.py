@@ -6,9 +6,10 @@ train.yaml: 2 rollouts x 75 steps and 40 updates of batch 256 per cycle, 50 cycl
 episodes), collects ``--warmup`` cycles into the replay buffer (timing each collection), then times ``--repeats``
 calls of ``Trainer.update`` (a cycle's 40 updates, synchronised), each followed by 40 updates of the floor in the
 same process (so that the ratio of the two sees the same load), and trains one whole epoch (collection, updates,
-evaluation and checkpoint: what a user waits for). The floor is a plain PyTorch DDPG update of the same sizes: two
-4 x 256 tanh MLPs with target copies, torch's default Adam, the critic's TD(0) loss and the actor's -Q + action
-penalty on a fixed random batch; on CUDA also that update captured as one CUDA graph (capturable Adam). Each
+evaluation and checkpoint: what a user waits for; also its CPU time, which a loaded machine inflates less). The
+floor is a plain PyTorch DDPG update of the same sizes: two 4 x 256 tanh MLPs with target copies, torch's default
+Adam, the critic's TD(0) loss and the actor's -Q + action penalty on a fixed random batch; on CUDA also that update
+captured as one CUDA graph (capturable Adam). Each
 configuration runs ``--rounds`` times, interleaved with the others; rows hold the medians and every round's values.
 
 ``--baseline-tree DIR`` runs the same measurement once more on the code checked out in DIR (its default
@@ -77,10 +78,10 @@ def child_trainer(args: argparse.Namespace) -> dict:
         if device.type == "cuda":
             replay = captured(plain_update(args.task, device, capturable=True), device)
             floor_graph = statistics.median(timed_ms(replay, device, updates) for _ in range(args.repeats))
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.process_time()
         trainer.train(progress_bar=False)
         _sync(device)
-        epoch = time.perf_counter() - start
+        epoch, epoch_cpu = time.perf_counter() - start, time.process_time() - start_cpu
         return {
             "mode": args.mode,
             "resolved_mode": getattr(trainer, "update_mode", "eager (before update modes)"),
@@ -96,6 +97,7 @@ def child_trainer(args: argparse.Namespace) -> dict:
             "collect_ms": 1e3 * statistics.median(collect[1:] or collect),
             "collect_ms_all": [1e3 * t for t in collect],
             "epoch_s": epoch,
+            "epoch_cpu_s": epoch_cpu,
             "cycles_per_epoch": trainer.config.cycles,
             "updates_per_cycle": updates,
         }
@@ -198,7 +200,7 @@ def run_child(args: argparse.Namespace, mode: str, env_device: str, tree: Path |
 def merged(rounds: list[dict]) -> dict:
     """One configuration's rows of every round as one row: medians, and each round's values under ``*_rounds``."""
     row = dict(rounds[-1])
-    for key in ("update_ms", "plain_update_ms", "update_over_plain", "collect_ms", "epoch_s"):
+    for key in ("update_ms", "plain_update_ms", "update_over_plain", "collect_ms", "epoch_s", "epoch_cpu_s"):
         values = [r[key] for r in rounds]
         row[key], row[f"{key}_rounds"] = statistics.median(values), values
     return row
@@ -220,6 +222,7 @@ def summary(rows: list[dict], device: str) -> dict:
             out["default_epoch_over_eager"] = default["epoch_s"] / eager["epoch_s"]
         if baseline:
             out["default_epoch_over_baseline"] = default["epoch_s"] / baseline["epoch_s"]
+            out["default_epoch_cpu_over_baseline"] = default["epoch_cpu_s"] / baseline["epoch_cpu_s"]
             out["default_update_over_baseline"] = default["update_ms"] / baseline["update_ms"]
     return out
 
