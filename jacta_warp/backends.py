@@ -8,6 +8,8 @@ faster on box_push_friction, box_push_2d_friction, planar_hand_flip and floating
 task names since issue 19): 2.1-8x the rollout physics steps/s (1 to 64 worlds), 1.1-6.5x the
 Jacobians/s (1 to 16 nodes) and 1.7-5.8x the planner's node expansions/s (8 to 128 chains); two
 earlier runs at a load average near 8 agreed (2.1-5.5x planner).
+
+Only the warp backend imports warp and MuJoCo Warp (``jacta_warp.sim``), when ``make_sim`` first builds one.
 """
 
 from __future__ import annotations
@@ -17,7 +19,6 @@ from typing import Literal
 import torch
 
 from jacta_warp.mujoco_sim import MujocoSim
-from jacta_warp.sim import BatchedSim
 from jacta_warp.simulator import Simulator, device_type, resolve_device
 from jacta_warp.task import Task
 
@@ -50,5 +51,7 @@ def make_sim(
     """A simulator of ``nworld`` worlds of ``task`` on ``device`` with the chosen ``backend``."""
     device = resolve_device(device)
     if resolve_backend(backend, device) == "warp":
+        from jacta_warp.sim import BatchedSim  # warp and MuJoCo Warp load only for this backend
+
         return BatchedSim(task, nworld, device, max_action_steps=max_action_steps)
     return MujocoSim(task, nworld, device, max_action_steps=max_action_steps)

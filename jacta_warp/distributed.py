@@ -19,7 +19,7 @@ import torch
 import torch.distributed as torch_dist
 from torch import nn
 
-from jacta_warp.sim import resolve_device
+from jacta_warp.simulator import resolve_device
 
 DEFAULT_TIMEOUT = dt.timedelta(minutes=30)
 SEED_STRIDE = 1_000_003

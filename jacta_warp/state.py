@@ -131,7 +131,9 @@ def rotvec_to_quat(r: torch.Tensor) -> torch.Tensor:
 
 def qpos_difference(layout: JointLayout, qpos_to: torch.Tensor, qpos_from: torch.Tensor) -> torch.Tensor:
     """Tangent difference qpos_to ⊖ qpos_from: [..., nq] x [..., nq] -> [..., nv]."""
-    shape = torch.broadcast_shapes(qpos_to.shape, qpos_from.shape)[:-1]
+    # torch.broadcast_shapes costs more than the rest of this function on small batches: equal shapes skip it
+    same = qpos_to.shape == qpos_from.shape
+    shape = (qpos_to.shape if same else torch.broadcast_shapes(qpos_to.shape, qpos_from.shape))[:-1]
     out = qpos_to.new_zeros((*shape, layout.nv))
     lin_q, lin_d = layout.linear_qpos.to(qpos_to.device), layout.linear_dofs.to(qpos_to.device)
     out[..., lin_d] = qpos_to[..., lin_q] - qpos_from[..., lin_q]

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 import torch
-from conftest import cached_task
+from conftest import cached_task, run_python
 from torchrl.envs.utils import check_env_specs
 
 from jacta_rl.env import JactaEnv
@@ -28,6 +28,27 @@ def test_auto_takes_warp_on_cuda_and_the_measured_default_on_the_cpu() -> None:
     assert resolve_backend("warp", "cpu") == "warp"
     assert isinstance(make_sim(cached_task("box_push_friction"), 2, "cpu"), MujocoSim)
     assert isinstance(make_sim(cached_task("box_push_friction"), 2, "cpu", "warp", max_action_steps=1), BatchedSim)
+
+
+CPU_PLAN_SCRIPT = """
+import sys
+from jacta_warp.cli.plan import main
+assert main(["task=box_push", "device=cpu", "n_trees=1", "batch_per_tree=2", "max_nodes=20", "capacity=20",
+             "render=false", "quiet=true", "out=" + sys.argv[1]]) == 0
+print(sorted(name for name in ("warp", "mujoco_warp", "jacta_warp.sim") if name in sys.modules))
+"""
+
+
+def test_a_cpu_plan_on_the_mujoco_backend_never_imports_warp(tmp_path: Path) -> None:
+    """jacta-plan on the CPU (auto: mujoco) runs without importing warp or MuJoCo Warp, a third of the package's
+    import time; ``jacta_warp.BatchedSim`` still resolves (on first use)."""
+    script = CPU_PLAN_SCRIPT.replace("sys.argv[1]", repr(str(tmp_path / "run")))
+    run = run_python(script, {"PYTHONPATH": str(Path(__file__).resolve().parents[1])})
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert run.stdout.strip().splitlines()[-1] == "[]", run.stdout
+    import jacta_warp
+
+    assert jacta_warp.BatchedSim is BatchedSim
 
 
 def test_unknown_or_impossible_backends_are_clear_errors() -> None:

@@ -49,7 +49,6 @@ from jacta_warp.planner.plots import plot_progress
 from jacta_warp.planner.search import Search, SearchStatus
 from jacta_warp.render import render_gif_subprocess
 from jacta_warp.run_folder import RunFolder, RunFolderError, RunKind, open_on_main, same_folder
-from jacta_warp.sim import warp_quietly
 from jacta_warp.task import Task, load_task
 
 PLAN_RUN = RunKind("jacta-plan", outputs=("search", "demos", "progress.png", "best_path.gif"))
@@ -72,6 +71,14 @@ def demo_targets(search: Search) -> list[DemoTarget]:
                     )
                 )
     return targets
+
+
+def quiet_warp() -> None:
+    """``jacta_warp.sim.warp_quietly`` again if warp is loaded; otherwise nothing (importing ``jacta_warp.sim``
+    silences warp, and a run on the mujoco backend never imports it)."""
+    sim = sys.modules.get("jacta_warp.sim")
+    if sim is not None:
+        sim.warp_quietly()
 
 
 def solution_progress(task: Task) -> float:
@@ -234,7 +241,7 @@ def run(argv: list[str]) -> dict | None:
     quiet = pop_flag(overrides, "quiet", False)
     saved = resume_config(Path(str(resume))) if resume else {}
     config = load_planner_config({**saved, **overrides})
-    warp_quietly()
+    quiet_warp()
     task = load_task(str(task_name))
     # rank 0 waits for the slowest shard: its whole time budget, plus demo extraction
     timeout = dt.timedelta(seconds=config.max_seconds) + distributed.DEFAULT_TIMEOUT
