@@ -79,6 +79,16 @@ class StartDistributionSpec(QposBoxSpec):
 
 
 @dataclass(frozen=True, kw_only=True)
+class ObjectBoundsSpec(Validated):
+    """Where the object may be for the planner: a box over the object joints' qpos (their order in qpos; a free
+    joint's x, y, z, then its quaternion w, x, y, z). A node whose object leaves it is invalid (never selected,
+    never counted as progress), as one that leaves the sanity bounds is."""
+
+    qpos_lower: list[float]
+    qpos_upper: list[float]
+
+
+@dataclass(frozen=True, kw_only=True)
 class DistanceWeightsSpec(Validated):
     """Diagonal of Q_d in tangent space, per group of dofs; not all zero."""
 
@@ -153,6 +163,8 @@ class TaskSpec(Validated):
     goal_distribution: GoalDistributionSpec | None = None
     state_bounds: StateBoundsSpec
     """Box of goal sampling; the task goal lies inside it (the start may lie outside)."""
+    object_bounds: ObjectBoundsSpec | None = None
+    """Box the object must stay in for a planner node to be valid (e.g. a cube that must stay on the hand)."""
     distance_weights: DistanceWeightsSpec
     proximity: ProximitySpec
     reachability_weight: float = bounded(ge=0)
@@ -211,6 +223,9 @@ class Task:
     start_lower: torch.Tensor | None
     """[nq] lower corner of the start distribution's box, or None (every start is the nominal start)."""
     start_upper: torch.Tensor | None
+    object_lower: torch.Tensor | None
+    """[n_object_q] lower corner of ``object_bounds`` over the object's qpos, or None (no bound but the sanity one)."""
+    object_upper: torch.Tensor | None
     digest: str
     """SHA-256 of task.yaml and the model's files (``jacta_warp.task_digest``): what data made with it records."""
 
@@ -226,6 +241,13 @@ class Task:
     @property
     def nq(self) -> int:
         return self.mj_model.nq
+
+    def object_inside(self, qpos: torch.Tensor) -> torch.Tensor:
+        """[...] bool: the object's qpos of states [..., nq] lies in ``object_bounds`` (all True without them)."""
+        if self.object_lower is None:
+            return torch.ones(qpos.shape[:-1], dtype=torch.bool, device=qpos.device)
+        obj = qpos[..., self.object_qpos]
+        return ((obj >= self.object_lower) & (obj <= self.object_upper)).all(dim=-1)
 
     @property
     def nv(self) -> int:
@@ -555,6 +577,24 @@ def _build_task(name: str, folder: Path, spec: TaskSpec, m: mujoco.MjModel, sour
                 source, "start_distribution", f"holds a start at distance 0 from {goals} under distance_weights"
             )
 
+    object_lower = object_upper = None
+    if spec.object_bounds is not None:
+        n_obj = len(object_qpos)
+        object_lower = vector(spec.object_bounds.qpos_lower, n_obj, "object_bounds.qpos_lower")
+        object_upper = vector(spec.object_bounds.qpos_upper, n_obj, "object_bounds.qpos_upper")
+        low, high = spec.object_bounds.qpos_lower, spec.object_bounds.qpos_upper
+        for i, (a, b) in enumerate(zip(low, high, strict=True)):
+            if a > b:
+                raise ConfigError(source, f"object_bounds.qpos_lower[{i}]", f"{a:g} exceeds qpos_upper[{i}] = {b:g}")
+        held = {"start.qpos": spec.start.qpos, "goal.qpos": spec.goal.qpos}
+        boxes_of = (("start_distribution", spec.start_distribution), ("goal_distribution", spec.goal_distribution))
+        for key, dist in boxes_of:
+            if dist is not None:
+                held |= {f"{key}.qpos_lower": dist.qpos_lower, f"{key}.qpos_upper": dist.qpos_upper}
+        for key, qpos in held.items():
+            values = [qpos[int(adr)] for adr in object_qpos]
+            check_inside(values, low, high, f"{key} (object joint)", "object_bounds", source)
+
     ctrl_range = torch.tensor(m.actuator_ctrlrange[actuators], dtype=torch.float32).reshape(nu, 2)
     return Task(
         name=name,
@@ -584,5 +624,7 @@ def _build_task(name: str, folder: Path, spec: TaskSpec, m: mujoco.MjModel, sour
         goal_upper=goal_upper,
         start_lower=start_lower,
         start_upper=start_upper,
+        object_lower=object_lower,
+        object_upper=object_upper,
         digest=digest,
     )

@@ -10,6 +10,7 @@ from contextlib import AbstractContextManager
 from pathlib import Path
 
 import pytest
+import torch
 import yaml
 
 from jacta_warp.config import ConfigError
@@ -211,3 +212,24 @@ def test_a_proximity_sensor_pairs_a_robot_site_with_an_object_site(box_push, sen
     )
     with refused(r"copy/task\.yaml: proximity\.sensors\[0\]\." + match):
         load_task("copy")
+
+
+def test_object_bounds_must_fit_the_object_and_hold_start_and_goal(box_push) -> None:
+    """object_bounds spans the object's qpos (box_push_friction: the box's x), lower <= upper, and holds the start
+    and goal objects: a start outside would be an invalid root, a goal outside one no valid node can reach."""
+    box_push(lambda s: s.update(object_bounds={"qpos_lower": [0.0, 0.0], "qpos_upper": [3.0, 3.0]}))
+    with refused(r"object_bounds\.qpos_lower: expected 1 values, got 2"):
+        load_task("copy")
+    box_push(lambda s: s.update(object_bounds={"qpos_lower": [2.0], "qpos_upper": [1.0]}))
+    with refused(r"object_bounds\.qpos_lower\[0\]: 2 exceeds qpos_upper\[0\] = 1"):
+        load_task("copy")
+    box_push(lambda s: s.update(object_bounds={"qpos_lower": [0.0], "qpos_upper": [1.0]}))
+    with refused(r"goal\.qpos \(object joint\)\[0\]: 1\.5 lies outside object_bounds \[0, 1\]"):
+        load_task("copy")
+    box_push(lambda s: s.update(object_bounds={"qpos_lower": [0.6], "qpos_upper": [2.0]}))
+    with refused(r"start\.qpos \(object joint\)\[0\]: 0\.5 lies outside object_bounds"):
+        load_task("copy")
+    box_push(lambda s: s.update(object_bounds={"qpos_lower": [0.0], "qpos_upper": [2.0]}))
+    task = load_task("copy")
+    qpos = torch.tensor([[0.0, 0.5], [0.0, 2.5], [9.0, -0.1]])
+    assert task.object_inside(qpos).tolist() == [True, False, False], "only the object's coordinates count"

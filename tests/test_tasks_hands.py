@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import mujoco
@@ -71,6 +72,87 @@ def test_allegro_start_is_at_rest() -> None:
     assert out["valid"].all()
     moved = qpos_difference(task.layout, out["qpos"], task.start_qpos.expand(2, -1))[:, task.object_dofs]
     assert moved[:, :3].abs().max() < 2e-3 and moved[:, 3:].abs().max() < 0.02
+
+
+def _cube_rotations() -> list[np.ndarray]:
+    """The 24 turns that map a cube onto itself, as unit quaternions (w, x, y, z)."""
+    quats = []
+    for perm in itertools.permutations(range(3)):
+        for signs in itertools.product((-1.0, 1.0), repeat=3):
+            mat = np.zeros((3, 3))
+            mat[range(3), perm] = signs
+            if np.linalg.det(mat) > 0:
+                quat = np.zeros(4)
+                mujoco.mju_mat2Quat(quat, mat.flatten())
+                quats.append(quat)
+    return quats
+
+
+def _allegro_data(cube_qpos: list[float]) -> tuple[mujoco.MjModel, mujoco.MjData]:
+    """The Allegro start pose, its servos holding it, with the cube placed at ``cube_qpos`` (x, y, z, quat)."""
+    task = cached_task("allegro_hand")
+    m = task.mj_model
+    d = mujoco.MjData(m)
+    d.qpos[:] = task.start_qpos.double().numpy()
+    d.qpos[task.object_qpos.numpy()] = cube_qpos
+    d.ctrl[task.actuators.numpy()] = d.qpos[task.robot_qpos.numpy()]
+    return m, d
+
+
+def test_allegro_dropped_cube_is_no_closer_to_the_goal() -> None:
+    """A cube that leaves the palm and comes to rest below the hand is, face up in any of its 24 orientations and
+    even right under its start (the most favourable spot), farther from the goal than the start under the task's
+    weights (Eq. 1's ratio > 1).
+
+    Falls before the floor went 2 m down: on a table 0.15 m below, the cube lying upside down (turned pi about a
+    horizontal axis: weight 1 instead of 10) had ratio 0.36, and searches dropped the cube there and stopped at
+    progress 0.619."""
+    task = cached_task("allegro_hand")
+    start = task.start_qpos.double().numpy()[task.object_qpos.numpy()]
+    m, d = _allegro_data([start[0], start[1] + 0.3, start[2], 1.0, 0.0, 0.0, 0.0])  # beside the hand
+    for _ in range(round(3.0 / m.opt.timestep)):
+        mujoco.mj_step(m, d)
+    rest_z = float(d.qpos[task.object_qpos.numpy()[2]])
+    assert abs(float(d.qvel[task.object_dofs.numpy()[2]])) < 1e-3, "the dropped cube came to rest"
+    ratios = []
+    for quat in _cube_rotations():
+        qpos = task.start_qpos.clone()
+        qpos[task.object_qpos] = torch.tensor([start[0], start[1], rest_z, *quat], dtype=qpos.dtype)
+        ratio = goal_distance_ratio(task, qpos, torch.zeros(task.nv), task.start_qpos, task.start_qvel)
+        ratios.append(float(ratio))
+    assert min(ratios) > 1.0, f"a dropped cube at z {rest_z:.3f} m is at ratio {min(ratios):.3f} of the start's"
+
+
+def test_allegro_cube_off_the_hand_leaves_its_bounds() -> None:
+    """The planner's object_bounds hold the cube on the palm and turned, and none of it falling past the palm's edge
+    (where, turned over, it used to count as up to 0.62 of the way)."""
+    task = cached_task("allegro_hand")
+    start = task.start_qpos
+    states = start.repeat(5, 1)
+    cube = task.object_qpos
+    states[1, cube[3:]] = task.goal_qpos[cube[3:]]  # turned by pi: the goal
+    states[2, cube[2]] = 0.01  # sinking past the palm's edge
+    states[3, cube[2]] = -0.12  # on the old table, upside down
+    states[3, cube[3:]] = torch.tensor([0.0, 1.0, 0.0, 0.0])
+    states[4, cube[0]] = 0.3  # beyond the fingertips
+    assert task.object_inside(states).tolist() == [True, True, False, False, False]
+
+
+def test_allegro_goal_is_a_resting_grasp() -> None:
+    """The goal is reachable within the joint and control ranges: the cube turned by pi about z looks as the start
+    cube does (a cube's symmetry), so the start hand pose holds it there, at rest within Eq. 1's threshold."""
+    task = cached_task("allegro_hand")
+    m, d = _allegro_data(task.goal_qpos.double().numpy()[task.object_qpos.numpy()].tolist())
+    robot = task.robot_qpos.numpy()
+    low, high = m.actuator_ctrlrange[task.actuators.numpy()].T
+    ctrl = d.ctrl[task.actuators.numpy()]
+    assert ((ctrl >= low) & (ctrl <= high)).all()
+    for _ in range(round(2.0 / m.opt.timestep)):
+        mujoco.mj_step(m, d)
+    qpos, qvel = torch.tensor(d.qpos, dtype=torch.float32), torch.tensor(d.qvel, dtype=torch.float32)
+    ratio = goal_distance_ratio(task, qpos, qvel, task.start_qpos, task.start_qvel)
+    assert float(ratio) < task.spec.success_threshold, float(ratio)
+    assert np.abs(d.qpos[robot] - task.start_qpos.numpy()[robot]).max() < 0.05, "the hand holds its start pose"
 
 
 @pytest.mark.parametrize("name", HAND_TASKS)

@@ -23,16 +23,16 @@
   - Wrist: the Allegro hand has no wrist; the two actuated wrist hinges (pitch about world y, roll about
     world x, +/-0.15 rad, kp 5, forcerange +/-5 N m, damping 0.5) follow the Jacta reference scene
     (bdaiinstitute/jacta-manipulation, models/xml/allegro_components/params_and_default.xml), as do the
-    cube (6 cm, 0.15 kg), the 4 ms timestep and the pi-about-z goal.
+    cube (6 cm, 0.15 kg), the 4 ms timestep, the pi-about-z goal and the floor 2 m below the palm.
   - Modelling choices (no public source): joint armature 1e-4 kg m^2 (reflected rotor inertia; keeps the
     light fingertips stable at 4 ms), gravcomp on the hand bodies (the Allegro controller compensates
-    gravity), friction 0.8, hand-hand contacts off (only hand-cube and cube-table collide), capsules for
+    gravity), friction 0.8, hand-hand contacts off (only hand-cube and cube-floor collide), capsules for
     the phalanges.
 
   Joint numbering follows the Allegro's: <finger>_0 is the finger's yaw (abduction, axis z), _1.._3 flex
   about y (positive = towards the palm). thumb_0 rotates the thumb into opposition (axis -x), thumb_1
   abducts (axis z), thumb_2 and thumb_3 flex. Contact groups: hand contype 2, cube contype 1 /
-  conaffinity 6, table contype 4.
+  conaffinity 6, floor contype 4.
 -->
 <mujoco model="allegro_hand">
   <compiler angle="radian" autolimits="true"/>
@@ -93,7 +93,11 @@
 
   <worldbody>
     <light pos="0 -0.6 0.8" dir="0 1 -1.2"/>
-    <geom name="table" type="plane" pos="0 0 -0.15" size="0.5 0.5 0.05" contype="4" conaffinity="0"
+    <!-- The floor lies 2 m below the palm, as in the reference scene. It used to be a table 0.15 m below:
+         a cube pushed off the palm came to rest there upside down, and under Table 4's weights (turns about
+         the cube's x and y weigh 1, about z 10) that state is 0.619 of the way to the goal (d 3.8 against
+         9.9 at the start), where every tree stopped. From 2 m down a dropped cube is farther than the start. -->
+    <geom name="floor" type="plane" pos="0 0 -2" size="3 3 0.05" contype="4" conaffinity="0"
           rgba="0.8 0.8 0.8 1"/>
 
     <!-- Palm frame = the URDF's base_link: x out of the palm (world z), z along the fingers (world x). -->

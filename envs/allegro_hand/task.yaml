@@ -32,6 +32,13 @@ state_bounds:
                0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
   qvel_upper: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
                0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+# The cube must stay on the hand: a planner node whose cube centre sinks below 2 cm (resting flat on the palm it
+# is at 4.1 cm; below 2 cm it is falling past the palm's edge) or leaves x [-0.15, 0.2], y [-0.15, 0.15] is
+# invalid. Without it a cube turned upside down while it fell off the palm (turns about the cube's x and y
+# weigh 1, about z 10) counted as up to 0.62 of the way to the goal, and searches stopped there (issue 30).
+object_bounds:
+  qpos_lower: [-0.15, -0.15, 0.02, -1.0, -1.0, -1.0, -1.0]
+  qpos_upper: [0.2, 0.15, 0.3, 1.0, 1.0, 1.0, 1.0]
 distance_weights:
   robot_position: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
   robot_velocity: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]

@@ -225,7 +225,9 @@ class Search:
             "sensor": jac["sensor"],
             "jacobian": jac["B"],
             "dsensor": jac["dsensor"],
-            "valid": jac["valid"],
+            # a node whose object left the task's object_bounds (a cube dropped off the hand) is as invalid as one
+            # that blew up: it is never selected and never counts as progress
+            "valid": jac["valid"] & self.task.object_inside(jac["qpos"]),
             **rewards,
         }
         return TensorDict(fields, batch_size=list(shape), device=self.device)

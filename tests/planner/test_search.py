@@ -193,3 +193,41 @@ def test_goals_switch_after_a_number_of_extensions() -> None:
         extensions = int(search.tree.count[0]) - 1  # nodes added besides the root
         assert int(search.goals_used[0]) == extensions // 5
     assert extensions >= 10
+
+
+def test_nodes_whose_object_leaves_the_object_bounds_are_invalid(tmp_path: Path, monkeypatch) -> None:
+    """A task's object_bounds make every node whose object lies outside them invalid: never selected, never the
+    best node for progress (allegro_hand's cube dropped off the hand counted as 0.62 of the way before)."""
+    import shutil
+
+    import yaml
+
+    from jacta_warp.task import load_task
+
+    folder = tmp_path / "box_push_bounded"
+    shutil.copytree(cached_task("box_push_friction").folder, folder)
+    spec = yaml.safe_load((folder / "task.yaml").read_text())
+    spec["object_bounds"] = {"qpos_lower": [0.0], "qpos_upper": [2.0]}  # the box's x
+    (folder / "task.yaml").write_text(yaml.safe_dump(spec))
+    monkeypatch.setenv("JACTA_ENVS", str(tmp_path))
+    task = load_task("box_push_bounded")
+    search = Search(task, load_planner_config({"device": "cpu", "n_trees": 2, "batch_per_tree": 4, "max_nodes": 50}))
+    search.tick()
+    t, s, p = 2, 4, search.worlds_per_slot
+    end = search.sim.end_state()
+    jac = search._differences(end).reshape(t, s)
+    nominal = end.reshape(t, s, p)[:, :, 0]
+    inside = search._new_nodes(nominal, jac, nominal["setpoint"], search.slot_node)
+    assert inside["valid"].all()
+    box_x = task.object_qpos[0]
+    jac["qpos"][0, :, box_x] = 2.5  # tree 0's boxes beyond the bound, as if pushed past it
+    jac["qpos"][1, :2, box_x] = -0.5  # two of tree 1's below it
+    nodes = search._new_nodes(nominal, jac, nominal["setpoint"], search.slot_node)
+    assert nodes["valid"].tolist() == [[False] * 4, [False, False, True, True]]
+    # appended, such nodes are never selected and never the best node of a tree
+    mask = torch.ones(t, s, dtype=torch.bool)
+    index = search.tree.append(nodes, mask)
+    search._update_bests(nodes, index, mask)
+    chosen = search.tree.selectable_rewards()
+    assert torch.isinf(chosen[0, index[0]]).all() and torch.isinf(chosen[1, index[1, :2]]).all()
+    assert not bool(torch.isin(search.best_task_node[0], index[0]))
