@@ -49,6 +49,8 @@ def test_allegro_parameters_follow_the_paper() -> None:
     assert spec.horizon == 50 and spec.learning.epochs == 300
     assert spec.planner.action_distribution == [1.0, 3.0, 2.0, 2.0]
     assert spec.proximity.weight == spec.reachability_weight == 0.01
+    # the paper gives no magnitudes: joint motions of the reference's size (envs/allegro_hand/task.yaml)
+    assert task.action_magnitude.tolist() == pytest.approx([0.2, 0.2] + [1.0] * 16)
     assert [s.robot_site for s in spec.proximity.sensors] == ["index_tip", "middle_tip", "ring_tip", "thumb_tip"]
     assert {s.object_site for s in spec.proximity.sensors} == {"cube_center"}
     m = task.mj_model

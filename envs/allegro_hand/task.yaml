@@ -55,8 +55,11 @@ reachability_weight: 0.01
 action:
   time_step: 0.4
   control_substeps: 1
-  # wrist 0.1 rad, fingers 0.4 rad per base step (relative position commands)
-  magnitude: [0.1, 0.1, 0.4, 0.4, 0.4, 0.4, 0.4, 0.4, 0.4, 0.4, 0.4, 0.4, 0.4, 0.4, 0.4, 0.4, 0.4, 0.4]
+  # wrist 0.2 rad, fingers 1.0 rad (relative position commands; a = direction o magnitude, so a random unit
+  # direction in 18 dimensions moves a finger joint by up to about 0.5 rad). The reference scales an action until
+  # its largest component reaches 0.2 rad (wrist) or 0.63 rad (fingers): these give joint motions of its size.
+  # At 0.1 / 0.4 rad the cube turned 42-89 deg in 300 nodes per tree, at 0.2 / 1.0 72-133 deg (issue 30).
+  magnitude: [0.2, 0.2, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]
 horizon: 50
 planner:
   action_distribution: [1.0, 3.0, 2.0, 2.0]
