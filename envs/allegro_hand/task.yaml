@@ -32,6 +32,13 @@ state_bounds:
                0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
   qvel_upper: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
                0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+# The cube must stay on the hand: a planner node whose cube centre sinks below 2 cm (resting flat on the palm it
+# is at 4.1 cm; below 2 cm it is falling past the palm's edge) or leaves x [-0.15, 0.2], y [-0.15, 0.15] is
+# invalid. Without it a cube turned upside down while it fell off the palm (turns about the cube's x and y
+# weigh 1, about z 10) counted as up to 0.62 of the way to the goal, and searches stopped there (issue 30).
+object_bounds:
+  qpos_lower: [-0.15, -0.15, 0.02, -1.0, -1.0, -1.0, -1.0]
+  qpos_upper: [0.2, 0.15, 0.3, 1.0, 1.0, 1.0, 1.0]
 distance_weights:
   robot_position: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
   robot_velocity: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
@@ -48,8 +55,11 @@ reachability_weight: 0.01
 action:
   time_step: 0.4
   control_substeps: 1
-  # wrist 0.1 rad, fingers 0.4 rad per base step (relative position commands)
-  magnitude: [0.1, 0.1, 0.4, 0.4, 0.4, 0.4, 0.4, 0.4, 0.4, 0.4, 0.4, 0.4, 0.4, 0.4, 0.4, 0.4, 0.4, 0.4]
+  # wrist 0.2 rad, fingers 1.0 rad (relative position commands; a = direction o magnitude, so a random unit
+  # direction in 18 dimensions moves a finger joint by up to about 0.5 rad). The reference scales an action until
+  # its largest component reaches 0.2 rad (wrist) or 0.63 rad (fingers): these give joint motions of its size.
+  # At 0.1 / 0.4 rad the cube turned 42-89 deg in 300 nodes per tree, at 0.2 / 1.0 72-133 deg (issue 30).
+  magnitude: [0.2, 0.2, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]
 horizon: 50
 planner:
   action_distribution: [1.0, 3.0, 2.0, 2.0]
